@@ -1,0 +1,5 @@
+import sys
+
+from lgnprep.cli import main
+
+sys.exit(main())

@@ -1,0 +1,96 @@
+"""``lgnprep fields``: the fields of one open garment mesh, with a picture and a summary."""
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from lgnprep.geometry import GarmentField, mesh_topology
+from lgnprep.geometry.shapes import BUILTIN
+from lgnprep.io.atomic import atomic_path
+from lgnprep.io.mesh import clean_mesh, load_mesh
+
+
+def add_arguments(parser):
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("mesh", nargs="?", help="garment mesh (OBJ, PLY, GLB, OFF)")
+    source.add_argument("--builtin", choices=sorted(BUILTIN), help="a built-in procedural garment")
+    parser.add_argument("--units", choices=["m", "dm", "cm", "mm"], help="units of MESH")
+    parser.add_argument("--out", required=True, type=Path, help="output folder")
+    parser.add_argument("--resolution", type=int, default=256, help="remesh grid (default 256)")
+    parser.add_argument("--exact", action="store_true", help="exact winding numbers (slower)")
+
+
+def _load(args):
+    if args.builtin:
+        vertices, faces = BUILTIN[args.builtin]()
+        vertices, faces, _ = clean_mesh(vertices, faces, name=f"builtin:{args.builtin}")
+        return args.builtin, vertices, faces, [f"builtin:{args.builtin}"]
+    loaded = load_mesh(args.mesh, units=args.units)
+    return Path(args.mesh).stem, loaded.vertices, loaded.faces, loaded.summary().splitlines()
+
+
+def run(args):
+    timings = {}
+    start = time.perf_counter()
+    name, vertices, faces, header = _load(args)
+    timings["load"] = time.perf_counter() - start
+    print("\n".join(header))
+    field = GarmentField(vertices, faces, resolution=args.resolution, exact=args.exact)
+
+    start = time.perf_counter()
+    closed_v, closed_f = field.watertight_mesh
+    timings["watertight"] = time.perf_counter() - start
+    info = field.watertight_info
+
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    mesh_path = out / f"{name}_watertight.ply"
+    with atomic_path(mesh_path) as tmp:
+        trimesh.Trimesh(closed_v, closed_f, process=False).export(tmp, file_type="ply")
+
+    start = time.perf_counter()
+    from lgnprep.viz.fields import fields_figure
+
+    figure_path = out / f"{name}_fields.png"
+    fields_figure(field, figure_path)
+    timings["figure"] = time.perf_counter() - start
+
+    cloth = mesh_topology(faces, len(vertices))
+    closed = mesh_topology(closed_f, len(closed_v))
+    summary = {
+        "garment": name,
+        "vertices": cloth.vertices,
+        "faces": cloth.faces,
+        "boundary_loops": cloth.boundary_loops,
+        "non_manifold_edges": cloth.non_manifold_edges,
+        "watertight_vertices": closed.vertices,
+        "watertight_faces": closed.faces,
+        "watertight_components": closed.components,
+        "watertight_genus": closed.genus,
+        "watertight_volume_m3": float(trimesh.Trimesh(closed_v, closed_f, process=False).volume),
+        "grid": list(info.grid.shape),
+        "grid_spacing_m": info.grid.spacing,
+        "winding_evaluations": info.evaluations,
+        "dense_grid_evaluations": info.dense_evaluations,
+        "dropped_components_m3": info.dropped_components,
+        "seconds": {k: round(v, 3) for k, v in timings.items()},
+        "outputs": [mesh_path.name, figure_path.name],
+    }
+    with atomic_path(out / f"{name}_summary.json") as tmp:
+        tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    print(
+        f"watertight: {closed.vertices} vertices, {closed.faces} faces, "
+        f"{closed.components} component(s), genus {closed.genus}, "
+        f"volume {summary['watertight_volume_m3'] * 1e3:.2f} L"
+    )
+    print(
+        f"  grid {'x'.join(map(str, info.grid.shape))} at {info.grid.spacing * 1e3:.2f} mm: "
+        f"{info.evaluations:,} winding numbers instead of {info.dense_evaluations:,} "
+        f"({info.dense_evaluations / max(info.evaluations, 1):.1f}x fewer)"
+    )
+    print("seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
+    print(f"wrote {mesh_path}, {figure_path}, {out / f'{name}_summary.json'}")
+    return 0

@@ -1,0 +1,5 @@
+"""Reading and validating input files."""
+
+from lgnprep.io.mesh import LoadedMesh, load_mesh
+
+__all__ = ["LoadedMesh", "load_mesh"]

@@ -1,0 +1,1 @@
+"""The ``lgn`` trainer on top of the shards (PyTorch, an optional dependency)."""

@@ -1,0 +1,61 @@
+import numpy as np
+
+from lgnprep.geometry import GarmentField, signed_distance
+from lgnprep.geometry.shapes import open_tube, sphere
+from tests.reference import assert_close
+
+
+def _chord_error(vertices, faces, radius):
+    """How far the icosphere's faces sink below the true sphere (max sagitta)."""
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    normal = np.cross(b - a, c - a)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    return radius - np.abs(np.einsum("ij,ij->i", normal, a)).min()
+
+
+def test_sphere_sdf_matches_analytic_within_chord_error():
+    radius = 0.2
+    vertices, faces = sphere(radius=radius, subdivisions=4)
+    rng = np.random.default_rng(5)
+    points = rng.uniform(-0.4, 0.4, size=(5000, 3))
+    sdf = signed_distance(vertices, faces, points)
+    analytic = np.linalg.norm(points, axis=1) - radius
+    assert_close(sdf, analytic, _chord_error(vertices, faces, radius) + 1e-12, "sphere SDF")
+    inside = np.linalg.norm(points, axis=1) < radius - 0.01
+    assert np.all(sdf[inside] < 0) and np.all(sdf[~inside & (analytic > 0.01)] > 0)
+
+
+def test_return_closest_points_lie_on_the_mesh():
+    vertices, faces = sphere(radius=0.2, subdivisions=3)
+    points = np.array([[0.5, 0.0, 0.0], [0.0, 0.05, 0.0]])
+    sdf, closest = signed_distance(vertices, faces, points, return_closest=True)
+    assert_close(np.linalg.norm(points - closest, axis=1), np.abs(sdf), 1e-12)
+
+
+def test_garment_field_sdf_of_tube_is_cylinder_distance():
+    radius, height = 0.1, 0.4
+    field = GarmentField(*open_tube(radius, height, sections=96, rings=9), resolution=128)
+    rng = np.random.default_rng(6)
+    # Points beside the wall, away from the caps, where the closed surface is the cylinder.
+    angle = rng.uniform(0, 2 * np.pi, 2000)
+    r = rng.uniform(0.03, 0.2, 2000)
+    y = rng.uniform(-0.1, 0.1, 2000)
+    points = np.stack([r * np.cos(angle), y, r * np.sin(angle)], axis=1)
+    # The remesh's vertices on the wall are snapped onto the cloth, so the error is the
+    # polygon's chord error (5e-5 m) plus the facets' sagitta, not half a grid cell (1.8 mm).
+    assert_close(field.sdf(points), r - radius, 1e-4, "tube SDF")
+    # The surface is computed once and reused.
+    first = field.watertight_mesh[0]
+    field.sdf(points[:10])
+    assert field.watertight_mesh[0] is first
+
+
+def test_garment_field_answers_every_field():
+    field = GarmentField(*open_tube(sections=32, rings=5), resolution=48)
+    # Inside; far outside (W -> 0); beyond an opening on the axis (0 < W < 0.76).
+    points = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 0.5, 0.0]])
+    w = field.winding(points)
+    assert_close(field.occupancy(points), w - 0.5, 1e-15)
+    assert_close(field.open_region(points), w * (w - 0.75), 1e-15)
+    assert field.gif(points).tolist() == [1, 0, 0]
+    assert field.sdf(points)[0] < 0 < field.sdf(points)[1]

@@ -1,0 +1,80 @@
+import numpy as np
+import pytest
+import trimesh
+
+from lgnprep.geometry import winding_number, winding_occupancy
+from lgnprep.geometry.shapes import demo_tshirt, open_tube, sphere
+from tests.reference import assert_close, brute_force_winding
+
+
+def _queries(vertices, n, seed):
+    rng = np.random.default_rng(seed)
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    pad = 0.3 * (hi - lo).max()
+    return rng.uniform(lo - pad, hi + pad, size=(n, 3))
+
+
+@pytest.mark.parametrize(
+    "mesh", [open_tube(sections=24, rings=5), sphere(subdivisions=2)], ids=["tube", "sphere"]
+)
+def test_exact_matches_brute_force_solid_angles(mesh):
+    vertices, faces = mesh
+    points = _queries(vertices, 2000, seed=1)
+    assert_close(winding_number(vertices, faces, points, exact=True),
+                 brute_force_winding(vertices, faces, points), 1e-9, "exact winding")
+
+
+def test_closed_sphere_is_one_inside_zero_outside():
+    vertices, faces = sphere(radius=0.2, subdivisions=3)
+    rng = np.random.default_rng(2)
+    directions = rng.normal(size=(500, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    inside = directions * rng.uniform(0, 0.15, size=(500, 1))
+    outside = directions * rng.uniform(0.25, 1.0, size=(500, 1))
+    assert_close(winding_number(vertices, faces, inside, exact=True), np.ones(500), 1e-9)
+    assert_close(winding_number(vertices, faces, outside, exact=True), np.zeros(500), 1e-9)
+
+
+def test_fast_agrees_with_exact_on_a_garment():
+    vertices, faces = demo_tshirt(spacing=0.02)
+    points = _queries(vertices, 20000, seed=3)
+    fast = winding_number(vertices, faces, points)
+    exact = winding_number(vertices, faces, points, exact=True)
+    assert_close(fast, exact, 5e-3, "fast vs exact winding")
+    distance = np.abs(trimesh.proximity.signed_distance(trimesh.Trimesh(vertices, faces), points))
+    away = distance > 0.01
+    assert away.sum() > 15000
+    agree = np.mean((fast[away] > 0.5) == (exact[away] > 0.5))
+    assert agree > 0.999, f"occupancy agreement {agree:.5f} away from the surface"
+
+
+def test_tube_axis_matches_closed_form_and_occupancy_is_w_minus_half():
+    radius, height = 0.1, 0.4
+    vertices, faces = open_tube(radius=radius, height=height, sections=96, rings=9)
+    y = np.linspace(-0.6, 0.6, 41)
+    points = np.stack([np.zeros_like(y), y, np.zeros_like(y)], axis=1)
+    w = winding_number(vertices, faces, points, exact=True)
+    # Solid angle of a cylinder wall seen from its axis, over 4 pi.
+    top, bottom = height / 2 - y, height / 2 + y
+    expected = 0.5 * (top / np.hypot(top, radius) + bottom / np.hypot(bottom, radius))
+    assert_close(w, expected, 2e-3, "winding number on the tube axis")
+    assert_close(winding_occupancy(vertices, faces, points, exact=True), w - 0.5, 1e-15)
+
+
+def test_batches_give_the_same_answer():
+    vertices, faces = sphere(subdivisions=2)
+    points = _queries(vertices, 1000, seed=4)
+    assert np.array_equal(
+        winding_number(vertices, faces, points, batch_size=97),
+        winding_number(vertices, faces, points),
+    )
+
+
+def test_rejects_bad_arrays():
+    vertices, faces = sphere(subdivisions=1)
+    with pytest.raises(ValueError, match=r"points: expected shape \(N, 3\)"):
+        winding_number(vertices, faces, np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="NaN"):
+        winding_number(vertices, faces, np.full((2, 3), np.nan))
+    with pytest.raises(ValueError, match="indices must lie"):
+        winding_number(vertices, faces + len(vertices), np.zeros((1, 3)))

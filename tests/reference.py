@@ -1,0 +1,49 @@
+"""Independent references for the tests: brute-force formulas that share no code with lgnprep."""
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+
+def brute_force_winding(vertices, faces, points):
+    """Exact winding number by the Van Oosterom-Strackee solid angle of every triangle.
+
+    ``(N,) float64``; O(N F) memory in blocks, for small meshes only.
+    """
+    tri = vertices[faces]  # (F, 3, 3)
+    out = np.empty(len(points))
+    for start in range(0, len(points), 256):
+        p = points[start : start + 256]
+        a, b, c = (tri[None, :, k, :] - p[:, None, :] for k in range(3))  # (n, F, 3)
+        la, lb, lc = (np.linalg.norm(x, axis=-1) for x in (a, b, c))
+        numerator = np.einsum("nfi,nfi->nf", a, np.cross(b, c))
+        denominator = (
+            la * lb * lc
+            + np.einsum("nfi,nfi->nf", a, b) * lc
+            + np.einsum("nfi,nfi->nf", a, c) * lb
+            + np.einsum("nfi,nfi->nf", b, c) * la
+        )
+        out[start : start + 256] = (2 * np.arctan2(numerator, denominator)).sum(axis=1) / (4 * np.pi)
+    return out
+
+
+def assert_close(actual, expected, atol, what="values"):
+    """Assert ``|actual - expected| <= atol`` and report the worst element and where."""
+    actual, expected = np.asarray(actual), np.asarray(expected)
+    error = np.abs(actual - expected)
+    worst = int(np.argmax(error)) if error.size else 0
+    assert error.size == 0 or error.max() <= atol, (
+        f"{what}: max abs difference {error.max():.3e} > {atol:.1e} at index {worst} "
+        f"(actual {actual.ravel()[worst]!r}, expected {expected.ravel()[worst]!r})"
+    )
+
+
+def realdata_dir():
+    """``../shared/realdata`` beside the repository (or ``$LGNPREP_REALDATA``), else skip."""
+    env = os.environ.get("LGNPREP_REALDATA")
+    path = Path(env) if env else Path(__file__).resolve().parents[2] / "shared" / "realdata"
+    if not (path / "MANIFEST.tsv").exists():
+        pytest.skip(f"real meshes not available at {path} (set LGNPREP_REALDATA)")
+    return path
