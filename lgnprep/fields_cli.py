@@ -4,7 +4,6 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
 import trimesh
 
 from lgnprep.geometry import GarmentField, mesh_topology
@@ -27,7 +26,12 @@ def _load(args):
     if args.builtin:
         vertices, faces = BUILTIN[args.builtin]()
         vertices, faces, _ = clean_mesh(vertices, faces, name=f"builtin:{args.builtin}")
-        return args.builtin, vertices, faces, [f"builtin:{args.builtin}"]
+        t = mesh_topology(faces, len(vertices))
+        header = [
+            f"builtin:{args.builtin}: {t.vertices} vertices, {t.faces} faces, "
+            f"{t.boundary_loops} boundary loops, {t.components} component(s), genus {t.genus}"
+        ]
+        return args.builtin, vertices, faces, header
     loaded = load_mesh(args.mesh, units=args.units)
     return Path(args.mesh).stem, loaded.vertices, loaded.faces, loaded.summary().splitlines()
 

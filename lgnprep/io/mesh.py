@@ -7,6 +7,7 @@ of zero area, converts to metres, and rejects what cannot be repaired with a
 :class:`~lgnprep.errors.MeshError` that names the file.
 """
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -67,9 +68,15 @@ def _read(path):
             f"{', '.join(SUPPORTED_SUFFIXES)})"
         )
     try:
-        mesh = trimesh.load(path, process=False, force="mesh", maintain_order=True)
+        with warnings.catch_warnings():  # trimesh's UV handling warns on untextured files
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mesh = trimesh.load(
+                path, process=False, force="mesh", maintain_order=True, skip_materials=True
+            )
     except IndexError as error:
-        raise MeshError(f"{path}: a face references a vertex that does not exist ({error})")
+        if path.suffix.lower() == ".obj":  # trimesh's OBJ reader indexes faces into vertices
+            raise MeshError(f"{path}: a face references a vertex that does not exist ({error})")
+        raise MeshError(f"{path}: cannot be read as a mesh (IndexError: {error})")
     except Exception as error:
         raise MeshError(f"{path}: cannot be read as a mesh ({type(error).__name__}: {error})")
     vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64)

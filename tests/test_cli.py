@@ -1,0 +1,55 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from lgnprep.cli import main
+from lgnprep.geometry import mesh_topology
+
+
+def test_fields_builtin_writes_mesh_figure_summary(tmp_path, capsys):
+    assert main(["fields", "--builtin", "tube", "--out", str(tmp_path), "--resolution", "48"]) == 0
+    printed = capsys.readouterr().out
+    assert "2 boundary loops" in printed and "genus 0" in printed
+    closed = trimesh.load(tmp_path / "tube_watertight.ply", process=False)
+    assert mesh_topology(np.asarray(closed.faces)).is_closed
+    png = (tmp_path / "tube_fields.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = json.loads((tmp_path / "tube_summary.json").read_text())
+    assert summary["boundary_loops"] == 2 and summary["watertight_components"] == 1
+    assert summary["watertight_faces"] == len(closed.faces)
+    assert not list(tmp_path.glob(".*tmp*"))  # atomic writes leave no temporaries
+
+
+def test_fields_of_a_file_with_units(tmp_path):
+    from lgnprep.geometry.shapes import open_tube
+
+    vertices, faces = open_tube()
+    mesh_path = tmp_path / "tube_cm.obj"
+    trimesh.Trimesh(vertices * 100, faces, process=False).export(mesh_path)
+    out = tmp_path / "out"
+    assert main(["fields", str(mesh_path), "--units", "cm", "--out", str(out), "--resolution", "40"]) == 0
+    summary = json.loads((out / "tube_cm_summary.json").read_text())
+    assert 0.9 * np.pi * 0.01 * 0.4 < summary["watertight_volume_m3"] < 1.1 * np.pi * 0.01 * 0.4
+
+
+def test_bad_input_exits_2_naming_the_file(tmp_path, capsys):
+    broken = tmp_path / "broken.obj"
+    broken.write_text("v 0 0 0\nv 1 0 0\nf 1 2 5\n")
+    assert main(["fields", str(broken), "--out", str(tmp_path / "o")]) == 2
+    error = capsys.readouterr().err
+    assert "broken.obj" in error and "does not exist" in error
+    assert main(["fields", str(tmp_path / "none.ply"), "--out", str(tmp_path / "o")]) == 2
+    assert "none.ply: no such file" in capsys.readouterr().err
+
+
+def test_console_scripts_are_installed():
+    scripts = Path(sys.executable).parent
+    for script in ("lgnprep", "lgn"):
+        result = subprocess.run(
+            [str(scripts / script), "--version"], capture_output=True, text=True, check=True
+        )
+        assert result.stdout.startswith(f"{script} ")
