@@ -1,0 +1,298 @@
+"""Procedural garments: offset surfaces of the body, cut open by planes across the bones.
+
+A garment is the level set ``d(p) = 0`` of ``d = min(d_body - looseness, d_hull)``, where
+``d_body`` is the body's signed distance and ``d_hull`` (skirts, dresses and coats) a flared
+elliptic cone hanging from the hips so the cloth spans both legs. Marching cubes gives a
+closed 2-manifold at least ``looseness`` away from the body; planes across the bones (neck,
+sleeves or armholes, hem, waist, leg hems) cut it open, each only within a ball around its
+bone so that no other part of the body is touched, and the piece that holds the torso (or
+pelvis) is kept. A coat is opened down its front midline by a slab.
+
+Parameters are drawn from a seeded generator; the same body, variant and seed give the same
+bytes.
+"""
+
+from dataclasses import dataclass
+
+import igl
+import numpy as np
+
+from lgnprep.errors import LgnprepError
+from lgnprep.geometry.topology import face_components, mesh_topology
+from lgnprep.io.mesh import clean_mesh
+
+#: Every (category, variant) the synthesizer makes; variant is the sleeve for tops, the length
+#: for pants, None for skirts.
+VARIANTS = [
+    ("shirt", "none"), ("shirt", "short"), ("shirt", "long"),
+    ("coat", "none"), ("coat", "short"), ("coat", "long"),
+    ("dress", "none"), ("dress", "short"), ("dress", "long"),
+    ("pant", "long"), ("pant", "short"),
+    ("skirt", None),
+]
+
+#: Boundary loops each (category, variant) has (the coat's neck, front slit and hem are one).
+EXPECTED_LOOPS = {
+    "shirt": 4, "dress": 4, "coat": 3, "pant": 3, "skirt": 2,
+}
+
+
+#: Pose garments are made in (arms horizontal, clear of the torso).
+MAKING_POSE = "t_pose"
+
+
+@dataclass
+class Landmarks:
+    """Joint positions (metres, lgnprep frame) the cuts are placed by."""
+
+    neck: np.ndarray
+    shoulder: np.ndarray  # (2, 3): left (+X), right
+    elbow: np.ndarray
+    wrist: np.ndarray
+    hip: np.ndarray
+    knee: np.ndarray
+    ankle: np.ndarray
+    waist_y: float
+    crotch_y: float
+
+    @classmethod
+    def from_body(cls, body):
+        labels = body.bone_labels
+        heads = body.bone_heads
+
+        def pair(name):
+            return np.stack([heads[labels.index(f"{name}.L")], heads[labels.index(f"{name}.R")]])
+
+        near_midline = np.abs(body.vertices[:, 0]) < 0.012
+        below_hips = body.vertices[:, 1] < heads[labels.index("upperleg01.L")][1]
+        crotch_y = float(body.vertices[near_midline & below_hips, 1].max())
+        return cls(
+            neck=heads[labels.index("neck01")],
+            shoulder=pair("upperarm01"),
+            elbow=pair("lowerarm01"),
+            wrist=pair("wrist"),
+            hip=pair("upperleg01"),
+            knee=pair("lowerleg01"),
+            ankle=pair("foot"),
+            waist_y=float(heads[labels.index("spine03")][1]),
+            crotch_y=crotch_y,
+        )
+
+
+def _grid(lo, hi, spacing):
+    """Grid nodes, x fastest (libigl's order), offset off round numbers (no node on a surface)."""
+    lo = np.asarray(lo) + np.array([0.313, 0.271, 0.227]) * spacing
+    shape = np.ceil((np.asarray(hi) - lo) / spacing).astype(int) + 1
+    axes = [lo[d] + spacing * np.arange(shape[d]) for d in range(3)]
+    z, y, x = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
+    return np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1), shape
+
+
+class BodyDistance:
+    """The body's signed distance on a grid, computed once and shared by every garment."""
+
+    def __init__(self, body, spacing=0.01, margin=0.12):
+        lo = body.vertices.min(axis=0) - margin
+        hi = body.vertices.max(axis=0) + margin
+        self.points, self.shape = _grid(lo, hi, spacing)
+        self.spacing = spacing
+        sdf, _, _, _ = igl.signed_distance(
+            self.points, body.vertices, body.faces,
+            igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL,
+        )
+        self.values = np.asarray(sdf, dtype=np.float64)
+
+
+def _hull_distance(points, centre_y_top, y_top, half_width, half_depth, centre_z, flare):
+    """Approximate signed distance to an elliptic cone widening below ``y_top`` (open top)."""
+    drop = np.maximum(y_top - points[:, 1], 0.0)
+    a = half_width + drop * np.tan(flare)
+    b = half_depth + drop * np.tan(flare) * 0.8
+    radial = np.sqrt((points[:, 0] / a) ** 2 + ((points[:, 2] - centre_z) / b) ** 2)
+    inside_slab = (radial - 1.0) * np.minimum(a, b)
+    return np.maximum(inside_slab, points[:, 1] - y_top)
+
+
+def _cut(vertices, faces, point, normal, radius, clearance):
+    """Keep what lies on the side ``normal`` points to, but only within ``radius`` of ``point``.
+
+    Vertices within ``clearance`` of the plane are first pushed off it, so the exact cut makes
+    no sliver triangles.
+    """
+    import trimesh
+
+    normal = np.asarray(normal, dtype=float)
+    normal = normal / np.linalg.norm(normal)
+    vertices = vertices.copy()
+    near_vertex = np.linalg.norm(vertices - point, axis=1) < radius
+    distance = (vertices - point) @ normal
+    close = near_vertex & (np.abs(distance) < clearance)
+    push = np.where(distance[close] >= 0, clearance, -clearance) - distance[close]
+    vertices[close] += push[:, None] * normal
+    near_face = near_vertex[faces].any(axis=1)
+    near_v, near_f, _ = trimesh.intersections.slice_faces_plane(
+        vertices, faces[near_face], plane_normal=normal, plane_origin=point
+    )
+    merged_v = np.concatenate([vertices, near_v])
+    merged_f = np.concatenate([faces[~near_face], np.asarray(near_f) + len(vertices)])
+    merged_v, merged_f, _ = clean_mesh(merged_v, merged_f, name="garment cut")
+    return merged_v, merged_f
+
+
+def _keep_component_near(vertices, faces, point):
+    labels = face_components(faces)
+    centres = vertices[faces].mean(axis=1)
+    nearest = labels[np.argmin(np.linalg.norm(centres - point, axis=1))]
+    faces = faces[labels == nearest]
+    used = np.unique(faces)
+    remap = np.full(len(vertices), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    return vertices[used], remap[faces]
+
+
+def sample_parameters(category, variant, rng):
+    """Seeded shape parameters of one garment (metres and radians)."""
+    p = {"category": category, "variant": variant}
+    if category in ("shirt", "dress"):
+        p["looseness"] = rng.uniform(0.01, 0.02)
+    elif category == "coat":
+        p["looseness"] = rng.uniform(0.032, 0.04)
+    elif category == "pant":
+        p["looseness"] = rng.uniform(0.012, 0.02)
+    else:
+        p["looseness"] = rng.uniform(0.014, 0.02)
+    if category in ("shirt", "coat", "dress"):
+        p["neck_drop"] = rng.uniform(0.0, 0.02)
+        p["sleeve_fraction"] = {"none": 0.0, "short": rng.uniform(0.35, 0.55), "long": rng.uniform(0.8, 0.9)}[variant]
+    if category == "shirt":
+        p["hem_above_crotch"] = rng.uniform(0.05, 0.09)
+    if category in ("dress", "skirt", "coat"):
+        p["flare"] = np.radians(rng.uniform(6.0, 16.0))
+        p["hem_above_knee"] = {"dress": rng.uniform(-0.05, 0.1), "skirt": rng.uniform(0.0, 0.15), "coat": rng.uniform(0.12, 0.2)}[category]
+    if category == "coat":
+        p["slit_half_width"] = rng.uniform(0.02, 0.035)
+    if category in ("pant", "skirt"):
+        p["waist_above"] = rng.uniform(-0.02, 0.01)  # relative to the waist (spine03) height
+    if category == "pant":
+        p["leg_fraction"] = {"long": rng.uniform(0.85, 0.92), "short": rng.uniform(0.25, 0.45)}[variant]
+    return {k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in p.items()}
+
+
+def synthesize(body, distance, params):
+    """One garment on ``body`` from :func:`sample_parameters`' ``params``.
+
+    The body should stand in the T-pose (:data:`MAKING_POSE`): its arms are then clear of the
+    torso, so sleeve, neck and hem cuts each cross one tube of cloth.
+
+    Returns
+    -------
+    vertices : (V, 3) float64
+    faces : (F, 3) int64
+    """
+    category, variant = params["category"], params["variant"]
+    marks = Landmarks.from_body(body)
+    points = distance.points
+    field = distance.values - params["looseness"]
+    if category in ("dress", "skirt", "coat"):
+        near_hips = (np.abs(body.vertices[:, 1] - marks.hip[0, 1]) < 0.03) & (
+            np.abs(body.vertices[:, 0]) < 0.3
+        )
+        half_width = 0.92 * np.abs(body.vertices[near_hips, 0]).max() + params["looseness"]
+        zs = body.vertices[near_hips, 2]
+        half_depth = 0.92 * (zs.max() - zs.min()) / 2 + params["looseness"]
+        hull = _hull_distance(
+            points, None, marks.hip[0, 1], half_width, half_depth, (zs.max() + zs.min()) / 2,
+            params["flare"],
+        )
+        field = np.minimum(field, hull)
+    vertices, faces, _ = igl.marching_cubes(field, points, *distance.shape, 0.0)
+    vertices, faces = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
+    if np.einsum("ij,ij->i", vertices[faces[:, 0]], np.cross(vertices[faces[:, 1]], vertices[faces[:, 2]])).sum() < 0:
+        faces = faces[:, ::-1]
+    clearance = 0.25 * distance.spacing
+    cuts = []
+    up = np.array([0.0, 1.0, 0.0])
+    torso_centre = np.array([0.0, (marks.waist_y + marks.neck[1]) / 2, marks.neck[2]])
+    if category in ("shirt", "coat", "dress"):
+        neck = marks.neck - up * params["neck_drop"]
+        cuts.append((neck, -up, 0.16))
+        for side in range(2):
+            shoulder, elbow, wrist = marks.shoulder[side], marks.elbow[side], marks.wrist[side]
+            if params["sleeve_fraction"] == 0.0:
+                axis = elbow - shoulder
+                point = shoulder + 0.02 * axis / np.linalg.norm(axis)
+            elif variant == "short":
+                axis = elbow - shoulder
+                point = shoulder + params["sleeve_fraction"] * axis
+            else:
+                axis = wrist - elbow
+                point = elbow + params["sleeve_fraction"] * axis
+            cuts.append((point, -axis, 0.13))
+    if category == "shirt":
+        hem = np.array([0.0, marks.crotch_y + params["hem_above_crotch"], marks.neck[2]])
+        cuts.append((hem, up, 0.3))
+    if category in ("dress", "skirt", "coat"):
+        hem_y = float(marks.knee[:, 1].mean()) + params["hem_above_knee"]
+        cuts.append((np.array([0.0, hem_y, 0.0]), up, 0.6))
+    if category in ("pant", "skirt"):
+        waist = np.array([0.0, marks.waist_y + params["waist_above"], marks.neck[2]])
+        cuts.append((waist, -up, 0.3))
+        torso_centre = np.array([0.0, marks.hip[0, 1], 0.0])
+    if category == "pant":
+        for side in range(2):
+            knee, ankle, hip = marks.knee[side], marks.ankle[side], marks.hip[side]
+            if variant == "long":
+                axis = ankle - knee
+                point = knee + params["leg_fraction"] * axis
+            else:
+                axis = knee - hip
+                point = hip + (0.55 + params["leg_fraction"]) * axis * 0.9
+            cuts.append((point, -axis, 0.16))
+    for point, normal, radius in cuts:
+        vertices, faces = _cut(vertices, faces, point, normal, radius, clearance)
+    if category == "coat":
+        vertices, faces = _open_front(vertices, faces, params["slit_half_width"], marks, clearance)
+    vertices, faces = _keep_component_near(vertices, faces, torso_centre)
+    return vertices, faces
+
+
+def _open_front(vertices, faces, half_width, marks, clearance):
+    """Remove a vertical slab ``|x| < half_width`` from the front half of a coat."""
+    import trimesh
+
+    centres = vertices[faces].mean(axis=1)
+    front_z = marks.neck[2]
+    front = (centres[:, 2] > front_z) & (np.abs(centres[:, 0]) < 4 * half_width)
+    keep_v = vertices.copy()
+    near = np.unique(faces[front])
+    for sign in (1.0, -1.0):
+        d = sign * keep_v[near, 0] - half_width
+        close = np.abs(d) < clearance
+        keep_v[near[close], 0] += sign * (np.where(d[close] >= 0, clearance, -clearance) - d[close])
+    parts_v, parts_f = [keep_v], [faces[~front]]
+    offset = len(keep_v)
+    for sign in (1.0, -1.0):
+        v, f, _ = trimesh.intersections.slice_faces_plane(
+            keep_v, faces[front], plane_normal=[sign, 0.0, 0.0], plane_origin=[sign * half_width, 0, 0]
+        )
+        parts_v.append(v)
+        parts_f.append(np.asarray(f) + offset)
+        offset += len(v)
+    merged_v, merged_f, _ = clean_mesh(np.concatenate(parts_v), np.concatenate(parts_f), "coat slit")
+    return merged_v, merged_f
+
+
+def check_garment(vertices, faces, category, name="garment"):
+    """Raise unless the mesh is an open 2-manifold with the loops its category implies."""
+    t = mesh_topology(faces, len(vertices))
+    expected = EXPECTED_LOOPS[category]
+    problems = []
+    if t.non_manifold_edges or t.inconsistent_edges:
+        problems.append(f"{t.non_manifold_edges} non-manifold, {t.inconsistent_edges} flipped edges")
+    if t.boundary_loops != expected:
+        problems.append(f"{t.boundary_loops} boundary loops (a {category} has {expected})")
+    if t.components != 1:
+        problems.append(f"{t.components} components")
+    if problems:
+        raise LgnprepError(f"{name}: " + "; ".join(problems))
+    return t
