@@ -23,6 +23,10 @@ def build_parser():
     )
     fields_cli.add_arguments(fields)
     fields.set_defaults(run=fields_cli.run)
+    from lgnprep.garments import cli as garments_cli
+
+    garments = commands.add_parser("garments", help="garment libraries: synth, import, import-makehuman, show")
+    garments_cli.add_arguments(garments)
     return parser
 
 

@@ -9,7 +9,7 @@ import trimesh
 from lgnprep.geometry import GarmentField, mesh_topology
 from lgnprep.geometry.shapes import BUILTIN
 from lgnprep.io.atomic import atomic_path
-from lgnprep.io.mesh import clean_mesh, load_mesh
+from lgnprep.io.mesh import clean_mesh, load_mesh, write_ply
 
 
 def add_arguments(parser):
@@ -53,7 +53,7 @@ def run(args):
     out.mkdir(parents=True, exist_ok=True)
     mesh_path = out / f"{name}_watertight.ply"
     with atomic_path(mesh_path) as tmp:
-        trimesh.Trimesh(closed_v, closed_f, process=False).export(tmp, file_type="ply")
+        write_ply(tmp, closed_v, closed_f)
 
     start = time.perf_counter()
     from lgnprep.viz.fields import fields_figure

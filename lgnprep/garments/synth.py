@@ -37,6 +37,8 @@ EXPECTED_LOOPS = {
 }
 
 
+MAX_CUT_ATTEMPTS = 8
+
 #: Pose garments are made in (arms horizontal, clear of the torso).
 MAKING_POSE = "t_pose"
 
@@ -135,7 +137,7 @@ def _cut(vertices, faces, point, normal, radius, clearance):
     )
     merged_v = np.concatenate([vertices, near_v])
     merged_f = np.concatenate([faces[~near_face], np.asarray(near_f) + len(vertices)])
-    merged_v, merged_f, _ = clean_mesh(merged_v, merged_f, name="garment cut")
+    merged_v, merged_f, _ = clean_mesh(merged_v, merged_f, "garment cut", merge_tolerance=1e-9)
     return merged_v, merged_f
 
 
@@ -205,6 +207,11 @@ def synthesize(body, distance, params):
             params["flare"],
         )
         field = np.minimum(field, hull)
+    # Nodes closer to the surface than a twentieth of a cell would give marching cubes sliver
+    # triangles: they are moved off it (the surface moves by at most that much there).
+    margin = 0.05 * distance.spacing
+    near = np.abs(field) < margin
+    field[near] = np.where(field[near] < 0, -margin, margin)
     vertices, faces, _ = igl.marching_cubes(field, points, *distance.shape, 0.0)
     vertices, faces = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
     if np.einsum("ij,ij->i", vertices[faces[:, 0]], np.cross(vertices[faces[:, 1]], vertices[faces[:, 2]])).sum() < 0:
@@ -248,12 +255,34 @@ def synthesize(body, distance, params):
                 axis = knee - hip
                 point = hip + (0.55 + params["leg_fraction"]) * axis * 0.9
             cuts.append((point, -axis, 0.16))
-    for point, normal, radius in cuts:
-        vertices, faces = _cut(vertices, faces, point, normal, radius, clearance)
-    if category == "coat":
-        vertices, faces = _open_front(vertices, faces, params["slit_half_width"], marks, clearance)
-    vertices, faces = _keep_component_near(vertices, faces, torso_centre)
-    return vertices, faces
+    closed = (vertices, faces)
+    # An exact plane cut can fold a triangle over its neighbour where the plane grazes the
+    # cloth; the cuts are then redone with every plane moved by a fraction of a cell.
+    for attempt in range(MAX_CUT_ATTEMPTS):
+        shift = attempt * 0.17 * distance.spacing
+        vertices, faces = closed
+        for point, normal, radius in cuts:
+            unit = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+            vertices, faces = _cut(vertices, faces, point - shift * unit, normal, radius, clearance)
+        if category == "coat":
+            vertices, faces = _open_front(vertices, faces, params["slit_half_width"] + shift, marks, clearance)
+        vertices, faces = _keep_component_near(vertices, faces, torso_centre)
+        if self_intersecting_faces(vertices, faces) == 0:
+            return vertices, faces
+    raise LgnprepError(
+        f"{category} {variant}: the cut garment still intersects itself after "
+        f"{MAX_CUT_ATTEMPTS} attempts"
+    )
+
+
+def self_intersecting_faces(vertices, faces):
+    """Number of faces that intersect another face of the mesh (pymeshlab)."""
+    import pymeshlab
+
+    meshes = pymeshlab.MeshSet()
+    meshes.add_mesh(pymeshlab.Mesh(vertices, faces.astype(np.int32)))
+    meshes.apply_filter("compute_selection_by_self_intersections_per_face")
+    return int(meshes.current_mesh().selected_face_number())
 
 
 def _open_front(vertices, faces, half_width, marks, clearance):
@@ -278,7 +307,9 @@ def _open_front(vertices, faces, half_width, marks, clearance):
         parts_v.append(v)
         parts_f.append(np.asarray(f) + offset)
         offset += len(v)
-    merged_v, merged_f, _ = clean_mesh(np.concatenate(parts_v), np.concatenate(parts_f), "coat slit")
+    merged_v, merged_f, _ = clean_mesh(
+        np.concatenate(parts_v), np.concatenate(parts_f), "coat slit", merge_tolerance=1e-9
+    )
     return merged_v, merged_f
 
 

@@ -84,8 +84,12 @@ def _read(path):
     return vertices, faces.reshape(-1, 3)
 
 
-def clean_mesh(vertices, faces, name="mesh"):
+def clean_mesh(vertices, faces, name="mesh", merge_tolerance=0.0):
     """Validate and repair raw arrays; see :func:`load_mesh`. ``name`` prefixes errors.
+
+    Vertices at the same position are merged; with ``merge_tolerance > 0`` (metres), also those
+    that fall in the same cell of a grid that fine (for cut points computed twice, once from
+    each face of an edge, which can differ in the last bits).
 
     Returns
     -------
@@ -110,9 +114,9 @@ def clean_mesh(vertices, faces, name="mesh"):
             f"{name}: {np.count_nonzero(~finite)} vertices have NaN or inf coordinates "
             f"(first: vertex {first})"
         )
-    unique, first_index, inverse = np.unique(
-        vertices, axis=0, return_index=True, return_inverse=True
-    )
+    keys = np.round(vertices / merge_tolerance) if merge_tolerance > 0 else vertices
+    _, first_index, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    unique = vertices[first_index]
     order = np.argsort(first_index)  # keep the file's vertex order
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
@@ -193,3 +197,28 @@ def load_mesh(path, units=None):
         topology=mesh_topology(faces, len(vertices)),
         **counts,
     )
+
+
+def write_ply(path, vertices, faces):
+    """Write a binary little-endian PLY with float64 vertices (trimesh's writer rounds to float32).
+
+    Parameters
+    ----------
+    path : str or Path
+    vertices : (V, 3) float
+    faces : (F, 3) int
+    """
+    vertices = np.ascontiguousarray(vertices, dtype="<f8")
+    faces = np.ascontiguousarray(faces, dtype="<i4")
+    header = (
+        "ply\nformat binary_little_endian 1.0\ncomment lgnprep: metres, +Y up, +Z front\n"
+        f"element vertex {len(vertices)}\nproperty double x\nproperty double y\nproperty double z\n"
+        f"element face {len(faces)}\nproperty list uchar int vertex_indices\nend_header\n"
+    )
+    records = np.empty(len(faces), dtype=[("n", "u1"), ("v", "<i4", (3,))])
+    records["n"] = 3
+    records["v"] = faces
+    with open(path, "wb") as handle:
+        handle.write(header.encode("ascii"))
+        handle.write(vertices.tobytes())
+        handle.write(records.tobytes())

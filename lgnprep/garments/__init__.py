@@ -1,0 +1,1 @@
+"""Garment libraries: procedural garments, real-mesh import, MakeHuman clothes."""

@@ -1,0 +1,271 @@
+"""Making garment libraries: synthesis, import of real meshes, import of MakeHuman clothes."""
+
+import hashlib
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from lgnprep.body.anny_body import check_phenotype, make_body
+from lgnprep.errors import LgnprepError
+from lgnprep.garments import makehuman
+from lgnprep.garments.library import check_variant, load_garment, save_garment
+from lgnprep.garments.skinning import dense_weights, top_bones, transfer_weights
+from lgnprep.garments.synth import (
+    EXPECTED_LOOPS, MAKING_POSE, VARIANTS, BodyDistance, Landmarks, check_garment,
+    sample_parameters, synthesize,
+)
+from lgnprep.geometry import mesh_topology, signed_distance
+from lgnprep.geometry.topology import face_components
+from lgnprep.io.mesh import load_mesh
+
+SYNTH_LICENCE = "CC0-1.0 (made by lgnprep on the anny body, whose MakeHuman assets are CC0)"
+
+
+def derive_seed(seed, key):
+    """A 63-bit seed from a global seed and an item's key (stable across runs and machines)."""
+    digest = hashlib.sha256(f"{int(seed)}:{key}".encode()).digest()
+    return int.from_bytes(digest[:8], "little") >> 1
+
+
+def _variant_fields(category, variant):
+    if category in ("shirt", "coat", "dress"):
+        return {"sleeve": variant}
+    if category == "pant":
+        return {"length": variant}
+    return {}
+
+
+def _body_meta(body):
+    return {"model": "anny", **body.metadata, "phenotype": body.phenotype, "pose": body.pose}
+
+
+def fit_report(vertices, body):
+    """How a garment sits on the body: median gap, fraction and depth of vertices inside."""
+    sdf = signed_distance(body.vertices, body.faces, vertices)
+    return {
+        "median_gap_m": float(np.median(sdf)),
+        "inside_fraction": float(np.mean(sdf < 0)),
+        "max_inside_depth_m": float(max(0.0, -sdf.min())),
+    }
+
+
+def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print):
+    """Synthesize ``count`` garments of every variant in :data:`VARIANTS` into ``out``.
+
+    A garment whose folder already holds the same seed and parameters is skipped (resume).
+    Returns the garment folders in order.
+    """
+    out = Path(out)
+    body = make_body(phenotype, pose=MAKING_POSE)
+    distance = None
+    folders = []
+    for category, variant in VARIANTS:
+        for index in range(count):
+            garment_id = f"{category}_{variant}_{index:02d}" if variant else f"{category}_{index:02d}"
+            item_seed = derive_seed(seed, garment_id)
+            params = sample_parameters(category, variant, np.random.default_rng(item_seed))
+            folder = out / garment_id
+            if _already_made(folder, item_seed, params):
+                log(f"  {garment_id}: done already, skipped")
+                folders.append(folder)
+                continue
+            if distance is None:
+                distance = BodyDistance(body, spacing=spacing)
+            vertices, faces = synthesize(body, distance, params)
+            topology = check_garment(vertices, faces, category, garment_id)
+            bones, weights = transfer_weights(vertices, faces, body)
+            meta = {
+                "id": garment_id,
+                "category": category,
+                **_variant_fields(category, variant),
+                "units": "m",
+                "source": f"lgnprep garments synth (seed {seed}, item seed {item_seed})",
+                "licence": SYNTH_LICENCE,
+                "body": _body_meta(body),
+                "seed": int(item_seed),
+                "parameters": params,
+                "grid_spacing_m": float(spacing),
+                "boundary_loops": topology.boundary_loops,
+                "fit": fit_report(vertices, body),
+            }
+            save_garment(folder, vertices, faces, meta, bones, weights, body.bone_labels)
+            log(
+                f"  {garment_id}: {len(vertices)} vertices, {len(faces)} faces, "
+                f"{topology.boundary_loops} loops, gap {meta['fit']['median_gap_m'] * 1e3:.1f} mm"
+            )
+            folders.append(folder)
+    return folders
+
+
+def _already_made(folder, item_seed, params):
+    meta_path = folder / "garment.yaml"
+    if not meta_path.exists():
+        return False
+    meta = yaml.safe_load(meta_path.read_text()) or {}
+    if meta.get("seed") != item_seed or meta.get("parameters") != params:
+        return False
+    try:
+        load_garment(folder)
+    except LgnprepError:
+        return False
+    return True
+
+
+def parse_body_spec(spec):
+    """``anny`` or ``anny:pose=rest,gender=0.3,...`` -> ``(phenotype dict, pose)``."""
+    name, _, options = spec.partition(":")
+    if name != "anny":
+        raise LgnprepError(f"--body {spec!r}: only the anny body is supported (anny[:pose=P,k=v,...])")
+    phenotype, pose = {}, "rest"
+    for item in filter(None, options.split(",")):
+        key, _, value = item.partition("=")
+        if key == "pose":
+            pose = value
+        else:
+            try:
+                phenotype[key] = float(value)
+            except ValueError:
+                raise LgnprepError(f"--body {spec!r}: {key}={value!r} is not a number")
+    return check_phenotype(phenotype), pose
+
+
+def import_garment(mesh_path, category, out, sleeve=None, length=None, units=None,
+                   body="anny", offset=(0.0, 0.0, 0.0), floor=False, expect_loops=None,
+                   licence="unknown", source=None):
+    """Clean a real garment mesh, check it, bind it to the body and write its folder."""
+    mesh_path = Path(mesh_path)
+    sleeve, length = check_variant(category, sleeve, length, str(mesh_path))
+    loaded = load_mesh(mesh_path, units=units)
+    topology = loaded.topology
+    if topology.boundary_loops == 0:
+        raise LgnprepError(f"{mesh_path}: a closed mesh has no openings: not a garment (expected an open surface)")
+    expected = EXPECTED_LOOPS[category] if expect_loops is None else int(expect_loops)
+    if topology.boundary_loops != expected:
+        raise LgnprepError(
+            f"{mesh_path}: {topology.boundary_loops} boundary loops, a {category} has {expected} "
+            f"(pass --expect-loops N if this garment is made differently)"
+        )
+    phenotype, pose = parse_body_spec(body)
+    person = make_body(phenotype, pose=pose)
+    vertices = loaded.vertices + np.asarray(offset, dtype=np.float64)
+    if floor:
+        vertices[:, 1] += person.vertices[:, 1].min()
+    bones, weights = transfer_weights(vertices, loaded.faces, person)
+    garment_id = mesh_path.stem
+    meta = {
+        "id": garment_id,
+        "category": category,
+        **({"sleeve": sleeve} if sleeve else {}),
+        **({"length": length} if length else {}),
+        "units": "m",
+        "source": source or str(mesh_path),
+        "source_units": loaded.units,
+        "licence": licence,
+        "body": _body_meta(person),
+        "boundary_loops": topology.boundary_loops,
+        "non_manifold_edges": topology.non_manifold_edges,
+        "fit": fit_report(vertices, person),
+    }
+    return save_garment(Path(out) / garment_id, vertices, loaded.faces, meta, bones, weights,
+                        person.bone_labels)
+
+
+def guess_category(vertices, faces, marks):
+    """Category and variant of a clothes piece from where it sits on the rest (A-pose) body."""
+    top, bottom = vertices[:, 1].max(), vertices[:, 1].min()
+    loops = mesh_topology(faces, len(vertices)).boundary_loops
+    knee_y = float(marks.knee[:, 1].mean())
+    if top > marks.waist_y + 0.12:
+        arm = marks.wrist[0] - marks.shoulder[0]
+        side = vertices[:, 0] > 0
+        reach = ((vertices[side] - marks.shoulder[0]) @ arm / (arm @ arm)).max() if side.any() else 0
+        sleeve = "long" if reach > 0.75 else "short" if reach > 0.15 else "none"
+        if bottom < knee_y + 0.1:
+            return "dress", {"sleeve": sleeve}
+        return ("coat" if loops == 3 else "shirt"), {"sleeve": sleeve}
+    if loops >= 3:
+        return "pant", {"length": "long" if bottom < knee_y - 0.1 else "short"}
+    return "skirt", {}
+
+
+def import_makehuman(sources, out, mapping=None, phenotype=None, log=print):
+    """Import MakeHuman clothes (``.mhclo`` + ``.obj``) split into pieces, bound to anny."""
+    paths = []
+    for source in map(Path, sources):
+        paths += sorted(source.glob("*.mhclo")) if source.is_dir() else [source]
+    if not paths:
+        raise LgnprepError(f"{', '.join(map(str, sources))}: no .mhclo files")
+    overrides = {}
+    if mapping:
+        overrides = yaml.safe_load(Path(mapping).read_text()) or {}
+    body = make_body(phenotype, pose="rest")
+    marks = Landmarks.from_body(body)
+    full_dense = dense_weights(body.vertex_bones, body.vertex_weights, len(body.bone_labels))
+    folders = []
+    for path in paths:
+        if path.suffix != ".mhclo":
+            raise LgnprepError(f"{path}: expected a .mhclo file")
+        binding = makehuman.parse_mhclo(path)
+        obj = path.with_name(binding["obj_file"])
+        if not obj.exists():
+            raise LgnprepError(f"{path}: its obj_file {obj.name} is missing beside it")
+        lines = makehuman.obj_vertex_lines(obj) * 0.1  # decimetres, as load_mesh scales them
+        if len(lines) != len(binding["indices"]):
+            raise LgnprepError(f"{path}: {len(binding['indices'])} rows for {len(lines)} v lines of {obj.name}")
+        loaded = load_mesh(obj, units="dm")
+        line_of = {tuple(p): i for i, p in enumerate(lines)}
+        try:
+            row = np.array([line_of[tuple(p)] for p in loaded.vertices], dtype=np.int64)
+        except KeyError:
+            raise LgnprepError(f"{obj}: a vertex matches no v line (the .obj was re-exported?)")
+        fitted = makehuman.fit(binding, body.full_rest_vertices)[row]
+        deviation = float(np.linalg.norm(fitted - loaded.vertices, axis=1).mean())
+        skin = np.zeros((len(row), len(body.bone_labels)))
+        for k in range(3):
+            skin += binding["weights"][row, k, None] * full_dense[binding["indices"][row, k]].toarray()
+        labels = face_components(loaded.faces)
+        for piece in range(labels.max() + 1):
+            piece_faces = loaded.faces[labels == piece]
+            used = np.unique(piece_faces)
+            remap = np.full(len(row), -1, dtype=np.int64)
+            remap[used] = np.arange(len(used))
+            vertices, faces = fitted[used], remap[piece_faces]
+            override = (overrides.get(binding["name"]) or {}).get(piece)
+            if override:
+                category = override["category"]
+                variant = {k: override[k] for k in ("sleeve", "length") if k in override}
+            else:
+                category, variant = guess_category(vertices, faces, marks)
+            check_variant(category, variant.get("sleeve"), variant.get("length"), f"{path}: piece {piece}")
+            bones, weights = top_bones(skin[used])
+            garment_id = f"{binding['name']}_{piece}"
+            topology = mesh_topology(faces, len(vertices))
+            meta = {
+                "id": garment_id,
+                "category": category,
+                **variant,
+                "units": "m",
+                "source": f"{path.name} + {obj.name} (makehuman-assets), piece {piece}",
+                "licence": "CC0-1.0",
+                "body": _body_meta(body),
+                "boundary_loops": topology.boundary_loops,
+                "category_from": "mapping file" if override else "position on the body",
+                "fit": {**fit_report(vertices, body), "mean_distance_to_obj_m": deviation},
+            }
+            mhclo_rows = {
+                "indices": binding["indices"][row[used]],
+                "weights": binding["weights"][row[used]],
+                "offsets": binding["offsets"][row[used]],
+                "scale_refs": binding["scale_refs"],
+            }
+            folders.append(save_garment(Path(out) / garment_id, vertices, faces, meta, bones,
+                                        weights, body.bone_labels, mhclo=mhclo_rows))
+            log(f"  {garment_id}: {category} {variant or ''} {len(vertices)} vertices, "
+                f"{topology.boundary_loops} loops, {meta['fit']['inside_fraction'] * 100:.1f}% inside the body")
+    return folders
+
+
+def progress(message):
+    print(message, file=sys.stderr, flush=True)

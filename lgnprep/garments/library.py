@@ -1,0 +1,156 @@
+"""The garment library on disk: one folder per garment (see ``docs/garments.md``).
+
+```
+LIB/<garment_id>/
+  mesh.ply        the garment, metres, lgnprep's frame, in the pose of the body it is bound to
+  garment.yaml    category, sleeve/length, units, source, licence, body, sha256 of mesh.ply
+  skinning.npz    bones (V, K) int64, weights (V, K) float64, bone_labels (B,) str
+  mhclo.npz       MakeHuman fitting rows, for garments imported through .mhclo (optional)
+```
+"""
+
+import hashlib
+import os
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import trimesh
+import yaml
+
+from lgnprep.errors import LgnprepError
+from lgnprep.io.mesh import write_ply
+
+CATEGORIES = ("shirt", "coat", "dress", "pant", "skirt")
+SLEEVES = ("none", "short", "long")
+LENGTHS = ("long", "short")
+#: Sleeve length order, for the combination rule "inner sleeves never shorter than outer".
+SLEEVE_ORDER = {"none": 0, "short": 1, "long": 2}
+
+
+def check_variant(category, sleeve=None, length=None, name="garment"):
+    """Validate category and variant; returns ``(sleeve, length)`` with defaults applied."""
+    if category not in CATEGORIES:
+        raise LgnprepError(f"{name}: unknown category {category!r} (expected one of {', '.join(CATEGORIES)})")
+    if category in ("shirt", "coat", "dress"):
+        if sleeve not in SLEEVES:
+            raise LgnprepError(f"{name}: a {category} needs --sleeve {'|'.join(SLEEVES)}, got {sleeve!r}")
+        if length is not None:
+            raise LgnprepError(f"{name}: --length applies to pants only")
+    elif category == "pant":
+        if length not in LENGTHS:
+            raise LgnprepError(f"{name}: a pant needs --length {'|'.join(LENGTHS)}, got {length!r}")
+        if sleeve is not None:
+            raise LgnprepError(f"{name}: --sleeve applies to shirts, coats and dresses only")
+    elif sleeve is not None or length is not None:
+        raise LgnprepError(f"{name}: a skirt has no sleeve or length variant")
+    return sleeve, length
+
+
+def sha256_file(path):
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+@dataclass
+class Garment:
+    """One garment of the library, loaded."""
+
+    path: Path
+    meta: dict
+    vertices: np.ndarray  # (V, 3) float64
+    faces: np.ndarray  # (F, 3) int64
+    bones: np.ndarray  # (V, K) int64
+    weights: np.ndarray  # (V, K) float64
+    bone_labels: list
+    mhclo: dict = field(default_factory=dict)
+
+    @property
+    def id(self):
+        return self.meta["id"]
+
+    @property
+    def category(self):
+        return self.meta["category"]
+
+
+def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhclo=None):
+    """Write one garment folder atomically (a temporary folder renamed when complete)."""
+    folder = Path(folder)
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = folder.with_name(f".{folder.name}.tmp-{os.getpid()}")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    try:
+        mesh_path = tmp / "mesh.ply"
+        write_ply(mesh_path, vertices, faces)
+        np.savez(tmp / "skinning.npz", bones=bones, weights=weights, bone_labels=np.array(bone_labels))
+        if mhclo:
+            np.savez(tmp / "mhclo.npz", **mhclo)
+        meta = dict(meta, mesh="mesh.ply", sha256=sha256_file(mesh_path), units="m",
+                    vertices=int(len(vertices)), faces=int(len(faces)))
+        (tmp / "garment.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+        if folder.exists():
+            shutil.rmtree(folder)
+        os.replace(tmp, folder)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+    return folder
+
+
+REQUIRED_KEYS = ("id", "category", "units", "source", "licence", "body", "mesh", "sha256")
+
+
+def load_garment(folder):
+    """Read one garment folder, checking its metadata and mesh checksum."""
+    folder = Path(folder)
+    meta_path = folder / "garment.yaml"
+    if not meta_path.exists():
+        raise LgnprepError(f"{meta_path}: missing (every garment folder needs garment.yaml)")
+    try:
+        meta = yaml.safe_load(meta_path.read_text()) or {}
+    except yaml.YAMLError as error:
+        raise LgnprepError(f"{meta_path}: not valid YAML ({error})")
+    missing = [k for k in REQUIRED_KEYS if k not in meta]
+    if missing:
+        raise LgnprepError(f"{meta_path}: missing metadata {', '.join(missing)}")
+    check_variant(meta["category"], meta.get("sleeve"), meta.get("length"), str(meta_path))
+    if meta["units"] != "m":
+        raise LgnprepError(f"{meta_path}: units must be 'm' in a library (got {meta['units']!r})")
+    mesh_path = folder / meta["mesh"]
+    if not mesh_path.exists():
+        raise LgnprepError(f"{mesh_path}: missing")
+    if sha256_file(mesh_path) != meta["sha256"]:
+        raise LgnprepError(f"{mesh_path}: sha256 differs from garment.yaml (file changed?)")
+    mesh = trimesh.load(mesh_path, process=False, force="mesh")
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    skin_path = folder / "skinning.npz"
+    if not skin_path.exists():
+        raise LgnprepError(f"{skin_path}: missing (the garment is not bound to a body)")
+    skin = np.load(skin_path)
+    if len(skin["bones"]) != len(vertices):
+        raise LgnprepError(f"{skin_path}: {len(skin['bones'])} rows for {len(vertices)} vertices")
+    mhclo_path = folder / "mhclo.npz"
+    mhclo = dict(np.load(mhclo_path)) if mhclo_path.exists() else {}
+    return Garment(
+        path=folder, meta=meta, vertices=vertices, faces=faces, bones=skin["bones"],
+        weights=skin["weights"], bone_labels=[str(b) for b in skin["bone_labels"]], mhclo=mhclo,
+    )
+
+
+def list_library(root):
+    """Every garment folder under ``root`` (sorted by id)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise LgnprepError(f"{root}: not a garment library folder")
+    folders = sorted(p.parent for p in root.glob("*/garment.yaml"))
+    if not folders:
+        raise LgnprepError(f"{root}: no garments (expected <id>/garment.yaml folders)")
+    return folders

@@ -1,0 +1,83 @@
+"""Binding garments to the body so they follow its poses (linear blend skinning)."""
+
+import igl
+import numpy as np
+import scipy.sparse
+
+from lgnprep.body.anny_body import linear_blend
+
+#: Bones kept per garment vertex.
+TOP_BONES = 4
+
+
+def barycentric(points, triangles):
+    """Barycentric coordinates ``(N, 3)`` of ``points (N, 3)`` in ``triangles (N, 3, 3)``."""
+    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    v0, v1, v2 = b - a, c - a, points - a
+    d00, d01, d11 = (np.einsum("ij,ij->i", x, y) for x, y in ((v0, v0), (v0, v1), (v1, v1)))
+    d20, d21 = np.einsum("ij,ij->i", v2, v0), np.einsum("ij,ij->i", v2, v1)
+    denominator = np.where(np.abs(d00 * d11 - d01 * d01) > 0, d00 * d11 - d01 * d01, 1.0)
+    v = (d11 * d20 - d01 * d21) / denominator
+    w = (d00 * d21 - d01 * d20) / denominator
+    return np.clip(np.stack([1 - v - w, v, w], axis=1), 0.0, 1.0)
+
+
+def dense_weights(bones, weights, n_bones):
+    """Sparse ``(V, K)`` skinning rows as a CSR ``(V, n_bones)`` matrix."""
+    rows = np.repeat(np.arange(len(bones)), bones.shape[1])
+    return scipy.sparse.csr_matrix(
+        (weights.ravel(), (rows, bones.ravel())), shape=(len(bones), n_bones)
+    )
+
+
+def top_bones(dense, k=TOP_BONES):
+    """Keep the ``k`` largest weights per row and renormalise: ``(bones, weights) (N, k)``."""
+    dense = np.asarray(dense.todense() if scipy.sparse.issparse(dense) else dense)
+    bones = np.argsort(-dense, axis=1, kind="stable")[:, :k]
+    weights = np.take_along_axis(dense, bones, axis=1)
+    weights /= np.maximum(weights.sum(axis=1, keepdims=True), 1e-12)
+    return bones.astype(np.int64), weights
+
+
+def transfer_weights(points, faces, body, smoothing=10, step=0.5):
+    """Skinning weights of a garment from the nearest body surface points, smoothed.
+
+    Parameters
+    ----------
+    points : (N, 3) float64
+        Garment vertices, in the body's pose.
+    faces : (F, 3) int64
+        Garment triangles (for smoothing along the cloth).
+    body : lgnprep.body.anny_body.Body
+    smoothing : int
+        Uniform-Laplacian smoothing iterations over the garment (weights of neighbouring cloth
+        vertices blend, so a sleeve does not pick up torso bones vertex by vertex).
+
+    Returns
+    -------
+    bones : (N, K) int64
+    weights : (N, K) float64
+    """
+    _, face_index, closest = igl.point_mesh_squared_distance(points, body.vertices, body.faces)
+    tri = body.faces[face_index]  # (N, 3)
+    bary = barycentric(closest, body.vertices[tri])
+    body_dense = dense_weights(body.body_bones, body.body_weights, len(body.bone_labels))
+    dense = np.zeros((len(points), len(body.bone_labels)))
+    for k in range(3):
+        dense += bary[:, k, None] * body_dense[tri[:, k]].toarray()
+    adjacency = igl.adjacency_matrix(faces).astype(np.float64)
+    degree = np.asarray(adjacency.sum(axis=1)).ravel()
+    average = scipy.sparse.diags(1.0 / np.maximum(degree, 1)) @ adjacency
+    for _ in range(smoothing):
+        dense = (1 - step) * dense + step * (average @ dense)
+    return top_bones(dense)
+
+
+def pose_garment(vertices, bones, weights, bound_body, target_body):
+    """Move garment vertices bound to ``bound_body`` into ``target_body``'s pose.
+
+    Both bodies must share a phenotype; the relative transform of each bone is
+    ``T_target T_bound^-1`` (rest-to-pose transforms of :class:`~lgnprep.body.anny_body.Body`).
+    """
+    relative = target_body.bone_transforms @ np.linalg.inv(bound_body.bone_transforms)
+    return linear_blend(vertices, bones, weights, relative)

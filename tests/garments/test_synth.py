@@ -1,0 +1,50 @@
+import hashlib
+
+import numpy as np
+import pytest
+import trimesh
+
+from lgnprep.garments.synth import EXPECTED_LOOPS, VARIANTS
+from lgnprep.geometry import mesh_topology, signed_distance
+from tests.reference import self_intersecting_faces
+
+
+@pytest.mark.parametrize("category, variant", VARIANTS, ids=[f"{c}-{v}" for c, v in VARIANTS])
+def test_synthesized_garment_is_a_clean_open_garment(synthesized, making_body, category, variant):
+    params, vertices, faces = synthesized[category, variant]
+    t = mesh_topology(faces, len(vertices))
+    assert t.boundary_loops == EXPECTED_LOOPS[category]
+    assert t.is_edge_manifold and t.components == 1 and not t.is_closed
+    assert self_intersecting_faces(vertices, faces) == 0
+    mesh = trimesh.Trimesh(vertices, faces, process=False)
+    assert mesh.area_faces.min() > 1e-9  # no degenerate face (m^2)
+    edges = mesh.edges_unique_length
+    assert 0.003 < np.median(edges) < 0.02 and np.percentile(edges, 99) < 0.03
+    clearance = signed_distance(making_body.vertices, making_body.faces, vertices)
+    assert clearance.min() > 0.3 * params["looseness"], clearance.min()
+
+
+def test_coat_is_looser_than_shirt_and_pant_waist_covers_shirt_hem(synthesized, making_body):
+    shirt, coat, pant = (synthesized[k] for k in [("shirt", "long"), ("coat", "long"), ("pant", "long")])
+    assert coat[0]["looseness"] > shirt[0]["looseness"] + 0.01
+    # The pant's waist opening lies above the shirt's hem: a tucked shirt is covered there.
+    assert pant[1][:, 1].max() > shirt[1][:, 1].min() + 0.02
+
+
+def test_synth_library_is_deterministic_and_resumes(tmp_path, anny_available):
+    from lgnprep.garments.build import synth_library
+    from lgnprep.garments.library import load_garment
+
+    first = synth_library(tmp_path / "a", seed=5, spacing=0.02, log=lambda m: None)
+    second = synth_library(tmp_path / "b", seed=5, spacing=0.02, log=lambda m: None)
+    assert len(first) == len(VARIANTS)
+    for a, b in zip(first, second):
+        assert (a / "mesh.ply").read_bytes() == (b / "mesh.ply").read_bytes()
+        assert (a / "skinning.npz").read_bytes() == (b / "skinning.npz").read_bytes()
+    messages = []
+    synth_library(tmp_path / "a", seed=5, spacing=0.02, log=messages.append)
+    assert all("skipped" in m for m in messages)
+    garment = load_garment(first[0])
+    assert garment.meta["body"]["pose"] == "t_pose" and garment.meta["licence"].startswith("CC0")
+    digest = hashlib.sha256((first[0] / "mesh.ply").read_bytes()).hexdigest()
+    assert garment.meta["sha256"] == digest
