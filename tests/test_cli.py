@@ -53,3 +53,14 @@ def test_console_scripts_are_installed():
             [str(scripts / script), "--version"], capture_output=True, text=True, check=True
         )
         assert result.stdout.startswith(f"{script} ")
+
+
+def test_garments_synth_and_show(tmp_path, anny_available, capsys):
+    library = tmp_path / "lib"
+    assert main(["garments", "synth", "--out", str(library), "--seed", "1", "--spacing", "0.02"]) == 0
+    assert len(list(library.glob("*/garment.yaml"))) == 12
+    assert main(["garments", "show", str(library)]) == 0
+    assert (library / "library.png").read_bytes()[:4] == b"\x89PNG"
+    assert main(["garments", "import", str(tmp_path / "missing.obj"), "--category", "shirt",
+                 "--sleeve", "short", "--out", str(library)]) == 2
+    assert "missing.obj: no such file" in capsys.readouterr().err
