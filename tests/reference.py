@@ -48,12 +48,3 @@ def realdata_dir():
         pytest.skip(f"real meshes not available at {path} (set LGNPREP_REALDATA)")
     return path
 
-
-def self_intersecting_faces(vertices, faces):
-    """Faces that intersect another face of the same mesh (pymeshlab, an independent check)."""
-    import pymeshlab
-
-    meshes = pymeshlab.MeshSet()
-    meshes.add_mesh(pymeshlab.Mesh(np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int32)))
-    meshes.apply_filter("compute_selection_by_self_intersections_per_face")
-    return meshes.current_mesh().selected_face_number()

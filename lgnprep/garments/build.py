@@ -1,7 +1,6 @@
 """Making garment libraries: synthesis, import of real meshes, import of MakeHuman clothes."""
 
 import hashlib
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -265,7 +264,3 @@ def import_makehuman(sources, out, mapping=None, phenotype=None, log=print):
             log(f"  {garment_id}: {category} {variant or ''} {len(vertices)} vertices, "
                 f"{topology.boundary_loops} loops, {meta['fit']['inside_fraction'] * 100:.1f}% inside the body")
     return folders
-
-
-def progress(message):
-    print(message, file=sys.stderr, flush=True)

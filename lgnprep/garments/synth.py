@@ -105,7 +105,7 @@ class BodyDistance:
         self.values = np.asarray(sdf, dtype=np.float64)
 
 
-def _hull_distance(points, centre_y_top, y_top, half_width, half_depth, centre_z, flare):
+def _hull_distance(points, y_top, half_width, half_depth, centre_z, flare):
     """Approximate signed distance to an elliptic cone widening below ``y_top`` (open top)."""
     drop = np.maximum(y_top - points[:, 1], 0.0)
     a = half_width + drop * np.tan(flare)
@@ -176,7 +176,8 @@ def sample_parameters(category, variant, rng):
     if category in ("pant", "skirt"):
         p["waist_above"] = rng.uniform(-0.02, 0.01)  # relative to the waist (spine03) height
     if category == "pant":
-        p["leg_fraction"] = {"long": rng.uniform(0.85, 0.92), "short": rng.uniform(0.25, 0.45)}[variant]
+        # long: along the shin towards the ankle; short: along the thigh towards the knee
+        p["leg_fraction"] = {"long": rng.uniform(0.85, 0.92), "short": rng.uniform(0.7, 0.9)}[variant]
     return {k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in p.items()}
 
 
@@ -203,8 +204,7 @@ def synthesize(body, distance, params):
         zs = body.vertices[near_hips, 2]
         half_depth = 0.92 * (zs.max() - zs.min()) / 2 + params["looseness"]
         hull = _hull_distance(
-            points, None, marks.hip[0, 1], half_width, half_depth, (zs.max() + zs.min()) / 2,
-            params["flare"],
+            points, marks.hip[0, 1], half_width, half_depth, (zs.max() + zs.min()) / 2, params["flare"]
         )
         field = np.minimum(field, hull)
     # Nodes closer to the surface than a twentieth of a cell would give marching cubes sliver
@@ -253,7 +253,7 @@ def synthesize(body, distance, params):
                 point = knee + params["leg_fraction"] * axis
             else:
                 axis = knee - hip
-                point = hip + (0.55 + params["leg_fraction"]) * axis * 0.9
+                point = hip + params["leg_fraction"] * axis
             cuts.append((point, -axis, 0.16))
     closed = (vertices, faces)
     # An exact plane cut can fold a triangle over its neighbour where the plane grazes the

@@ -4,9 +4,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from lgnprep.garments.synth import EXPECTED_LOOPS, VARIANTS
+from lgnprep.garments.synth import EXPECTED_LOOPS, VARIANTS, self_intersecting_faces
 from lgnprep.geometry import mesh_topology, signed_distance
-from tests.reference import self_intersecting_faces
 
 
 @pytest.mark.parametrize("category, variant", VARIANTS, ids=[f"{c}-{v}" for c, v in VARIANTS])
