@@ -1,0 +1,1 @@
+"""Outfits: garments layered on the body by the combination rules."""
