@@ -141,6 +141,13 @@ def _cut(vertices, faces, point, normal, radius, clearance):
     return merged_v, merged_f
 
 
+def _limb_cut(start, end, fraction, radius):
+    """A cut across the bone from joint ``start`` to joint ``end``, ``fraction`` of the way
+    along, keeping the side towards ``start``: ``(point, normal, radius)``."""
+    axis = end - start
+    return start + fraction * axis, -axis, radius
+
+
 def _keep_component_near(vertices, faces, point):
     labels = face_components(faces)
     centres = vertices[faces].mean(axis=1)
@@ -225,16 +232,13 @@ def synthesize(body, distance, params):
         cuts.append((neck, -up, 0.16))
         for side in range(2):
             shoulder, elbow, wrist = marks.shoulder[side], marks.elbow[side], marks.wrist[side]
-            if params["sleeve_fraction"] == 0.0:
-                axis = elbow - shoulder
-                point = shoulder + 0.02 * axis / np.linalg.norm(axis)
+            if params["sleeve_fraction"] == 0.0:  # armhole: 2 cm out from the shoulder joint
+                fraction = 0.02 / np.linalg.norm(elbow - shoulder)
+                cuts.append(_limb_cut(shoulder, elbow, fraction, 0.13))
             elif variant == "short":
-                axis = elbow - shoulder
-                point = shoulder + params["sleeve_fraction"] * axis
+                cuts.append(_limb_cut(shoulder, elbow, params["sleeve_fraction"], 0.13))
             else:
-                axis = wrist - elbow
-                point = elbow + params["sleeve_fraction"] * axis
-            cuts.append((point, -axis, 0.13))
+                cuts.append(_limb_cut(elbow, wrist, params["sleeve_fraction"], 0.13))
     if category == "shirt":
         hem = np.array([0.0, marks.crotch_y + params["hem_above_crotch"], marks.neck[2]])
         cuts.append((hem, up, 0.3))
@@ -249,12 +253,9 @@ def synthesize(body, distance, params):
         for side in range(2):
             knee, ankle, hip = marks.knee[side], marks.ankle[side], marks.hip[side]
             if variant == "long":
-                axis = ankle - knee
-                point = knee + params["leg_fraction"] * axis
+                cuts.append(_limb_cut(knee, ankle, params["leg_fraction"], 0.16))
             else:
-                axis = knee - hip
-                point = hip + params["leg_fraction"] * axis
-            cuts.append((point, -axis, 0.16))
+                cuts.append(_limb_cut(hip, knee, params["leg_fraction"], 0.16))
     closed = (vertices, faces)
     # An exact plane cut can fold a triangle over its neighbour where the plane grazes the
     # cloth; the cuts are then redone with every plane moved by a fraction of a cell.
