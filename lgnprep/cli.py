@@ -2,6 +2,7 @@
 
 import argparse
 import sys
+from pathlib import Path
 
 from lgnprep import __version__
 from lgnprep.errors import LgnprepError
@@ -27,7 +28,38 @@ def build_parser():
 
     garments = commands.add_parser("garments", help="garment libraries: synth, import, import-makehuman, show")
     garments_cli.add_arguments(garments)
+    combine = commands.add_parser(
+        "combine", help="layered outfits on the posed body, intersections corrected and verified",
+        description="Draw valid garment combinations from a library (combination rules), dress the "
+        "body in each pose, push every layer outside the layers it covers and verify the penetration.",
+    )
+    _combine_arguments(combine)
     return parser
+
+
+def _poses(text):
+    return int(text) if text.isdigit() else [p for p in text.split(",") if p]
+
+
+def _combine_arguments(parser):
+    from lgnprep.outfits.combine import CLEARANCE, main
+
+    parser.add_argument("garments", type=Path, help="garment library folder (lgnprep garments ...)")
+    parser.add_argument("--out", required=True, type=Path, help="outfits folder")
+    parser.add_argument("--poses", type=_poses, default=7,
+                        help="number of poses from the pose library, or a comma list of names (default 7)")
+    parser.add_argument("--count", type=int, default=10, help="garment combinations (each in every pose)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--body-params", default="default",
+                        help="'default', 'random' (per combination) or gender=G,age=A,... (0-1 each)")
+    parser.add_argument("--clearance", type=float, default=CLEARANCE, help="metres (default 0.003)")
+    parser.add_argument("--rules", type=Path, help="combination rules YAML (default: the shipped rules)")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--max-iterations", type=int, default=60)
+    parser.add_argument("--no-preview", action="store_true", help="skip the PNG per outfit")
+    parser.add_argument("--reject-self-intersections", action="store_true",
+                        help="also reject outfits whose correction adds self-intersecting faces to a garment")
+    parser.set_defaults(run=main)
 
 
 def main(argv=None):

@@ -1,0 +1,441 @@
+"""``lgnprep combine``: layered outfits on the posed body, corrected and verified.
+
+Plan (main process): draw valid combinations from the library with the rules, make the body in
+each pose, move every garment onto it (MakeHuman garments refitted from their ``.mhclo`` rows,
+others carried along the body's shape change, then posed by their skinning weights). Work (one
+job per outfit, serial or in a process pool): correct intersections inside out
+(:mod:`lgnprep.outfits.correct`), measure every covering pair before and after, and write the
+outfit folder, or a rejection record with its reason. See ``docs/outfits.md``.
+"""
+
+import json
+import os
+import shutil
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from lgnprep import __version__, conventions
+from lgnprep.errors import LgnprepError
+
+#: Default clearance between a layer and each layer it covers, metres.
+CLEARANCE = 0.003
+#: Preview colours (RGB 0-1), from the official LGN segmentation colours (given there as BGR).
+CATEGORY_RGB = {
+    "body": (0.85, 0.72, 0.62),
+    "shirt": (145 / 255, 65 / 255, 0.0),
+    "pant": (65 / 255, 0.0, 65 / 255),
+    "coat": (0.0, 145 / 255, 65 / 255),
+    "skirt": (145 / 255, 0.0, 65 / 255),
+    "dress": (65 / 255, 65 / 255, 145 / 255),
+}
+REJECTED = "rejected"
+
+
+# ----------------------------------------------------------------------------------- planning
+
+def parse_body_params(text):
+    """``None``/``"default"`` (anny's defaults), ``"random"`` or ``"gender=0.3,weight=0.6"``."""
+    from lgnprep.body.anny_body import PHENOTYPE_LABELS, check_phenotype
+
+    if text in (None, "", "default"):
+        return "default"
+    if text == "random":
+        return "random"
+    values = {}
+    for item in text.split(","):
+        key, _, value = item.partition("=")
+        key = key.strip()
+        if key not in PHENOTYPE_LABELS:
+            raise LgnprepError(f"--body-params {text!r}: unknown parameter {key!r} "
+                               f"(expected {', '.join(PHENOTYPE_LABELS)}, or 'random')")
+        try:
+            values[key] = float(value)
+        except ValueError:
+            raise LgnprepError(f"--body-params {text!r}: {key}={value!r} is not a number")
+    return check_phenotype(values)
+
+
+class BodyCache:
+    """``make_body`` results by (phenotype, pose): each is needed by many garments."""
+
+    def __init__(self):
+        self._bodies = {}
+
+    def get(self, phenotype, pose):
+        from lgnprep.body.anny_body import check_phenotype, make_body
+
+        phenotype = check_phenotype(phenotype)
+        key = (tuple(sorted(phenotype.items())), pose)
+        if key not in self._bodies:
+            self._bodies[key] = make_body(phenotype, pose)
+        return self._bodies[key]
+
+
+def dress_garment(garment, phenotype, pose, bodies):
+    """The garment's vertices on the body of ``phenotype`` in ``pose`` (faces unchanged).
+
+    * MakeHuman garments (with ``mhclo`` rows) are refitted to the target body's rest shape
+      exactly as MakeHuman does, then posed by skinning from the rest pose.
+    * Other garments are bound to the body they were made or imported on. If the target
+      phenotype differs, each vertex follows the body's shape change at its closest body point
+      (barycentric blend of the per-vertex body displacement, same pose), then it is posed.
+    """
+    from lgnprep.garments import makehuman
+    from lgnprep.garments.skinning import barycentric, pose_garment
+
+    target = bodies.get(phenotype, pose)
+    if garment.mhclo:
+        rest = bodies.get(phenotype, "rest")
+        fitted = makehuman.fit(garment.mhclo, rest.full_rest_vertices)
+        return pose_garment(fitted, garment.bones, garment.weights, rest, target)
+    spec = garment.meta["body"]
+    bound = bodies.get(spec["phenotype"], spec["pose"])
+    target_bound = bodies.get(phenotype, spec["pose"])
+    vertices = garment.vertices
+    if not np.array_equal(bound.vertices, target_bound.vertices):
+        import igl
+
+        _, face, closest = igl.point_mesh_squared_distance(vertices, bound.vertices, bound.faces)
+        tri = bound.faces[face]
+        bary = barycentric(closest, bound.vertices[tri])
+        shift = target_bound.vertices - bound.vertices
+        vertices = vertices + np.einsum("nk,nkd->nd", bary, shift[tri])
+    return pose_garment(vertices, garment.bones, garment.weights, target_bound, target)
+
+
+def plan(library, poses, count, seed, body_params="default", rules_path=None, log=print):
+    """Every outfit job: combinations drawn from the library, each in each of ``poses``."""
+    from lgnprep.body.anny_body import sample_phenotype
+    from lgnprep.body.poses import pose_names
+    from lgnprep.garments.build import derive_seed
+    from lgnprep.garments.library import list_library, load_garment
+    from lgnprep.outfits.rules import load_rules, sample_outfits
+
+    rules = load_rules(rules_path)
+    available = pose_names()
+    if isinstance(poses, int):
+        if not 1 <= poses <= len(available):
+            raise LgnprepError(f"--poses {poses}: the pose library has {len(available)} poses ({', '.join(available)})")
+        poses = available[:poses]
+    unknown = [p for p in poses if p not in available]
+    if unknown:
+        raise LgnprepError(f"unknown pose(s) {', '.join(unknown)} (known: {', '.join(available)})")
+    garments = {}
+    for folder in list_library(library):
+        garment = load_garment(folder)
+        garments[garment.id] = garment
+    drawn = sample_outfits([g.meta for g in garments.values()], rules, count, np.random.default_rng(seed))
+    bodies = BodyCache()
+    jobs = []
+    for index, (combination, chosen) in enumerate(drawn):
+        outfit_seed = derive_seed(seed, f"outfit-{index}")
+        if body_params == "random":
+            phenotype = sample_phenotype(np.random.default_rng(outfit_seed))
+        elif body_params == "default":
+            phenotype = None
+        else:
+            phenotype = body_params
+        for pose in poses:
+            body = bodies.get(phenotype, pose)
+            layers = [{
+                "category": "body", "name": "body", "source": "anny", "sha256": None,
+                "vertices": body.vertices, "faces": body.faces,
+            }]
+            for meta in chosen:
+                garment = garments[meta["id"]]
+                layers.append({
+                    "category": garment.category, "name": garment.id,
+                    "variant": garment.meta.get("sleeve") or garment.meta.get("length"),
+                    "source": f"{garment.id} ({garment.meta['source']})",
+                    "licence": garment.meta.get("licence"),
+                    "library_path": str(garment.path), "sha256": garment.meta["sha256"],
+                    "vertices": dress_garment(garment, phenotype, pose, bodies), "faces": garment.faces,
+                })
+            jobs.append({
+                "id": f"o{index:04d}_{pose}", "combination": combination.name, "pose": pose,
+                "covers": [list(pair) for pair in combination.covers], "seed": seed,
+                "outfit_seed": outfit_seed,
+                "body": {"model": "anny", **body.metadata, "phenotype": body.phenotype},
+                "layers": layers,
+            })
+    log(f"planned {len(jobs)} outfits: {len(drawn)} combinations x {len(poses)} poses ({', '.join(poses)})")
+    return jobs
+
+
+# ------------------------------------------------------------------------------------- work
+
+def _orientation_problem(layer, body):
+    """A garment whose winding number is -1 around the body is oriented inwards."""
+    from lgnprep.geometry.winding import winding_number
+
+    w = winding_number(layer["vertices"], layer["faces"], body["vertices"])
+    if (w < -0.5).sum() > (w > 0.5).sum():
+        return (f"{layer['library_path']}: faces are oriented inwards (winding number about -1 "
+                f"around the body); flip the garment's faces")
+    return None
+
+
+def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_self_intersections=False):
+    """Correct one outfit inside out and measure every covering pair.
+
+    Returns ``(vertices per layer, record)``; ``record["status"]`` is ``"ok"`` or
+    ``"rejected"`` with ``record["reason"]``.
+    """
+    from lgnprep.garments.synth import self_intersecting_faces
+    from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration
+
+    layers = job["layers"]
+    for layer in layers[1:]:
+        problem = _orientation_problem(layer, layers[0])
+        if problem:
+            raise LgnprepError(problem)
+    surfaces = [Surface(layer["vertices"], layer["faces"], closed=(k == 0)) for k, layer in enumerate(layers)]
+    pairs = [tuple(p) for p in job["covers"]]
+    before = {pair: penetration(surfaces[pair[0]], surfaces[pair[1]]) for pair in pairs}
+    folds_before = [None] + [self_intersecting_faces(s.vertices, s.faces) for s in surfaces[1:]]
+    corrections = [None]
+    for j in range(1, len(layers)):
+        inners = [surfaces[i] for (outer, i) in pairs if outer == j]
+        result = correct_layer(surfaces[j], inners, clearance, max_iterations=max_iterations, rings=rings)
+        surfaces[j] = surfaces[j].with_vertices(result.vertices)
+        corrections.append(result)
+    after = {pair: penetration(surfaces[pair[0]], surfaces[pair[1]]) for pair in pairs}
+    folds_after = [None] + [self_intersecting_faces(s.vertices, s.faces) for s in surfaces[1:]]
+
+    reasons = []
+    for pair, report in after.items():
+        if report.penetration_m >= PENETRATION_TOLERANCE or report.crossings:
+            reasons.append(f"penetration {report.penetration_m * 1000:.2f} mm, {report.crossings} crossing "
+                           f"edges between layers {pair[0]} and {pair[1]} after correction")
+    for k in range(1, len(layers)):
+        if reject_self_intersections and folds_after[k] > folds_before[k]:
+            reasons.append(f"correction folded layer {k} ({layers[k]['name']}): "
+                           f"{folds_after[k]} self-intersecting faces, {folds_before[k]} before")
+    record = {
+        "id": job["id"],
+        "status": "rejected" if reasons else "ok",
+        "reason": "; ".join(reasons) or None,
+        "combination": job["combination"],
+        "categories": [layer["category"] for layer in layers],
+        "pairs": [
+            {"pair": list(pair), "categories": [layers[pair[0]]["category"], layers[pair[1]]["category"]],
+             "before": before[pair].as_dict(), "after": after[pair].as_dict()}
+            for pair in pairs
+        ],
+        "correction": [
+            None if c is None else {"iterations": c.iterations, "moved_vertices": c.moved_vertices,
+                                    "max_displacement_m": c.max_displacement_m, "converged": c.converged,
+                                    "self_intersecting_faces_before": folds_before[k],
+                                    "self_intersecting_faces": folds_after[k]}
+            for k, c in enumerate(corrections)
+        ],
+    }
+    return [s.vertices for s in surfaces], record
+
+
+def _outfit_json(job, record, clearance, mesh_names):
+    layers = []
+    for k, (layer, mesh) in enumerate(zip(job["layers"], mesh_names)):
+        entry = {"index": k, "category": layer["category"], "name": layer["name"], "mesh": mesh,
+                 "source": layer["source"], "sha256": layer["sha256"]}
+        for key in ("variant", "licence", "library_path"):
+            if layer.get(key) is not None:
+                entry[key] = layer[key]
+        entry["correction"] = record["correction"][k]
+        layers.append(entry)
+    return {
+        "id": job["id"],
+        "lgnprep_version": __version__,
+        "conventions": conventions.as_attributes(),
+        "combination": job["combination"],
+        "layers": layers,
+        "covers": job["covers"],
+        "pose": job["pose"],
+        "body": job["body"],
+        "seed": job["seed"],
+        "outfit_seed": job["outfit_seed"],
+        "clearance_m": clearance,
+        "penetration_m": [{"pair": p["pair"], "value": p["after"]["penetration_m"],
+                           "before": p["before"]["penetration_m"], "crossings": p["after"]["crossings"],
+                           "min_gap": p["after"]["min_gap_m"]} for p in record["pairs"]],
+    }
+
+
+def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=True,
+            reject_self_intersections=False):
+    """Worker: correct, verify and write one outfit (folder, or a rejection record)."""
+    from lgnprep.io.atomic import atomic_path
+    from lgnprep.io.mesh import write_ply
+
+    start = time.perf_counter()
+    out = Path(out)
+    vertices, record = correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections)
+    record["seconds"] = round(time.perf_counter() - start, 3)
+    if record["status"] != "ok":
+        (out / REJECTED).mkdir(parents=True, exist_ok=True)
+        with atomic_path(out / REJECTED / f"{job['id']}.json") as tmp:
+            Path(tmp).write_text(json.dumps(record, indent=1))
+        return record
+    folder = out / job["id"]
+    tmp = out / f".{job['id']}.tmp-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    try:
+        names = [f"layer_{k:02d}_{layer['category']}.ply" for k, layer in enumerate(job["layers"])]
+        for name, v, layer in zip(names, vertices, job["layers"]):
+            write_ply(tmp / name, v, layer["faces"])
+        meta = _outfit_json(job, record, clearance, names)
+        (tmp / "outfit.json").write_text(json.dumps(meta, indent=1))
+        if preview:
+            write_preview(tmp / "preview.png", job, vertices)
+        (tmp / "combine_record.json").write_text(json.dumps(record, indent=1))
+        if folder.exists():
+            shutil.rmtree(folder)
+        os.replace(tmp, folder)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+    return record
+
+
+def write_preview(path, job, vertices):
+    """Front and side view of the outfit, layers in their category colours."""
+    from lgnprep.viz.meshes import contact_sheet
+
+    meshes = [(v, layer["faces"], CATEGORY_RGB[layer["category"]]) for v, layer in zip(vertices, job["layers"])]
+    title = f"{job['id']}: {' < '.join(layer['category'] for layer in job['layers'])}"
+    contact_sheet(path, [(title, meshes)], views=("front", "side"), panel=3.0)
+
+
+def existing_record(out, outfit_id):
+    """The record of an outfit already finished in ``out`` (written or rejected), else None."""
+    out = Path(out)
+    for path in (out / outfit_id / "combine_record.json", out / REJECTED / f"{outfit_id}.json"):
+        if path.exists():
+            try:
+                return json.loads(path.read_text())
+            except json.JSONDecodeError:
+                return None
+    return None
+
+
+def combine(library, out, poses=7, count=10, seed=0, body_params="default", clearance=CLEARANCE,
+            rules_path=None, workers=1, max_iterations=60, rings=6, preview=True,
+            reject_self_intersections=False, log=print):
+    """Plan, run (skipping finished outfits) and summarise; returns the list of records."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if clearance <= 0 or clearance > 0.05:
+        raise LgnprepError(f"--clearance {clearance}: expected a few millimetres (0 < clearance <= 0.05 m)")
+    jobs = plan(library, poses, count, seed, parse_body_params(body_params)
+                if isinstance(body_params, (str, type(None))) else body_params, rules_path, log)
+    records, todo = {}, []
+    for job in jobs:
+        done = existing_record(out, job["id"])
+        if done is not None:
+            records[job["id"]] = done
+        else:
+            todo.append(job)
+    if records:
+        log(f"{len(records)} outfits already finished in {out}: skipped")
+    options = dict(clearance=clearance, max_iterations=max_iterations, rings=rings, preview=preview,
+                   reject_self_intersections=reject_self_intersections)
+    finished = 0
+
+    def report(record):
+        nonlocal finished
+        finished += 1
+        worst = max((p["before"]["penetration_m"] for p in record["pairs"]), default=0.0)
+        after = max((p["after"]["penetration_m"] for p in record["pairs"]), default=0.0)
+        log(f"  [{finished}/{len(todo)}] {record['id']} {record['status']}: penetration "
+            f"{worst * 1000:.1f} -> {after * 1000:.3f} mm, {record['seconds']:.1f} s"
+            + (f" ({record['reason']})" if record["reason"] else ""))
+
+    if workers <= 1:
+        for job in todo:
+            record = run_job(job, out, **options)
+            records[job["id"]] = record
+            report(record)
+    else:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            futures = {pool.submit(run_job, job, out, **options): job["id"] for job in todo}
+            for future in as_completed(futures):
+                record = future.result()
+                records[record["id"]] = record
+                report(record)
+    ordered = [records[job["id"]] for job in jobs]
+    summary = summarise(ordered)
+    from lgnprep.io.atomic import atomic_path
+
+    with atomic_path(out / "combine_summary.json") as tmp:
+        Path(tmp).write_text(json.dumps(summary, indent=1))
+    log(format_table(summary))
+    return ordered
+
+
+def summarise(records):
+    """Counts, rejection reasons and penetration before/after per category pair."""
+    pairs = {}
+    for record in records:
+        for p in record["pairs"]:
+            key = f"{p['categories'][0]} over {p['categories'][1]}"
+            row = pairs.setdefault(key, {"pairs": 0, "before_max_m": 0.0, "after_max_m": 0.0,
+                                         "crossings_before": 0, "crossings_after": 0})
+            row["pairs"] += 1
+            row["before_max_m"] = max(row["before_max_m"], p["before"]["penetration_m"])
+            row["after_max_m"] = max(row["after_max_m"], p["after"]["penetration_m"])
+            row["crossings_before"] += p["before"]["crossings"]
+            row["crossings_after"] += p["after"]["crossings"]
+    reasons = {}
+    for record in records:
+        if record["status"] != "ok":
+            for reason in record["reason"].split("; "):
+                kind = "folded by the correction" if "folded" in reason else "penetration remains"
+                reasons[kind] = reasons.get(kind, 0) + 1
+    folds = [[0, 0], [0, 0]]  # [layers, faces] before / after
+    for record in records:
+        for c in record["correction"][1:]:
+            for k, key in enumerate(("self_intersecting_faces_before", "self_intersecting_faces")):
+                folds[k][0] += c[key] > 0
+                folds[k][1] += c[key]
+    return {
+        "outfits": len(records),
+        "self_intersections": {"layers_before": folds[0][0], "faces_before": folds[0][1],
+                               "layers_after": folds[1][0], "faces_after": folds[1][1]},
+        "written": sum(r["status"] == "ok" for r in records),
+        "rejected": sum(r["status"] != "ok" for r in records),
+        "rejected_by_reason": reasons,
+        "pairs": pairs,
+        "seconds_per_outfit": float(np.mean([r["seconds"] for r in records])) if records else 0.0,
+    }
+
+
+def format_table(summary):
+    lines = [
+        f"outfits: {summary['outfits']}, written {summary['written']}, rejected {summary['rejected']}"
+        + "".join(f"; {n} {why}" for why, n in summary["rejected_by_reason"].items()),
+        f"{'covering pair':<18} {'pairs':>5} {'max before mm':>14} {'max after mm':>13} "
+        f"{'crossings before':>17} {'after':>6}",
+    ]
+    f = summary["self_intersections"]
+    lines.insert(1, f"garment layers intersecting themselves (from posing by skinning): {f['layers_before']} "
+                    f"before correction ({f['faces_before']} faces), {f['layers_after']} after ({f['faces_after']} faces)")
+    for key, row in sorted(summary["pairs"].items()):
+        lines.append(f"{key:<18} {row['pairs']:>5} {row['before_max_m'] * 1000:>14.2f} "
+                     f"{row['after_max_m'] * 1000:>13.3f} {row['crossings_before']:>17} {row['crossings_after']:>6}")
+    return "\n".join(lines)
+
+
+def main(args):
+    combine(args.garments, args.out, poses=args.poses, count=args.count, seed=args.seed,
+            body_params=args.body_params, clearance=args.clearance, rules_path=args.rules,
+            workers=args.workers, max_iterations=args.max_iterations, preview=not args.no_preview,
+            reject_self_intersections=args.reject_self_intersections,
+            log=lambda message: print(message, file=sys.stdout, flush=True))
+    return 0

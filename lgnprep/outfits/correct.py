@@ -1,0 +1,329 @@
+"""Intersection correction from the inside out, and its verification (see ``docs/outfits.md``).
+
+The body stays fixed. Each garment, in layer order, is pushed outside every layer it covers:
+its vertices that are not yet ``clearance`` outside an inner layer move along that layer's
+distance gradient until they are, and wherever an edge of the inner layer still crosses the
+garment, the crossed faces move outwards too. The displacement is smoothed over the garment
+(a few rings of uniform-Laplacian smoothing, the required push re-imposed after each), so the
+correction is a smooth bump around each conflict and vertices farther than ``rings`` edges
+from every conflict are not touched at all (bit for bit).
+
+Penetration is measured, never assumed: see :func:`penetration`.
+"""
+
+from dataclasses import dataclass, field
+
+import igl
+import numpy as np
+import scipy.sparse
+import scipy.sparse.csgraph
+
+from lgnprep.garments.skinning import barycentric
+from lgnprep.geometry.topology import edge_incidence
+
+#: A crossing or penetration below this is "zero" (SPEC: generated outfits must reach 1e-4 m).
+PENETRATION_TOLERANCE = 1e-4
+#: A vertex counts as clear once it is this fraction of the clearance outside the inner layer.
+CLEAR_FRACTION = 0.9
+#: Barycentric tolerance for "the closest point lies on the boundary of an open surface".
+_BOUNDARY_TOL = 1e-6
+
+
+@dataclass
+class Surface:
+    """A layer's triangle mesh with the connectivity the correction needs.
+
+    ``closed`` is True for the body (a watertight 2-manifold: every point is covered by the
+    sign of its distance) and False for an open garment, whose boundary (hem, cuffs, neck)
+    bounds where it covers anything.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    closed: bool
+    edges: np.ndarray = field(init=False, repr=False)
+    boundary_vertex: np.ndarray = field(init=False, repr=False)
+    boundary_opposite: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64)
+        self.faces = np.ascontiguousarray(self.faces, dtype=np.int64)
+        self.edges, count, _ = edge_incidence(self.faces)
+        boundary = self.edges[count == 1]
+        self.boundary_vertex = np.zeros(len(self.vertices), dtype=bool)
+        self.boundary_vertex[boundary.ravel()] = True
+        # boundary_opposite[f, k]: the edge of face f opposite its corner k is a boundary edge
+        keys = set(map(tuple, boundary.tolist()))
+        opposite = np.sort(self.faces[:, [[1, 2], [2, 0], [0, 1]]], axis=2)  # (F, 3, 2)
+        self.boundary_opposite = np.array(
+            [[(a, b) in keys for a, b in row] for row in opposite.tolist()], dtype=bool
+        ).reshape(len(self.faces), 3) if keys else np.zeros((len(self.faces), 3), dtype=bool)
+
+    def with_vertices(self, vertices):
+        copy = Surface.__new__(Surface)
+        copy.__dict__.update(self.__dict__)
+        copy.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
+        return copy
+
+    def face_normals(self):
+        tri = self.vertices[self.faces]
+        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        return normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-30)
+
+
+def distance_to(surface, points):
+    """Signed distance from ``points`` to a layer, with where it is meaningful.
+
+    Returns
+    -------
+    distance : (N,) float64
+        Positive on the outer side (outside the body, or on the outward side of the cloth).
+    covered : (N,) bool
+        The closest point is an interior point of the surface (always for a closed surface;
+        for an open garment, not on its boundary): only there does the sign say inside/outside.
+    normal : (N, 3) float64
+        Unit direction in which the distance grows, at the closest point.
+    """
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    distance, face, closest, pseudo = igl.signed_distance(
+        points, surface.vertices, surface.faces, igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL
+    )
+    distance = np.asarray(distance, dtype=np.float64).reshape(len(points))
+    offset = points - closest
+    length = np.linalg.norm(offset, axis=1)
+    normal = np.where(
+        (length > 1e-12)[:, None],
+        offset / np.maximum(length, 1e-300)[:, None] * np.sign(distance)[:, None],
+        pseudo / np.maximum(np.linalg.norm(pseudo, axis=1, keepdims=True), 1e-300),
+    )
+    if surface.closed:
+        return distance, np.ones(len(points), dtype=bool), normal
+    bary = barycentric(closest, surface.vertices[surface.faces[face]])
+    on_edge = (bary < _BOUNDARY_TOL) & surface.boundary_opposite[face]
+    on_vertex = (bary > 1 - _BOUNDARY_TOL) & surface.boundary_vertex[surface.faces[face]]
+    covered = ~(on_edge | on_vertex).any(axis=1)
+    return distance, covered, normal
+
+
+def truly_inside(surface, points, distance):
+    """Points on the inner side of ``surface`` that are inside its volume.
+
+    For an open garment the sign of the closest-point distance is local: a point beside the
+    inner face of a sleeve, far from it, can have a negative distance without being inside the
+    garment. Inside is where the generalized winding number exceeds 0.5 (the garment's winding
+    occupancy, SPEC.md); for the closed body the sign is exact.
+    """
+    inside = distance < 0
+    if surface.closed or not inside.any():
+        return inside
+    from lgnprep.geometry.winding import winding_number
+
+    index = np.flatnonzero(inside)
+    inside[index] = winding_number(surface.vertices, surface.faces, points[index]) > 0.5
+    return inside
+
+
+def push_direction(surface, points, fallback, step):
+    """Unit direction in which the distance to ``surface`` grows, smoothed over ``step``.
+
+    Central differences of the signed distance with a step of about a centimetre: in a crease
+    (an armpit, the crotch, behind a knee) the closest-point normal flips from one side to the
+    other, while this gradient points out of the crease, so cloth pushed along it bridges the
+    crease instead of bouncing between its walls. Where the difference is degenerate (a ridge
+    of the distance field), ``fallback`` (the closest-point normal) is used.
+    """
+    if len(points) == 0:
+        return fallback
+    offsets = np.concatenate([np.eye(3), -np.eye(3)]) * step  # (6, 3)
+    probes = (points[:, None, :] + offsets[None]).reshape(-1, 3)
+    d = distance_to(surface, probes)[0].reshape(len(points), 6)
+    gradient = (d[:, :3] - d[:, 3:]) / (2 * step)
+    norm = np.linalg.norm(gradient, axis=1, keepdims=True)
+    return np.where(norm > 0.3, gradient / np.maximum(norm, 1e-300), fallback)
+
+
+def crossing_edges(edges_of, faces_of, ray_engine=None):
+    """Edges of one mesh that pass through a face of another (embree ray casts).
+
+    Parameters
+    ----------
+    edges_of : Surface
+        The mesh whose edges are tested.
+    faces_of : Surface
+        The mesh whose triangles are tested.
+
+    Returns
+    -------
+    edge : (K,) int64
+        Rows of ``edges_of.edges`` that cross.
+    face : (K,) int64
+        The first face of ``faces_of`` each one crosses.
+    location : (K, 3) float64
+        Where.
+    """
+    import trimesh
+
+    engine = ray_engine or trimesh.Trimesh(faces_of.vertices, faces_of.faces, process=False).ray
+    start = edges_of.vertices[edges_of.edges[:, 0]]
+    vector = edges_of.vertices[edges_of.edges[:, 1]] - start
+    length = np.linalg.norm(vector, axis=1)
+    ok = length > 0
+    index = np.flatnonzero(ok)
+    if len(index) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
+    face, ray, location = engine.intersects_id(
+        start[index], vector[index] / length[index, None], multiple_hits=False, return_locations=True
+    )
+    ray = index[np.asarray(ray, dtype=np.int64)]
+    hit = np.linalg.norm(location - start[ray], axis=1) < length[ray]
+    order = np.argsort(ray[hit], kind="stable")
+    return ray[hit][order], np.asarray(face, dtype=np.int64)[hit][order], np.asarray(location)[hit][order]
+
+
+@dataclass
+class PairReport:
+    """Measured contact between an outer layer ``j`` and a layer ``i`` it covers."""
+
+    penetration_m: float  # max of the two depths below
+    outer_inside_m: float  # deepest outer vertex inside the inner layer (covered region)
+    inner_outside_m: float  # deepest inner vertex that crossed to the outer side of the outer layer
+    crossings: int  # edges of either mesh passing through the other
+    min_gap_m: float  # smallest distance of an outer vertex outside the inner layer (covered region)
+
+    def as_dict(self):
+        return {k: (float(v) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
+
+
+def penetration(outer, inner):
+    """Max penetration depth of ``inner`` through ``outer`` (SPEC.md), measured two ways.
+
+    * ``outer_inside_m``: the deepest vertex of the outer layer inside the inner layer: on its
+      inner side where its sign is meaningful (closest point not on its boundary) and, for a
+      garment, inside its volume (winding number > 0.5);
+    * ``inner_outside_m``: the deepest vertex of the inner layer on the outward side of the
+      outer garment, counted only in the connected patches of such vertices that actually pass
+      through the outer garment (contain an endpoint of a crossing edge). A hand beside a
+      shirt's hem is on the outer side too but never crossed it: that is not penetration.
+
+    ``penetration_m`` is the larger one; with no crossing and no outer vertex inside, it is 0.
+    """
+    d_outer, covered_outer, _ = distance_to(inner, outer.vertices)
+    inside = covered_outer & truly_inside(inner, outer.vertices, d_outer)
+    outer_inside = float(-d_outer[inside].min()) if inside.any() else 0.0
+    gaps = d_outer[covered_outer]
+    min_gap = float(gaps.min()) if len(gaps) else float("inf")
+
+    inner_edges, _, _ = crossing_edges(inner, outer)
+    outer_edges, _, _ = crossing_edges(outer, inner)
+    crossings = int(len(inner_edges) + len(outer_edges))
+
+    inner_outside = 0.0
+    if len(inner_edges):
+        e, covered, _ = distance_to(outer, inner.vertices)
+        candidate = covered & (e > 0)
+        a, b = inner.edges[:, 0], inner.edges[:, 1]
+        keep = candidate[a] & candidate[b]
+        n = len(inner.vertices)
+        graph = scipy.sparse.coo_matrix((np.ones(keep.sum()), (a[keep], b[keep])), shape=(n, n))
+        _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
+        seeds = inner.edges[inner_edges].ravel()
+        seeds = seeds[candidate[seeds]]
+        crossed = np.isin(label, np.unique(label[seeds])) & candidate
+        if crossed.any():
+            inner_outside = float(e[crossed].max())
+    return PairReport(
+        penetration_m=max(outer_inside, inner_outside), outer_inside_m=outer_inside,
+        inner_outside_m=inner_outside, crossings=crossings, min_gap_m=min_gap,
+    )
+
+
+def _merge(amount, direction, vertex, push, normal):
+    """Keep, per vertex, the largest requested push (and its direction)."""
+    if len(vertex) == 0:
+        return
+    order = np.lexsort((push, vertex))  # by vertex, then push ascending
+    vertex, push, normal = vertex[order], push[order], normal[order]
+    last = np.r_[vertex[1:] != vertex[:-1], True]  # the largest push of each vertex
+    vertex, push, normal = vertex[last], push[last], normal[last]
+    take = push > amount[vertex]
+    amount[vertex[take]] = push[take]
+    direction[vertex[take]] = normal[take]
+
+
+def _smoothing_operator(faces, n):
+    adjacency = igl.adjacency_matrix(faces).astype(np.float64)
+    if adjacency.shape[0] < n:
+        adjacency.resize((n, n))
+    degree = np.asarray(adjacency.sum(axis=1)).ravel()
+    return scipy.sparse.diags(1.0 / np.maximum(degree, 1)) @ adjacency
+
+
+@dataclass
+class Correction:
+    vertices: np.ndarray
+    iterations: int
+    moved_vertices: int
+    max_displacement_m: float
+    converged: bool
+
+
+def correct_layer(outer, inners, clearance, max_iterations=60, rings=6, max_step=0.01, max_total=0.08,
+                  gradient_step=0.01):
+    """Push garment ``outer`` (Surface) outside each Surface in ``inners`` by ``clearance``.
+
+    Only the outer layer moves, by at most ``max_step`` per iteration; a vertex that would
+    move more than ``max_total`` in all stops the correction (it is fighting an inner layer
+    that folds through itself, and the outfit will be rejected by its measured penetration).
+    Returns a :class:`Correction`; ``converged`` is True when an iteration found nothing left
+    to push.
+    """
+    import trimesh
+
+    vertices = outer.vertices.copy()
+    n = len(vertices)
+    average = _smoothing_operator(outer.faces, n)
+    converged = False
+    iterations = 0
+    for iterations in range(1, max_iterations + 1):
+        current = outer.with_vertices(vertices)
+        engine = trimesh.Trimesh(vertices, outer.faces, process=False).ray
+        amount = np.zeros(n)
+        direction = np.zeros((n, 3))
+        for inner in inners:
+            d, covered, normal = distance_to(inner, vertices)
+            near = covered & (d < CLEAR_FRACTION * clearance)
+            near &= (d >= 0) | truly_inside(inner, vertices, d)
+            need = np.flatnonzero(near)
+            towards = push_direction(inner, vertices[need], normal[need], gradient_step)
+            _merge(amount, direction, need, clearance - d[need], towards)
+            # inner edges still through the garment: lift the crossed faces over them
+            edge, face, location = crossing_edges(inner, current, engine)
+            if len(edge):
+                # lift the crossed face's corners off the inner layer, along its distance gradient
+                face_normal = current.face_normals()[face]
+                ends = inner.vertices[inner.edges[edge]]  # (K, 2, 3)
+                depth = np.abs(np.einsum("kej,kj->ke", ends - location[:, None], face_normal)).max(axis=1)
+                corners = outer.faces[face].ravel()
+                towards = push_direction(inner, vertices[corners], np.repeat(face_normal, 3, axis=0),
+                                         gradient_step)
+                _merge(amount, direction, corners, np.repeat(clearance + depth, 3), towards)
+        constrained = amount > 0
+        if not constrained.any():
+            converged = True
+            iterations -= 1
+            break
+        amount = np.minimum(amount, max_step)
+        displacement = amount[:, None] * direction
+        for _ in range(rings):
+            displacement = 0.5 * displacement + 0.5 * (average @ displacement)
+            along = np.einsum("ij,ij->i", displacement[constrained], direction[constrained])
+            short = np.maximum(amount[constrained] - along, 0.0)
+            displacement[constrained] += short[:, None] * direction[constrained]
+        vertices = vertices + displacement
+        if np.linalg.norm(vertices - outer.vertices, axis=1).max() > max_total:
+            break
+    moved = np.linalg.norm(vertices - outer.vertices, axis=1)
+    return Correction(
+        vertices=vertices, iterations=iterations, moved_vertices=int((moved > 0).sum()),
+        max_displacement_m=float(moved.max()) if n else 0.0, converged=converged,
+    )
