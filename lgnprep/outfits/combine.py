@@ -275,12 +275,11 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
     start = time.perf_counter()
     out = Path(out)
     vertices, record = correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections)
-    record["seconds"] = round(time.perf_counter() - start, 3)
     if record["status"] != "ok":
         (out / REJECTED).mkdir(parents=True, exist_ok=True)
         with atomic_path(out / REJECTED / f"{job['id']}.json") as tmp:
             Path(tmp).write_text(json.dumps(record, indent=1))
-        return record
+        return dict(record, seconds=time.perf_counter() - start)
     folder = out / job["id"]
     tmp = out / f".{job['id']}.tmp-{os.getpid()}"
     if tmp.exists():
@@ -301,7 +300,7 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
     finally:
         if tmp.exists():
             shutil.rmtree(tmp)
-    return record
+    return dict(record, seconds=time.perf_counter() - start)
 
 
 def write_preview(path, job, vertices):
@@ -376,6 +375,9 @@ def combine(library, out, poses=7, count=10, seed=0, body_params="default", clea
     with atomic_path(out / "combine_summary.json") as tmp:
         Path(tmp).write_text(json.dumps(summary, indent=1))
     log(format_table(summary))
+    timed = [r["seconds"] for r in ordered if "seconds" in r]
+    if timed:
+        log(f"{len(timed)} outfits corrected in {sum(timed):.1f} s of work ({np.mean(timed):.1f} s per outfit)")
     return ordered
 
 
@@ -412,7 +414,6 @@ def summarise(records):
         "rejected": sum(r["status"] != "ok" for r in records),
         "rejected_by_reason": reasons,
         "pairs": pairs,
-        "seconds_per_outfit": float(np.mean([r["seconds"] for r in records])) if records else 0.0,
     }
 
 

@@ -1,0 +1,197 @@
+"""``lgnprep combine`` on a small synthesized library (needs anny)."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from lgnprep.errors import LgnprepError
+from lgnprep.garments.library import SLEEVE_ORDER, load_garment, save_garment, sha256_file
+
+RULES = """
+sleeve_rule: inner_not_shorter
+combinations:
+  - name: shirt_pant_coat
+    layers: [shirt, pant, coat]
+"""
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory, anny_available):
+    from lgnprep.garments.build import synth_library
+
+    root = tmp_path_factory.mktemp("library")
+    synth_library(root, seed=3, count=1, spacing=0.02, log=lambda message: None)
+    return root
+
+
+@pytest.fixture(scope="module")
+def rules(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rules") / "rules.yaml"
+    path.write_text(RULES)
+    return path
+
+
+@pytest.fixture(scope="module")
+def combined(library, rules, tmp_path_factory):
+    from lgnprep.outfits.combine import combine
+
+    out = tmp_path_factory.mktemp("outfits")
+    records = combine(library, out, poses=["rest", "walk"], count=1, seed=5, rules_path=rules,
+                      log=lambda message: None)
+    return out, records
+
+
+def _files(folder):
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(Path(folder).rglob("*")) if p.is_file()}
+
+
+def _inter_layer_faces(a, b):
+    """Faces of two meshes that intersect each other: pymeshlab (vcglib), independent of ours."""
+    from lgnprep.garments.synth import self_intersecting_faces
+
+    merged_v = np.concatenate([a.vertices, b.vertices])
+    merged_f = np.concatenate([a.faces, b.faces + len(a.vertices)])
+    return (self_intersecting_faces(merged_v, merged_f)
+            - self_intersecting_faces(a.vertices, a.faces) - self_intersecting_faces(b.vertices, b.faces))
+
+
+def test_outfits_are_written_with_their_metadata(combined, library):
+    out, records = combined
+    assert [r["id"] for r in records] == ["o0000_rest", "o0000_walk"]
+    written = [r for r in records if r["status"] == "ok"]
+    assert written, [r["reason"] for r in records]
+    for record in written:
+        meta = json.loads((out / record["id"] / "outfit.json").read_text())
+        assert [layer["category"] for layer in meta["layers"]] == ["body", "shirt", "pant", "coat"]
+        assert meta["covers"] == [[1, 0], [2, 0], [2, 1], [3, 0], [3, 1], [3, 2]]
+        assert meta["pose"] == record["id"].split("_", 1)[1]
+        assert meta["seed"] == 5 and meta["clearance_m"] == 0.003
+        assert set(meta["body"]["phenotype"]) >= {"gender", "age", "weight"}
+        sleeves = []
+        for layer in meta["layers"]:
+            assert (out / record["id"] / layer["mesh"]).exists()
+            if layer["index"]:
+                source = load_garment(Path(layer["library_path"]))
+                assert layer["sha256"] == sha256_file(source.path / "mesh.ply") == source.meta["sha256"]
+                if source.meta.get("sleeve"):
+                    sleeves.append(SLEEVE_ORDER[source.meta["sleeve"]])
+        assert sleeves == sorted(sleeves, reverse=True)  # inner sleeves never shorter
+        assert all(p["value"] < 1e-4 for p in meta["penetration_m"])
+        assert (out / record["id"] / "preview.png").stat().st_size > 1000
+    summary = json.loads((out / "combine_summary.json").read_text())
+    assert summary["written"] + summary["rejected"] == 2
+
+
+def test_written_outfits_do_not_intersect_by_an_independent_test(combined):
+    """vcglib's triangle-triangle test finds no face of one layer crossing another."""
+    out, records = combined
+    for record in records:
+        if record["status"] != "ok":
+            continue
+        meta = json.loads((out / record["id"] / "outfit.json").read_text())
+        meshes = [trimesh.load(out / record["id"] / layer["mesh"], process=False) for layer in meta["layers"]]
+        for outer, inner in meta["covers"]:
+            assert _inter_layer_faces(meshes[outer], meshes[inner]) == 0, (record["id"], outer, inner)
+
+
+def test_before_penetration_is_measured_and_removed(combined):
+    _, records = combined
+    pairs = [p for r in records for p in r["pairs"]]
+    assert any(p["before"]["crossings"] > 0 for p in pairs)  # skinning alone leaves intersections
+    for record in records:
+        if record["status"] == "ok":
+            assert all(p["after"]["crossings"] == 0 for p in record["pairs"])
+
+
+def test_same_seed_same_bytes_and_workers_agree(combined, library, rules, tmp_path):
+    from lgnprep.outfits.combine import combine
+
+    out, _ = combined
+    again = tmp_path / "again"
+    combine(library, again, poses=["rest", "walk"], count=1, seed=5, rules_path=rules, workers=2,
+            log=lambda message: None)
+    assert _files(again) == _files(out)
+
+
+def test_resume_skips_finished_outfits(combined, library, rules, tmp_path):
+    import shutil
+
+    from lgnprep.outfits.combine import combine
+
+    out, records = combined
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    redo = records[0]["id"]
+    target = copy / redo if records[0]["status"] == "ok" else copy / "rejected" / f"{redo}.json"
+    shutil.rmtree(target) if target.is_dir() else target.unlink()
+    lines = []
+    combine(library, copy, poses=["rest", "walk"], count=1, seed=5, rules_path=rules, log=lines.append)
+    assert any("1 outfits already finished" in line for line in lines)
+    assert sum("[1/1]" in line for line in lines) == 1
+    assert _files(copy) == _files(out)
+
+
+def test_shrunk_shirt_is_pushed_out_only_near_the_conflict(library, anny_available):
+    """Pull a patch of a shirt 1 cm into the body; the correction removes it locally."""
+    from lgnprep.geometry.sdf import signed_distance
+    from lgnprep.outfits.combine import plan, correct_outfit
+
+    rules_path = Path(library).parent / "shirt_only.yaml"
+    rules_path.write_text("combinations:\n  - name: shirt\n    layers: [shirt]\n")
+    job = plan(library, ["t_pose"], 1, 0, rules_path=rules_path, log=lambda m: None)[0]
+    body, shirt = job["layers"]
+    v = shirt["vertices"].copy()
+    sdf, closest = signed_distance(body["vertices"], body["faces"], v, return_closest=True)
+    centre = v[np.argmin(np.linalg.norm(v - [0.0, 0.25, 0.2], axis=1))]  # the chest
+    patch = np.linalg.norm(v - centre, axis=1) < 0.04
+    normal = (v - closest) / sdf[:, None]
+    v[patch] = closest[patch] - 0.01 * normal[patch]  # 1 cm inside the body
+    assert np.allclose(signed_distance(body["vertices"], body["faces"], v[patch]), -0.01, atol=2e-3)
+    shirt["vertices"] = v
+    corrected, record = correct_outfit(job)
+    pair = record["pairs"][0]
+    assert pair["before"]["outer_inside_m"] == pytest.approx(0.01, abs=2e-3)
+    assert record["status"] == "ok" and pair["after"]["penetration_m"] == 0.0
+    moved = np.linalg.norm(corrected[1] - v, axis=1) > 1e-9
+    far = np.linalg.norm(v - centre, axis=1) > 0.25
+    assert moved[patch].all() and not moved[far].any()
+    assert np.abs(corrected[1][far] - v[far]).max() <= 1e-9
+
+
+def test_bad_inputs_get_clear_errors(library, tmp_path):
+    from lgnprep.outfits.combine import combine, correct_outfit, plan
+
+    bad = tmp_path / "rules.yaml"
+    bad.write_text("combinations:\n  - name: x\n    layers: [shirt, hat]\n")
+    with pytest.raises(LgnprepError, match="unknown category 'hat'"):
+        combine(library, tmp_path / "o", poses=1, count=1, rules_path=bad, log=lambda m: None)
+    with pytest.raises(LgnprepError, match="--poses 9"):
+        combine(library, tmp_path / "o", poses=9, count=1, log=lambda m: None)
+    with pytest.raises(LgnprepError, match="unknown parameter 'height2'"):
+        combine(library, tmp_path / "o", poses=1, count=1, body_params="height2=1", log=lambda m: None)
+    # a garment whose faces point inwards
+    flipped_lib = tmp_path / "flipped"
+    shirt = load_garment(Path(library) / "shirt_short_00")
+    save_garment(flipped_lib / "shirt_short_00", shirt.vertices, shirt.faces[:, ::-1], dict(shirt.meta),
+                 shirt.bones, shirt.weights, shirt.bone_labels)
+    rules_path = tmp_path / "shirt.yaml"
+    rules_path.write_text("combinations:\n  - name: shirt\n    layers: [shirt]\n")
+    job = plan(flipped_lib, ["t_pose"], 1, 0, rules_path=rules_path, log=lambda m: None)[0]
+    with pytest.raises(LgnprepError, match="shirt_short_00: faces are oriented inwards"):
+        correct_outfit(job)
+
+
+def test_cli_combine_prints_the_table(library, rules, tmp_path, capsys):
+    from lgnprep.cli import main
+
+    code = main(["combine", str(library), "--out", str(tmp_path / "o"), "--poses", "t_pose",
+                 "--count", "1", "--rules", str(rules), "--no-preview"])
+    printed = capsys.readouterr().out
+    assert code == 0
+    assert "outfits: 1, written 1, rejected 0" in printed
+    assert "coat over shirt" in printed and "max before mm" in printed
+    assert main(["combine", str(library), "--out", str(tmp_path / "o"), "--poses", "9"]) == 2
+    assert "--poses 9" in capsys.readouterr().err

@@ -1,0 +1,89 @@
+"""Intersection correction and penetration measurement against analytic shapes."""
+
+import numpy as np
+import pytest
+
+from lgnprep.geometry.sdf import signed_distance
+from lgnprep.geometry.shapes import open_tube, sphere
+from lgnprep.geometry.watertight import watertight
+from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration
+
+CLEARANCE = 0.003
+
+
+def _tube(radius, height=0.6, sections=96, rings=48):
+    vertices, faces = open_tube(radius, height, sections, rings)
+    return Surface(vertices, faces, closed=False)
+
+
+def test_separate_layers_measure_zero():
+    outer, inner = _tube(0.12), Surface(*sphere(0.1, 4), closed=True)
+    report = penetration(outer, inner)
+    assert report.penetration_m == 0 and report.crossings == 0
+    assert report.min_gap_m == pytest.approx(0.02, abs=2e-3)
+    corrected = correct_layer(outer, [inner], CLEARANCE)
+    assert corrected.iterations == 0 and corrected.moved_vertices == 0
+    assert np.array_equal(corrected.vertices, outer.vertices)
+
+
+def test_body_through_garment_is_corrected_locally():
+    """A sphere of radius 12 cm pokes 2 cm through a 10 cm open tube (a garment too tight)."""
+    outer, inner = _tube(0.10), Surface(*sphere(0.12, 4), closed=True)
+    before = penetration(outer, inner)
+    # analytic: the sphere's equator lies 2 cm outside the tube wall (polygon: up to the chord)
+    assert 0.02 <= before.inner_outside_m <= 0.02 + 0.1 * (1 - np.cos(np.pi / 96)) + 1e-6
+    assert before.crossings > 0
+    corrected = correct_layer(outer, [inner], CLEARANCE)
+    after = penetration(outer.with_vertices(corrected.vertices), inner)
+    assert corrected.converged
+    assert after.penetration_m < PENETRATION_TOLERANCE and after.crossings == 0
+    assert after.min_gap_m >= 0.9 * CLEARANCE
+    # vertices far from the conflict (more than 6 rings of 1.25 cm beyond the sphere) untouched
+    far = np.abs(outer.vertices[:, 1]) > 0.12 + 6 * 0.6 / 48 + 0.01
+    assert far.sum() > 500
+    assert np.abs(corrected.vertices[far] - outer.vertices[far]).max() <= 1e-9
+    # and the correction is no uniform inflation: the mid-height wall moved ~2 cm + clearance
+    radius = np.linalg.norm(corrected.vertices[:, [0, 2]], axis=1)
+    middle = np.abs(outer.vertices[:, 1]) < 0.01
+    assert radius[middle].min() >= 0.12 + 0.9 * CLEARANCE
+
+
+def test_inner_garment_poking_through_its_cover():
+    """An inner tube with a bump pokes through an outer tube; only the bump's region moves."""
+    inner_v, inner_f = open_tube(0.10, 0.6, 96, 48)
+    angle = np.arctan2(inner_v[:, 2], inner_v[:, 0])
+    bump = 0.025 * np.exp(-((inner_v[:, 1] / 0.05) ** 2 + (angle / 0.4) ** 2))
+    inner_v = inner_v * (1 + bump / 0.10)[:, None] * [1, 0, 1] + inner_v * [0, 1, 0]
+    inner = Surface(inner_v, inner_f, closed=False)
+    outer = _tube(0.11)
+    before = penetration(outer, inner)
+    assert before.inner_outside_m == pytest.approx(0.015, abs=1e-3)  # 10 + 2.5 - 11 cm
+    corrected = correct_layer(outer, [inner], CLEARANCE)
+    moved = np.linalg.norm(corrected.vertices - outer.vertices, axis=1) > 0
+    after = penetration(outer.with_vertices(corrected.vertices), inner)
+    assert after.penetration_m < PENETRATION_TOLERANCE and after.crossings == 0
+    assert 0 < moved.sum() < 0.25 * len(moved)
+    outer_angle = np.arctan2(outer.vertices[:, 2], outer.vertices[:, 0])
+    assert np.abs(outer_angle[moved]).max() < 1.6  # the back of the tube did not move
+
+
+def test_reported_depth_agrees_with_the_watertight_sdf():
+    """Independent check: the outer garment's watertight remesh and libigl's SDF."""
+    outer, inner = _tube(0.10), Surface(*sphere(0.115, 4), closed=True)
+    report = penetration(outer, inner)
+    remesh_v, remesh_f = watertight(outer.vertices, outer.faces, resolution=128)
+    sdf = signed_distance(remesh_v, remesh_f, inner.vertices)
+    # inner vertices well inside the tube's height: their nearest outer surface is the cloth
+    beside_cloth = np.abs(inner.vertices[:, 1]) < 0.2
+    independent = max(sdf[beside_cloth].max(), 0.0)
+    assert report.inner_outside_m == pytest.approx(independent, abs=2e-4)
+    assert report.inner_outside_m == pytest.approx(0.015, abs=1e-3)
+
+
+def test_hand_beside_a_garment_is_not_penetration():
+    """A closed shape outside the cloth that never crosses it is not counted."""
+    outer = _tube(0.10, height=0.3)
+    ball_v, ball_f = sphere(0.03, 3)
+    inner = Surface(ball_v + [0.15, 0.0, 0.0], ball_f, closed=True)  # beside the tube, outside
+    report = penetration(outer, inner)
+    assert report.crossings == 0 and report.penetration_m == 0
