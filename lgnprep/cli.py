@@ -34,6 +34,17 @@ def build_parser():
         "body in each pose, push every layer outside the layers it covers and verify the penetration.",
     )
     _combine_arguments(combine)
+    from lgnprep.fields import inspect as inspect_cli
+    from lgnprep.fields import stage
+
+    sample = commands.add_parser(
+        "sample-fields", help="ground-truth SDF and GIF samples of every outfit into HDF5 shards",
+        description="Per outfit: watertight remesh of each garment, surface/near-surface/uniform SDF "
+        "samples of every layer and GIF samples of every garment layer (SPEC.md), in HDF5 shards.",
+    )
+    stage.add_arguments(sample)
+    inspect_parser = commands.add_parser("inspect", help="summary, picture and covering check of a shard")
+    inspect_cli.add_arguments(inspect_parser)
     return parser
 
 

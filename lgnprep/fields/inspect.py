@@ -1,0 +1,118 @@
+"""``lgnprep inspect SHARD``: what a field shard holds, a picture of it, and the covering check."""
+
+from pathlib import Path
+
+import numpy as np
+
+#: Samples this close to the inner surface must satisfy s_j < s_i (SPEC.md, from the clearance)...
+NEAR_INNER = 0.001
+#: ...where the cover is near: the GIF region of a garment reaches far past its openings (the
+#: hands 29 cm from a short coat are in its GIF region, measured), and there nothing covers them.
+NEAR_COVER = 0.05
+
+
+def covering_check(data):
+    """Per covering pair ``[j, i]``, over SDF samples where both GIFs are 1.
+
+    Returns a list of dicts: ``near`` (samples with ``|s_i| < 1 mm``), ``near_violations``
+    within 5 cm of the cover ``j``), ``near_violations`` (of those, how many have
+    ``s_j >= s_i``), ``near_uncovered`` (near the inner surface but farther than 5 cm from
+    the cover: not checked), ``overlap`` and ``fraction`` (share of all overlap samples with
+    ``s_j < s_i``: a statistic, SPEC.md).
+    """
+    values, gif = data["sdf/values"], data["sdf/gif"]
+    rows = []
+    for j, i in data["covers"]:
+        overlap = (gif[:, j] == 1) & (gif[:, i] == 1)
+        holds = values[:, j] < values[:, i]
+        near_inner = overlap & (np.abs(values[:, i]) < NEAR_INNER)
+        near = near_inner & (values[:, j] < NEAR_COVER)
+        rows.append({"pair": [j, i], "overlap": int(overlap.sum()),
+                     "fraction": float(holds[overlap].mean()) if overlap.any() else float("nan"),
+                     "near": int(near.sum()), "near_violations": int((near & ~holds).sum()),
+                     "near_uncovered": int((near_inner & ~near).sum())})
+    return rows
+
+
+def slice_figure(path, data, title, thickness=0.02):
+    """SDF samples in a slab through the outfit's middle (z), coloured by SDF and by GIF per layer."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lgnprep.io.atomic import atomic_path
+
+    points, values, gif = data["sdf/points"], data["sdf/values"], data["sdf/gif"]
+    middle = np.median(points[:, 2])
+    slab = np.abs(points[:, 2] - middle) < thickness
+    names = data["layer_names"]
+    fig, axes = plt.subplots(2, len(names), figsize=(2.6 * len(names), 6.4), squeeze=False)
+    for k, name in enumerate(names):
+        ax = axes[0, k]
+        limit = 0.1
+        scatter = ax.scatter(points[slab, 0], points[slab, 1], c=np.clip(values[slab, k], -limit, limit), s=2,
+                             cmap="coolwarm", vmin=-limit, vmax=limit)
+        ax.set_title(f"SDF {k}: {name}", fontsize=8)
+        ax.set_aspect("equal")
+        ax.set_axis_off()
+        ax = axes[1, k]
+        ax.scatter(points[slab, 0], points[slab, 1], c=gif[slab, k], s=2, cmap="gray_r", vmin=0, vmax=1.5)
+        ax.set_title(f"GIF {k}", fontsize=8)
+        ax.set_aspect("equal")
+        ax.set_axis_off()
+    fig.colorbar(scatter, ax=axes[0].tolist(), shrink=0.6, label="SDF (m, clipped to 0.1)")
+    fig.suptitle(f"{title}: samples within {thickness * 100:.0f} cm of z = {middle:.2f} m", fontsize=9)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=80, format="png")
+    plt.close(fig)
+
+
+def inspect(shard, png=None, log=print):
+    """Print a summary per outfit; write the PNG; returns ``(summaries, failures)``."""
+    from lgnprep.errors import LgnprepError
+    from lgnprep.fields.shards import outfit_ids, read_outfit, shard_is_complete  # noqa: F401
+
+    shard = Path(shard)
+    try:
+        ids = outfit_ids(shard)
+    except (OSError, KeyError) as error:
+        raise LgnprepError(f"{shard}: not a readable field shard ({error})")
+    summaries, failures = [], []
+    for number, outfit_id in enumerate(ids):
+        data = read_outfit(shard, outfit_id)
+        counts = np.bincount(data["sdf/source_layer"].astype(int) + 1, minlength=len(data["layer_names"]) + 1)
+        log(f"{outfit_id}: pose {data['pose']}, layers {', '.join(data['layer_categories'])}; "
+            f"SDF samples {len(data['sdf/points'])} (uniform {counts[0]}, per layer {counts[1:].tolist()}), "
+            f"surface {len(data['surface/points'])}, GIF {len(data['gif/points'])}")
+        checks = covering_check(data)
+        for row in checks:
+            j, i = row["pair"]
+            ok = row["near_violations"] == 0
+            log(f"  {data['layer_categories'][j]} ({j}) covers {data['layer_categories'][i]} ({i}): "
+                f"{row['fraction'] * 100:.1f}% of {row['overlap']} overlap samples have s_j < s_i; "
+                f"near the inner surface {row['near'] - row['near_violations']}/{row['near']} "
+                + ("ok" if ok else "FAILED")
+                + (f" ({row['near_uncovered']} more > 5 cm from the cover, not checked)" if row["near_uncovered"] else ""))
+            if not ok:
+                failures.append(f"{outfit_id}: layers {j} over {i}: {row['near_violations']} samples within "
+                                f"1 mm of layer {i} have s_{j} >= s_{i}")
+        summaries.append({"id": outfit_id, "checks": checks})
+        if number == 0:
+            png = Path(png) if png else shard.with_suffix(".png")
+            slice_figure(png, data, outfit_id)
+            log(f"wrote {png}")
+    for failure in failures:
+        log(f"covering check failed: {failure}")
+    return summaries, failures
+
+
+def main(args):
+    _, failures = inspect(args.shard, args.png, log=lambda message: print(message, flush=True))
+    return 1 if failures else 0
+
+
+def add_arguments(parser):
+    parser.add_argument("shard", type=Path)
+    parser.add_argument("--png", type=Path, help="picture path (default: SHARD with .png)")
+    parser.set_defaults(run=main)
