@@ -104,6 +104,32 @@ def gif_level_set(field, bounds, resolution, delta):
     return np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
 
 
+#: Fast winding numbers are within ~4e-3 of exact (DESIGN.md); within this margin of a GIF
+#: threshold the exact winding number decides.
+EXACT_MARGIN = 0.02
+
+
+def gif_values(field, points):
+    """GIF at ``points``: fast winding numbers, exact ones near the two thresholds.
+
+    The GIF samples crowd around its 0.5 level set, where a fast-winding error of a few 1e-3
+    flips the value (measured: 2.8% of the GIF samples of a tube); points whose fast W lies
+    within ``EXACT_MARGIN`` of a threshold are recomputed exactly.
+    """
+    from lgnprep.geometry.gif import gif
+    from lgnprep.geometry.winding import winding_number
+
+    w = field.winding(points)
+    root = np.sqrt(field.w_h ** 2 + 4 * field.delta)
+    thresholds = ((field.w_h + root) / 2, (field.w_h - root) / 2)  # h'(W) = delta
+    near = np.zeros(len(points), dtype=bool)
+    for threshold in thresholds:
+        near |= np.abs(w - threshold) < EXACT_MARGIN
+    if near.any():
+        w[near] = winding_number(field.vertices, field.faces, points[near], exact=True)
+    return gif(w, field.w_h, field.delta)
+
+
 @dataclass
 class Layer:
     name: str
@@ -209,10 +235,10 @@ def sample_outfit(folder, config=SampleConfig(), seed=0, timings=None):
     tick("sdf", start)
     start = clock()
     sdf_gif = np.ones((len(sdf_points), n_layers), dtype=np.uint8)
-    gif_values = np.ones((len(gif_points), n_layers), dtype=np.uint8)
+    gif_values_ = np.ones((len(gif_points), n_layers), dtype=np.uint8)
     for index in range(1, n_layers):
-        sdf_gif[:, index] = fields[index].gif(sdf_points)
-        gif_values[:, index] = fields[index].gif(gif_points)
+        sdf_gif[:, index] = gif_values(fields[index], sdf_points)
+        gif_values_[:, index] = gif_values(fields[index], gif_points)
     tick("gif", start)
 
     return {
@@ -227,6 +253,6 @@ def sample_outfit(folder, config=SampleConfig(), seed=0, timings=None):
         "surface/normals": np.concatenate(surface_normals).astype(np.float32),
         "surface/layer": np.concatenate(surface_layer),
         "gif/points": gif_points.astype(np.float32),
-        "gif/values": gif_values,
+        "gif/values": gif_values_,
         "gif/source_layer": np.concatenate(gif_source) if gif_source else np.zeros(0, np.int8),
     }
