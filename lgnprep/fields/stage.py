@@ -24,13 +24,9 @@ def config_hash(config, seed, outfits_per_shard):
 
 
 def list_outfits(root):
-    root = Path(root)
-    if not root.is_dir():
-        raise LgnprepError(f"{root}: not an outfits folder")
-    folders = sorted(p.parent for p in root.glob("*/outfit.json"))
-    if not folders:
-        raise LgnprepError(f"{root}: no outfits (expected <id>/outfit.json folders from lgnprep combine)")
-    return folders
+    from lgnprep.io.atomic import list_folders
+
+    return list_folders(root, "outfit.json", "outfit")
 
 
 def parse_shard(text):

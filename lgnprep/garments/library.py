@@ -10,8 +10,6 @@ LIB/<garment_id>/
 """
 
 import hashlib
-import os
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,6 +18,7 @@ import trimesh
 import yaml
 
 from lgnprep.errors import LgnprepError
+from lgnprep.io.atomic import atomic_folder, list_folders
 from lgnprep.io.mesh import write_ply
 
 CATEGORIES = ("shirt", "coat", "dress", "pant", "skirt")
@@ -81,12 +80,7 @@ class Garment:
 def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhclo=None):
     """Write one garment folder atomically (a temporary folder renamed when complete)."""
     folder = Path(folder)
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = folder.with_name(f".{folder.name}.tmp-{os.getpid()}")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    try:
+    with atomic_folder(folder) as tmp:
         mesh_path = tmp / "mesh.ply"
         write_ply(mesh_path, vertices, faces)
         np.savez(tmp / "skinning.npz", bones=bones, weights=weights, bone_labels=np.array(bone_labels))
@@ -95,12 +89,6 @@ def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhc
         meta = dict(meta, mesh="mesh.ply", sha256=sha256_file(mesh_path), units="m",
                     vertices=int(len(vertices)), faces=int(len(faces)))
         (tmp / "garment.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
-        if folder.exists():
-            shutil.rmtree(folder)
-        os.replace(tmp, folder)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
     return folder
 
 
@@ -147,10 +135,4 @@ def load_garment(folder):
 
 def list_library(root):
     """Every garment folder under ``root`` (sorted by id)."""
-    root = Path(root)
-    if not root.is_dir():
-        raise LgnprepError(f"{root}: not a garment library folder")
-    folders = sorted(p.parent for p in root.glob("*/garment.yaml"))
-    if not folders:
-        raise LgnprepError(f"{root}: no garments (expected <id>/garment.yaml folders)")
-    return folders
+    return list_folders(root, "garment.yaml", "garment")

@@ -21,3 +21,40 @@ def atomic_path(path):
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+@contextlib.contextmanager
+def atomic_folder(folder):
+    """Yield an empty temporary folder beside ``folder``; on success it replaces ``folder``.
+
+    On an exception the temporary folder is removed and ``folder`` is left as it was.
+    """
+    import shutil
+
+    folder = Path(folder)
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = folder.with_name(f".{folder.name}.tmp-{os.getpid()}")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    try:
+        yield tmp
+        if folder.exists():
+            shutil.rmtree(folder)
+        os.replace(tmp, folder)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+
+
+def list_folders(root, marker, what):
+    """Sorted folders ``root/<name>/`` holding ``marker``; errors name ``root`` and ``what``."""
+    from lgnprep.errors import LgnprepError
+
+    root = Path(root)
+    if not root.is_dir():
+        raise LgnprepError(f"{root}: not a {what} folder")
+    folders = sorted(p.parent for p in root.glob(f"*/{marker}"))
+    if not folders:
+        raise LgnprepError(f"{root}: no {what}s (expected <id>/{marker} folders)")
+    return folders

@@ -9,8 +9,6 @@ outfit folder, or a rejection record with its reason. See ``docs/outfits.md``.
 """
 
 import json
-import os
-import shutil
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -269,7 +267,7 @@ def _outfit_json(job, record, clearance, mesh_names):
 def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=True,
             reject_self_intersections=False):
     """Worker: correct, verify and write one outfit (folder, or a rejection record)."""
-    from lgnprep.io.atomic import atomic_path
+    from lgnprep.io.atomic import atomic_folder, atomic_path
     from lgnprep.io.mesh import write_ply
 
     start = time.perf_counter()
@@ -280,12 +278,7 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
         with atomic_path(out / REJECTED / f"{job['id']}.json") as tmp:
             Path(tmp).write_text(json.dumps(record, indent=1))
         return dict(record, seconds=time.perf_counter() - start)
-    folder = out / job["id"]
-    tmp = out / f".{job['id']}.tmp-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
-    try:
+    with atomic_folder(out / job["id"]) as tmp:
         names = [f"layer_{k:02d}_{layer['category']}.ply" for k, layer in enumerate(job["layers"])]
         for name, v, layer in zip(names, vertices, job["layers"]):
             write_ply(tmp / name, v, layer["faces"])
@@ -294,12 +287,6 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
         if preview:
             write_preview(tmp / "preview.png", job, vertices)
         (tmp / "combine_record.json").write_text(json.dumps(record, indent=1))
-        if folder.exists():
-            shutil.rmtree(folder)
-        os.replace(tmp, folder)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
     return dict(record, seconds=time.perf_counter() - start)
 
 
