@@ -58,7 +58,8 @@ def test_tube_axis_matches_closed_form_and_occupancy_is_w_minus_half():
     top, bottom = height / 2 - y, height / 2 + y
     expected = 0.5 * (top / np.hypot(top, radius) + bottom / np.hypot(bottom, radius))
     assert_close(w, expected, 2e-3, "winding number on the tube axis")
-    assert_close(winding_occupancy(vertices, faces, points, exact=True), w - 0.5, 1e-15)
+    # a second evaluation: libigl sums the triangles in parallel, so the last bits may differ
+    assert_close(winding_occupancy(vertices, faces, points, exact=True), w - 0.5, 1e-12)
 
 
 def test_batches_give_the_same_answer():
