@@ -71,7 +71,7 @@ def slice_figure(path, data, title, thickness=0.02):
 def inspect(shard, png=None, log=print):
     """Print a summary per outfit; write the PNG; returns ``(summaries, failures)``."""
     from lgnprep.errors import LgnprepError
-    from lgnprep.fields.shards import outfit_ids, read_outfit, shard_is_complete  # noqa: F401
+    from lgnprep.fields.shards import outfit_ids, read_outfit
 
     shard = Path(shard)
     try:
