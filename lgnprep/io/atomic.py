@@ -53,7 +53,7 @@ def list_folders(root, marker, what):
 
     root = Path(root)
     if not root.is_dir():
-        raise LgnprepError(f"{root}: not a {what} folder")
+        raise LgnprepError(f"{root}: no such folder (expected {what} folders <id>/{marker} in it)")
     folders = sorted(p.parent for p in root.glob(f"*/{marker}"))
     if not folders:
         raise LgnprepError(f"{root}: no {what}s (expected <id>/{marker} folders)")
