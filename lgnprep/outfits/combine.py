@@ -11,8 +11,7 @@ outfit folder, or a rejection record with its reason. See ``docs/outfits.md``.
 import json
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
+from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
@@ -343,18 +342,14 @@ def combine(library, out, poses=7, count=10, seed=0, body_params="default", clea
             f"{worst * 1000:.1f} -> {after * 1000:.3f} mm, {record['seconds']:.1f} s"
             + (f" ({record['reason']})" if record["reason"] else ""))
 
-    if workers <= 1:
-        for job in todo:
-            record = run_job(job, out, **options)
-            records[job["id"]] = record
+    from lgnprep.run.executors import make_executor
+
+    with make_executor(workers) as executor:
+        futures = [executor.submit(run_job, job, out, **options) for job in todo]
+        for future in as_completed(futures):
+            record = future.result()
+            records[record["id"]] = record
             report(record)
-    else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            futures = {pool.submit(run_job, job, out, **options): job["id"] for job in todo}
-            for future in as_completed(futures):
-                record = future.result()
-                records[record["id"]] = record
-                report(record)
     ordered = [records[job["id"]] for job in jobs]
     summary = summarise(ordered)
     from lgnprep.io.atomic import atomic_path

@@ -53,11 +53,10 @@ class Surface:
         self.boundary_vertex = np.zeros(len(self.vertices), dtype=bool)
         self.boundary_vertex[boundary.ravel()] = True
         # boundary_opposite[f, k]: the edge of face f opposite its corner k is a boundary edge
-        keys = set(map(tuple, boundary.tolist()))
+        stride = len(self.vertices) + 1
         opposite = np.sort(self.faces[:, [[1, 2], [2, 0], [0, 1]]], axis=2)  # (F, 3, 2)
-        self.boundary_opposite = np.array(
-            [[(a, b) in keys for a, b in row] for row in opposite.tolist()], dtype=bool
-        ).reshape(len(self.faces), 3) if keys else np.zeros((len(self.faces), 3), dtype=bool)
+        self.boundary_opposite = np.isin(opposite[..., 0] * stride + opposite[..., 1],
+                                         boundary[:, 0] * stride + boundary[:, 1])
 
     def with_vertices(self, vertices):
         copy = Surface.__new__(Surface)
