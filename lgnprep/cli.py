@@ -43,6 +43,14 @@ def build_parser():
         "samples of every layer and GIF samples of every garment layer (SPEC.md), in HDF5 shards.",
     )
     stage.add_arguments(sample)
+    from lgnprep.render import stage as render_stage
+
+    render = commands.add_parser(
+        "render-views", help="the training views of every outfit (pyrender, headless) into HDF5 shards",
+        description="Per outfit and view: RGB, front/back normals, segmentation, complete/visible/"
+        "indicator masks per layer, depth and the camera; see docs/shards.md.",
+    )
+    render_stage.add_arguments(render)
     inspect_parser = commands.add_parser("inspect", help="summary, picture and covering check of a shard")
     inspect_cli.add_arguments(inspect_parser)
     return parser

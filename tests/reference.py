@@ -48,3 +48,24 @@ def realdata_dir():
         pytest.skip(f"real meshes not available at {path} (set LGNPREP_REALDATA)")
     return path
 
+
+
+def write_outfit(folder, outfit_id, layers, covers=None):
+    """An outfit folder as ``lgnprep combine`` writes it, from ``[(category, vertices, faces)]``
+    (layer 0 = the body): analytic outfits for the stages that read outfits."""
+    import json
+
+    from lgnprep.io.mesh import write_ply
+
+    folder = Path(folder) / outfit_id
+    folder.mkdir(parents=True)
+    entries = []
+    for k, (category, vertices, faces) in enumerate(layers):
+        mesh = f"layer_{k:02d}_{category}.ply"
+        write_ply(folder / mesh, vertices, faces)
+        entries.append({"index": k, "category": category, "name": f"{category}_{k}", "mesh": mesh})
+    if covers is None:
+        covers = [[j, i] for j in range(1, len(layers)) for i in range(j)]
+    (folder / "outfit.json").write_text(json.dumps(
+        {"id": outfit_id, "layers": entries, "covers": covers, "pose": "rest"}))
+    return folder

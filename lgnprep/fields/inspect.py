@@ -78,6 +78,8 @@ def inspect(shard, png=None, log=print):
         ids = outfit_ids(shard)
     except (OSError, KeyError) as error:
         raise LgnprepError(f"{shard}: not a readable field shard ({error})")
+    if ids and _is_view_shard(shard, ids[0]):
+        return inspect_views(shard, ids, png, log)
     summaries, failures = [], []
     for number, outfit_id in enumerate(ids):
         data = read_outfit(shard, outfit_id)
@@ -105,6 +107,35 @@ def inspect(shard, png=None, log=print):
     for failure in failures:
         log(f"covering check failed: {failure}")
     return summaries, failures
+
+
+def _is_view_shard(shard, outfit_id):
+    import h5py
+
+    with h5py.File(shard, "r") as handle:
+        return "views" in handle["outfits"][outfit_id]
+
+
+def inspect_views(shard, ids, png=None, log=print):
+    """View shards: per outfit the views, layers and mask coverage; a contact sheet PNG."""
+    from lgnprep.fields.shards import read_outfit
+    from lgnprep.render.stage import contact_sheet
+    from lgnprep.render.views import DATASETS
+
+    summaries = []
+    for number, outfit_id in enumerate(ids):
+        data = read_outfit(shard, outfit_id, DATASETS, "views/")
+        complete = data["mask_complete"].mean(axis=(0, 2, 3))
+        visible = data["mask_visible"].mean(axis=(0, 2, 3))
+        log(f"{outfit_id}: {len(data['rgb'])} views of {data['rgb'].shape[1]}x{data['rgb'].shape[2]}, layers "
+            + ", ".join(f"{c} (complete {a * 100:.1f}%, visible {b * 100:.1f}%)"
+                        for c, a, b in zip(data["layer_categories"], complete, visible)))
+        summaries.append({"id": outfit_id, "complete": complete.tolist(), "visible": visible.tolist()})
+        if number == 0:
+            png = Path(png) if png else shard.with_suffix(".png")
+            contact_sheet(shard, outfit_id, png)
+            log(f"wrote {png}")
+    return summaries, []
 
 
 def main(args):

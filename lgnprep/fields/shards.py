@@ -24,8 +24,22 @@ def shard_name(index, count, prefix="fields"):
     return f"{prefix}-{index:05d}-of-{count:05d}.h5"
 
 
-def write_shard(path, results, root_attrs, compression=COMPRESSION, compression_opts=COMPRESSION_OPTS):
-    """Write outfits' samples to ``path`` via a temporary file renamed when complete."""
+def _chunks(data):
+    if not len(data):
+        return None
+    if data.ndim >= 3:  # images: one view per chunk
+        return (1,) + data.shape[1:]
+    return (min(len(data), 16384),) + data.shape[1:]
+
+
+def write_shard(path, results, root_attrs, compression=COMPRESSION, compression_opts=COMPRESSION_OPTS,
+                datasets=DATASETS, prefix=""):
+    """Write outfits' arrays to ``path`` via a temporary file renamed when complete.
+
+    Each result holds ``meta`` (the outfit.json), ``seed``, ``layer_names``,
+    ``layer_categories`` and one array per name in ``datasets``, stored under
+    ``/outfits/<id>/<prefix><name>``.
+    """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
@@ -36,10 +50,10 @@ def write_shard(path, results, root_attrs, compression=COMPRESSION, compression_
             for result in results:
                 meta = result["meta"]
                 outfit = group.create_group(meta["id"])
-                for name in DATASETS:
+                for name in datasets:
                     data = result[name]
-                    chunks = (min(len(data), 16384),) + data.shape[1:] if len(data) else None
-                    outfit.create_dataset(name, data=data, chunks=chunks, compression=compression if len(data) else None,
+                    outfit.create_dataset(prefix + name, data=data, chunks=_chunks(data),
+                                          compression=compression if len(data) else None,
                                           compression_opts=compression_opts if compression == "gzip" and len(data) else None,
                                           shuffle=bool(len(data)))
                 outfit.attrs["layer_names"] = json.dumps(result["layer_names"])
@@ -57,7 +71,7 @@ def write_shard(path, results, root_attrs, compression=COMPRESSION, compression_
     return path
 
 
-def shard_is_complete(path, expected_ids, config_hash):
+def shard_is_complete(path, expected_ids, config_hash, datasets=DATASETS, prefix=""):
     """True if ``path`` opens, is marked complete, matches the config and holds ``expected_ids``."""
     try:
         with h5py.File(path, "r") as handle:
@@ -66,8 +80,8 @@ def shard_is_complete(path, expected_ids, config_hash):
             if sorted(handle["outfits"].keys()) != sorted(expected_ids):
                 return False
             for outfit in handle["outfits"].values():
-                for name in DATASETS:
-                    outfit[name].shape  # noqa: B018 - touching each dataset's header
+                for name in datasets:
+                    outfit[prefix + name].shape  # noqa: B018 - touching each dataset's header
             return True
     except (OSError, KeyError):
         return False
@@ -87,11 +101,11 @@ def root_attributes(config_hash, count, index, extra=None):
     return attrs
 
 
-def read_outfit(path, outfit_id):
+def read_outfit(path, outfit_id, datasets=DATASETS, prefix=""):
     """Every dataset and attribute of one outfit group as a dict of numpy arrays."""
     with h5py.File(path, "r") as handle:
         group = handle["outfits"][outfit_id]
-        data = {name: group[name][()] for name in DATASETS}
+        data = {name: group[prefix + name][()] for name in datasets}
         for key in ("layer_names", "layer_categories", "covers"):
             data[key] = json.loads(group.attrs[key])
         data["pose"] = group.attrs["pose"]

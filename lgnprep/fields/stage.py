@@ -38,20 +38,38 @@ def parse_shard(text):
     return index, count
 
 
-def build_shard(path, folders, config, seed, hash_, index, count):
-    """Task: sample every outfit of one shard and write it. Returns a report dict."""
-    from lgnprep.fields.sample import SampleConfig, sample_outfit
+class Kind:
+    """One stage that writes shards: its config class, per-outfit function and datasets."""
+
+    def __init__(self, name):
+        self.name = name
+        if name == "fields":
+            from lgnprep.fields.sample import SampleConfig, sample_outfit
+            from lgnprep.fields.shards import DATASETS
+
+            self.config_class, self.work, self.datasets, self.prefix = SampleConfig, sample_outfit, DATASETS, ""
+        elif name == "views":
+            from lgnprep.render.views import DATASETS, RenderConfig, render_outfit
+
+            self.config_class, self.work, self.datasets, self.prefix = RenderConfig, render_outfit, DATASETS, "views/"
+        else:
+            raise ValueError(name)
+
+
+def build_shard(kind, path, folders, config, seed, hash_, index, count):
+    """Task: process every outfit of one shard and write it. Returns a report dict."""
     from lgnprep.fields.shards import root_attributes, write_shard
     from lgnprep.garments.build import derive_seed
 
+    kind = Kind(kind)
     start = time.perf_counter()
     results, failed, timings = [], {}, {}
-    cfg = SampleConfig.from_dict(config)
+    cfg = kind.config_class.from_dict(config)
     for folder in folders:
         outfit_id = Path(folder).name
-        outfit_seed = derive_seed(seed, f"fields-{outfit_id}")
+        outfit_seed = derive_seed(seed, f"{kind.name}-{outfit_id}")
         try:
-            result = sample_outfit(folder, cfg, outfit_seed, timings)
+            result = kind.work(folder, cfg, outfit_seed, timings)
         except Exception as error:  # noqa: BLE001 - reported by id, the others go on
             failed[outfit_id] = f"{type(error).__name__}: {error}"
             continue
@@ -60,17 +78,18 @@ def build_shard(path, folders, config, seed, hash_, index, count):
     extra = {"config": json.dumps(config, sort_keys=True), "seed": seed,
              "failed": json.dumps(failed), "complete_outfits": len(results)}
     attrs = root_attributes(hash_, count, index, extra)
-    write_shard(path, results, attrs)
+    write_shard(path, results, attrs, datasets=kind.datasets, prefix=kind.prefix)
     return {"shard": str(path), "outfits": len(results), "failed": failed,
             "seconds": time.perf_counter() - start, "timings": timings}
 
 
-def shard_ok(path, folders, hash_):
+def shard_ok(kind, path, folders, hash_):
     import h5py
 
     from lgnprep.fields.shards import shard_is_complete
 
-    if not shard_is_complete(path, [Path(f).name for f in folders], hash_):
+    kind = Kind(kind)
+    if not shard_is_complete(path, [Path(f).name for f in folders], hash_, kind.datasets, kind.prefix):
         return False
     with h5py.File(path, "r") as handle:
         return json.loads(handle.attrs.get("failed", "{}")) == {}
@@ -78,12 +97,18 @@ def shard_ok(path, folders, hash_):
 
 def sample_fields(outfits, out, seed=0, config=None, workers=1, scheduler=None, local_cluster=False,
                   shard=None, outfits_per_shard=16, log=print):
+    """``lgnprep sample-fields``: see :func:`run_stage`."""
+    return run_stage("fields", outfits, out, seed, config, workers, scheduler, local_cluster, shard,
+                     outfits_per_shard, log)
+
+
+def run_stage(kind, outfits, out, seed=0, config=None, workers=1, scheduler=None, local_cluster=False,
+              shard=None, outfits_per_shard=16, log=print):
     """Plan, skip complete shards, run the rest; returns the list of task reports."""
-    from lgnprep.fields.sample import SampleConfig
     from lgnprep.fields.shards import shard_name
     from lgnprep.run.executors import make_executor
 
-    config = SampleConfig.from_dict(config or {}).as_dict()
+    config = Kind(kind).config_class.from_dict(config or {}).as_dict()
     if outfits_per_shard < 1:
         raise LgnprepError(f"--outfits-per-shard {outfits_per_shard}: must be at least 1")
     folders = list_outfits(outfits)
@@ -91,15 +116,15 @@ def sample_fields(outfits, out, seed=0, config=None, workers=1, scheduler=None, 
     out.mkdir(parents=True, exist_ok=True)
     hash_ = config_hash(config, seed, outfits_per_shard)
     count = math.ceil(len(folders) / outfits_per_shard)
-    (out / "sample_fields_config.json").write_text(json.dumps(
+    (out / f"{kind}_config.json").write_text(json.dumps(
         {"config": config, "seed": seed, "outfits_per_shard": outfits_per_shard, "config_hash": hash_,
          "outfits": str(outfits), "shards": count}, indent=1))
     mine = range(count) if shard is None else range(shard[0], count, shard[1])
     todo = []
     for index in mine:
         chunk = [str(f) for f in folders[index * outfits_per_shard:(index + 1) * outfits_per_shard]]
-        path = out / shard_name(index, count)
-        if path.exists() and shard_ok(path, chunk, hash_):
+        path = out / shard_name(index, count, prefix=kind)
+        if path.exists() and shard_ok(kind, path, chunk, hash_):
             continue
         todo.append((path, chunk, index))
     skipped = len(mine) - len(todo)
@@ -108,7 +133,7 @@ def sample_fields(outfits, out, seed=0, config=None, workers=1, scheduler=None, 
     reports = []
     progress = sys.stderr.isatty()
     with make_executor(workers, scheduler, local_cluster) as executor:
-        futures = [executor.submit(build_shard, str(path), chunk, config, seed, hash_, index, count)
+        futures = [executor.submit(build_shard, kind, str(path), chunk, config, seed, hash_, index, count)
                    for path, chunk, index in todo]
         for done, future in enumerate(as_completed(futures), start=1):
             report = future.result()

@@ -14,7 +14,7 @@ from lgnprep.fields.stage import sample_fields
 from lgnprep.geometry.gif import gif
 from lgnprep.geometry.shapes import open_tube, sphere
 from lgnprep.geometry.winding import winding_number
-from lgnprep.io.mesh import write_ply
+from tests.reference import write_outfit
 
 SMALL = {"surface_count": 512, "gif_count": 512, "boundary_count": 64, "remesh_resolution": 48,
          "gif_resolution": 24}
@@ -25,16 +25,8 @@ def _outfit(folder, outfit_id, shift):
     body = sphere(BODY_RADIUS, 3)
     inner = open_tube(0.15, 0.40, 48, 16)
     outer = open_tube(0.20, 0.30, 48, 12)
-    folder = folder / outfit_id
-    folder.mkdir(parents=True)
-    layers = []
-    for k, (name, category, (v, f)) in enumerate([("body", "body", body), ("tube", "shirt", inner),
-                                                  ("coat", "coat", outer)]):
-        mesh = f"layer_{k:02d}_{category}.ply"
-        write_ply(folder / mesh, v + [shift, 0.0, 0.0], f)
-        layers.append({"index": k, "category": category, "name": name, "mesh": mesh})
-    meta = {"id": outfit_id, "layers": layers, "covers": [[1, 0], [2, 0], [2, 1]], "pose": "rest"}
-    (folder / "outfit.json").write_text(json.dumps(meta))
+    write_outfit(folder, outfit_id, [(category, v + [shift, 0.0, 0.0], f) for category, (v, f)
+                                     in (("body", body), ("shirt", inner), ("coat", outer))])
 
 
 @pytest.fixture(scope="module")
@@ -89,6 +81,7 @@ def test_shards_have_the_configured_counts_and_schema(serial):
     assert ((gif_source == 1).sum(), (gif_source == 2).sum()) == (512 + 64, 512 + 64)
     assert (data["gif/values"][:, 0] == 1).all()
     assert data["layer_categories"] == ["body", "shirt", "coat"]
+    assert data["covers"] == [[1, 0], [2, 0], [2, 1]]
 
 
 def test_sdf_values_against_references(serial):

@@ -1,0 +1,1 @@
+"""The render-views stage: the training views of every outfit, headless (pyrender)."""

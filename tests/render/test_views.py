@@ -1,0 +1,181 @@
+"""``lgnprep render-views`` on analytic outfits (sphere body, open tube garments)."""
+
+import numpy as np
+import pytest
+import scipy.ndimage
+
+from lgnprep.errors import LgnprepError
+from lgnprep.geometry.shapes import open_tube, sphere
+from tests.reference import write_outfit
+
+pytest.importorskip("pyrender", reason="rendering needs pyrender (pip install -e '.[test]')")
+
+from lgnprep.render.views import LABELS, RenderConfig, decode_normals, render_outfit  # noqa: E402
+
+SIZE = 96
+RADIUS = 0.3
+
+
+@pytest.fixture(scope="module")
+def ball(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ball")
+    return write_outfit(root, "o0000_rest", [("body", *sphere(RADIUS, 5))])
+
+
+@pytest.fixture(scope="module")
+def layered(tmp_path_factory):
+    """A sphere in a sleeve-like open tube (shirt) under a shorter wider one (coat), off-centre."""
+    root = tmp_path_factory.mktemp("layered")
+    body = sphere(0.12, 4)
+    shirt_v, shirt_f = open_tube(0.15, 0.5, 64, 24)
+    coat_v, coat_f = open_tube(0.19, 0.3, 64, 16)
+    write_outfit(root, "o0000_rest", [("body", *body), ("shirt", shirt_v, shirt_f),
+                                      ("coat", coat_v + [0.0, -0.05, 0.0], coat_f)])
+    return root
+
+
+@pytest.fixture(scope="module")
+def layered_views(layered):
+    return render_outfit(layered / "o0000_rest", RenderConfig(views=4, size=SIZE), seed=3)
+
+
+def _pixel_centres(calib, size):
+    """World points of the pixel centres on the centre plane, and the camera axes."""
+    inverse = np.linalg.inv(calib.astype(np.float64))
+    grid = (np.arange(size) + 0.5) / size * 2 - 1
+    x, y = np.meshgrid(grid, grid)  # row i -> y, column j -> x
+    homogeneous = np.stack([x, y, np.zeros_like(x), np.ones_like(x)], axis=-1)
+    return homogeneous @ inverse.T
+
+
+def test_sphere_normals_and_depth_match_the_analytic_ones(ball):
+    views = render_outfit(ball, RenderConfig(views=2, size=SIZE), seed=0)
+    for v in range(2):
+        calib = views["calib"][v].astype(np.float64)
+        half = 1.0 / np.linalg.norm(calib[0, :3])
+        centre_plane = _pixel_centres(calib, SIZE)[..., :3]
+        right, up = calib[0, :3] * half, -calib[1, :3] * half
+        x = centre_plane @ right  # sphere centred at the origin
+        y = centre_plane @ up
+        rho = np.hypot(x, y) / RADIUS
+        inside = rho < 0.9
+        silhouette = views["mask_complete"][v, 0]
+        assert silhouette[inside].all() and not silhouette[rho > 1.05].any()
+        z = np.sqrt(np.clip(1 - rho ** 2, 0, None))
+        expected_front = np.stack([x / RADIUS, y / RADIUS, z], axis=-1)
+        expected_back = expected_front * [1, 1, -1]
+        front, back = decode_normals(views["normal_front"][v]), decode_normals(views["normal_back"][v])
+        assert np.abs(front[inside] - expected_front[inside]).max() < 0.04
+        assert np.abs(back[inside] - expected_back[inside]).max() < 0.04
+        lengths = np.linalg.norm(front[silhouette], axis=-1)
+        assert np.abs(lengths - 1).max() < 0.01
+        # depth: z grows away from the camera, 0 at the centre plane: the front cap is at -R sqrt(1-rho^2).
+        # The renderer multisamples: a pixel's depth is one sample's, up to 0.71 pixel off its centre,
+        # so the error bound grows with the slope of the surface.
+        pixel = 2 * half / SIZE
+        slope = rho / np.maximum(z, 1e-9)
+        bound = 1e-3 + 0.71 * pixel * slope
+        assert (np.abs(views["depth"][v] + RADIUS * z) <= bound)[inside].all()
+        assert np.isinf(views["depth"][v][~silhouette]).all()
+
+
+def test_masks_are_consistent(layered_views):
+    views = layered_views
+    complete, visible = views["mask_complete"], views["mask_visible"]
+    assert not (visible & ~complete).any()  # visible within complete
+    silhouette = complete.any(axis=1)
+    assert np.array_equal(visible.any(axis=1), silhouette)  # the union of visible masks
+    assert (visible.sum(axis=1) <= 1).all()
+    assert complete[:, 0].any() and not visible[:, 0].any()  # the body is hidden by the tubes
+    labels = views["segmentation"]
+    for k, category in enumerate(["body", "shirt", "coat"]):
+        expected = {LABELS["skin"], LABELS["face"]} if k == 0 else {LABELS[category]}
+        assert set(np.unique(labels[visible[:, k]])) <= expected
+    assert (labels[~silhouette] == 0).all()
+    rgb_background = views["rgb"][~silhouette]
+    assert (rgb_background == 0).all() and views["rgb"][silhouette].max() > 50
+
+
+def test_indicator_masks_follow_the_gif(layered_views):
+    """The shirt tube is long and narrow: its middle is GIF 1 seen from the side, its ends 0."""
+    views = layered_views
+    indicator, complete = views["mask_indicator"], views["mask_complete"]
+    assert np.array_equal(indicator[:, 0], complete[:, 0])
+    assert not (indicator & ~complete).any()
+    shirt = indicator[:, 1]
+    assert 0.4 < shirt.sum() / complete[:, 1].sum() < 0.99
+    rows = np.nonzero(shirt[0].any(axis=1))[0]
+    all_rows = np.nonzero(complete[0, 1].any(axis=1))[0]
+    assert rows.min() > all_rows.min() and rows.max() < all_rows.max()  # plugs at both openings
+
+
+def test_surface_points_project_into_their_masks_at_the_stored_depth(layered, layered_views):
+    from lgnprep.fields.sample import area_sample, load_outfit
+
+    views = layered_views
+    _, layers = load_outfit(layered / "o0000_rest")
+    rng = np.random.default_rng(0)
+    for v in range(len(views["calib"])):
+        calib = views["calib"][v].astype(np.float64)
+        half = 1.0 / np.linalg.norm(calib[0, :3])
+        pixel = 2 * half / SIZE
+        for k, layer in enumerate(layers):
+            points, _ = area_sample(layer.vertices, layer.faces, 20000, rng)
+            projected = np.concatenate([points, np.ones((len(points), 1))], axis=1) @ calib.T
+            col = np.floor((projected[:, 0] + 1) * SIZE / 2).astype(int)
+            row = np.floor((projected[:, 1] + 1) * SIZE / 2).astype(int)
+            # a pixel is covered when its (multisample) sample point is: a point near the silhouette
+            # may fall in a boundary pixel whose sample is off the surface, so allow one pixel
+            mask = views["mask_complete"][v, k]
+            grown = scipy.ndimage.binary_dilation(mask, np.ones((3, 3), bool))
+            assert grown[row, col].mean() >= 0.995
+            assert mask[row, col].mean() >= 0.85
+            # nothing lies in front of the stored depth (nearest surface), within a pixel's reach
+            nearest = scipy.ndimage.minimum_filter(views["depth"][v], size=3, mode="constant", cval=np.inf)
+            assert (projected[:, 2] < nearest[row, col] - 2 * pixel).mean() < 0.005
+            here = views["mask_visible"][v, k][row, col]
+            front = np.full((SIZE, SIZE), np.inf)
+            np.minimum.at(front, (row[here], col[here]), projected[here, 2])
+            seen = np.isfinite(front)
+            assert seen.any() == (k > 0)  # the body is hidden inside the tubes
+            if seen.any():
+                assert np.median(np.abs(front[seen] - views["depth"][v][seen])) < pixel
+
+
+def test_same_seed_same_views(layered):
+    a = render_outfit(layered / "o0000_rest", RenderConfig(views=2, size=48), seed=5)
+    b = render_outfit(layered / "o0000_rest", RenderConfig(views=2, size=48), seed=5)
+    c = render_outfit(layered / "o0000_rest", RenderConfig(views=2, size=48), seed=6)
+    for key in ("rgb", "normal_front", "normal_back", "segmentation", "mask_indicator", "depth", "calib"):
+        assert np.array_equal(a[key], b[key]), key
+    assert not np.array_equal(a["rgb"], c["rgb"])  # colours and light vary with the seed
+    assert np.array_equal(a["mask_visible"], c["mask_visible"])
+
+
+def test_view_shards_resume_and_workers_agree(layered, tmp_path):
+    from lgnprep.fields.shards import read_outfit
+    from lgnprep.render.stage import render_views
+    from lgnprep.render.views import DATASETS
+
+    config = {"views": 2, "size": 48}
+    serial, pool = tmp_path / "serial", tmp_path / "pool"
+    render_views(layered, serial, seed=1, config=config, png=tmp_path / "png", log=lambda m: None)
+    render_views(layered, pool, seed=1, config=config, workers=2, log=lambda m: None)
+    a = read_outfit(serial / "views-00000-of-00001.h5", "o0000_rest", DATASETS, "views/")
+    b = read_outfit(pool / "views-00000-of-00001.h5", "o0000_rest", DATASETS, "views/")
+    for key in DATASETS:
+        assert np.array_equal(a[key], b[key]), key
+    assert a["rgb"].shape == (2, 48, 48, 3) and a["mask_complete"].shape == (2, 3, 48, 48)
+    assert (tmp_path / "png" / "o0000_rest" / "00.pgn.png").exists()
+    lines = []
+    render_views(layered, serial, seed=1, config=config, log=lines.append)
+    assert "0 to write, 1 complete (skipped)" in lines[0]
+
+
+def test_missing_gl_stack_says_what_to_install(monkeypatch):
+    from lgnprep.render import gl
+
+    monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
+    monkeypatch.setattr(gl.ctypes.util, "find_library", lambda name: None)
+    with pytest.raises(LgnprepError, match="apt-get install libegl1"):
+        gl.choose_platform()
