@@ -1,0 +1,76 @@
+"""``lgn eval PRED_DIR GT_OUTFIT``: P2S and Chamfer per layer, penetration between predicted layers.
+
+Predicted layers (``layer_<k>_<category>.ply`` from ``lgn infer``) are matched to the ground-truth
+outfit's layers by category. P2S: mean distance from points sampled on the prediction to the
+ground-truth surface; Chamfer: the mean of that and the reverse (both in cm, 10,000 area-uniform
+samples, seeded). Penetration: :func:`lgnprep.outfits.correct.penetration` between predicted
+layers for each covering pair of the ground truth whose layers were predicted (cm).
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from lgnprep.errors import LgnprepError
+
+
+def _distance(points, vertices, faces):
+    import igl
+
+    squared, _, _ = igl.point_mesh_squared_distance(points, vertices, faces)
+    return np.sqrt(np.asarray(squared))
+
+
+def evaluate(pred_dir, gt_outfit, samples=10000, seed=0):
+    import trimesh
+
+    from lgnprep.fields.sample import area_sample, load_outfit
+    from lgnprep.outfits.correct import Surface, penetration
+
+    meta, gt_layers = load_outfit(gt_outfit)
+    predicted = {}
+    for path in sorted(Path(pred_dir).glob("layer_*_*.ply")):
+        category = path.stem.split("_", 2)[2]
+        mesh = trimesh.load(path, process=False, force="mesh")
+        predicted[category] = (np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int64))
+    if not predicted:
+        raise LgnprepError(f"{pred_dir}: no predicted layers (layer_<k>_<category>.ply)")
+    rng = np.random.default_rng(seed)
+    rows = []
+    for layer in gt_layers:
+        if layer.category not in predicted:
+            continue
+        pv, pf = predicted[layer.category]
+        p_points, _ = area_sample(pv, pf, samples, rng)
+        g_points, _ = area_sample(layer.vertices, layer.faces, samples, rng)
+        p2s = _distance(p_points, layer.vertices, layer.faces).mean() * 100
+        reverse = _distance(g_points, pv, pf).mean() * 100
+        rows.append({"layer": layer.category, "p2s_cm": float(p2s), "chamfer_cm": float((p2s + reverse) / 2)})
+    categories = [l.category for l in gt_layers]
+    pairs = []
+    for j, i in meta["covers"]:
+        outer, inner = categories[j], categories[i]
+        if outer in predicted and inner in predicted:
+            report = penetration(Surface(*predicted[outer], closed=False),
+                                 Surface(*predicted[inner], closed=(i == 0)))
+            pairs.append({"pair": [outer, inner], "penetration_cm": report.penetration_m * 100,
+                          "crossings": report.crossings})
+    return {"outfit": meta["id"], "layers": rows, "penetration": pairs}
+
+
+def format_report(report):
+    lines = [f"{'layer':<8} {'P2S cm':>8} {'Chamfer cm':>11}"]
+    lines += [f"{r['layer']:<8} {r['p2s_cm']:>8.3f} {r['chamfer_cm']:>11.3f}" for r in report["layers"]]
+    lines += [f"max penetration {p['pair'][0]} over {p['pair'][1]}: {p['penetration_cm']:.3f} cm "
+              f"({p['crossings']} crossing edges)" for p in report["penetration"]]
+    return "\n".join(lines)
+
+
+def main(args):
+    report = evaluate(args.pred, args.gt)
+    print(format_report(report))
+    out = Path(args.json) if args.json else Path(args.pred) / "eval.json"
+    out.write_text(json.dumps(report, indent=1))
+    print(f"wrote {out}")
+    return 0

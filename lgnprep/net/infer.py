@@ -1,0 +1,184 @@
+"""``lgn infer``: layered meshes from one image (SPEC.md, "Inference").
+
+Marching cubes of each layer's predicted SDF on a grid in the camera's box; where both GIFs are
+1 and ``i`` is covered by ``j``, ``s_j = s_i - ε`` wherever ``s_j > s_i - ε``; each garment mesh
+is then trimmed by its GIF on the vertices (triangles whose vertices disagree are cut along the
+linear zero crossing of ``GIF - 0.5``).
+"""
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from lgnprep.errors import LgnprepError
+from lgnprep.net.model import SLOTS, LayeredGarmentNet
+
+EPSILON = 1e-3
+
+
+def postprocess(s, h, covers, epsilon=EPSILON, grid_shape=None):
+    """Enforce the covering relationship on predicted SDFs: ``s (N, K)``, ``h (N, K)`` in [0, 1].
+
+    ``covers``: ``(j, i)`` column pairs, applied inside out (by ``j``) so chains hold. With
+    ``grid_shape`` (the points are a grid), the overlap is dilated by two grid cells, so that the
+    marching-cubes cells straddling a GIF boundary are constrained at all their corners (measured:
+    without it the trimmed coat and shirt of a test outfit crossed in those cells). Returns a copy.
+    """
+    s = np.array(s, dtype=np.float64, copy=True)
+    for j, i in sorted(covers):
+        both = (h[:, j] > 0.5) & (h[:, i] > 0.5)
+        if grid_shape is not None:
+            import scipy.ndimage
+
+            both = scipy.ndimage.binary_dilation(both.reshape(grid_shape), np.ones((3, 3, 3), bool),
+                                                 iterations=2).ravel()
+        fix = both & (s[:, j] > s[:, i] - epsilon)
+        s[fix, j] = s[fix, i] - epsilon
+    return s
+
+
+def trim(vertices, faces, g):
+    """Keep the part of a triangle mesh where the per-vertex field ``g > 0``.
+
+    Triangles with all three ``g > 0`` stay; those whose vertices disagree are cut along the
+    linear zero crossing of ``g`` on their edges (one or two triangles kept). Returns
+    ``(vertices, faces)``; cut points on a shared edge are shared.
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    g = np.asarray(g, dtype=np.float64)
+    inside = g > 0
+    new_vertices = [vertices]
+    cut_index = {}
+
+    def cut(a, b):
+        key = (min(a, b), max(a, b))
+        if key not in cut_index:
+            t = g[a] / (g[a] - g[b])
+            cut_index[key] = len(vertices) + len(cut_index)
+            new_vertices.append((vertices[a] + t * (vertices[b] - vertices[a]))[None])
+        return cut_index[key]
+
+    kept = [faces[inside[faces].all(axis=1)]]
+    extra = []
+    for face in faces[inside[faces].any(axis=1) & ~inside[faces].all(axis=1)]:
+        flags = inside[face]
+        # rotate so the lone vertex (the one differing from the other two) comes first
+        lone = int(np.flatnonzero(flags != (flags.sum() >= 2))[0])
+        a, b, c = face[lone], face[(lone + 1) % 3], face[(lone + 2) % 3]
+        ab, ac = cut(a, b), cut(a, c)
+        if inside[a]:  # one vertex inside: a triangle
+            extra.append([a, ab, ac])
+        else:  # two inside: a quad b, c, ac, ab
+            extra += [[ab, b, c], [ab, c, ac]]
+    if extra:
+        kept.append(np.array(extra, dtype=np.int64))
+    all_vertices = np.concatenate(new_vertices)
+    all_faces = np.concatenate(kept) if kept else np.zeros((0, 3), np.int64)
+    used = np.unique(all_faces)
+    remap = np.full(len(all_vertices), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    return all_vertices[used], remap[all_faces]
+
+
+def load_model(checkpoint, device="cpu"):
+    checkpoint = Path(checkpoint)
+    if not checkpoint.exists():
+        raise LgnprepError(f"{checkpoint}: no such checkpoint")
+    state = torch.load(checkpoint, map_location=device, weights_only=False)
+    model = LayeredGarmentNet(state["config"]["model"]).to(device)
+    model.load_state_dict(state["model"])
+    model.eval()
+    return model, state["config"]
+
+
+def _grid(calib, resolution):
+    """World points of a ``resolution^3`` grid over the camera's box: x, y in [-1, 1], z in [-h, h]."""
+    half = 1.0 / np.linalg.norm(calib[0, :3])
+    axis = (np.arange(resolution) + 0.5) / resolution * 2 - 1
+    z, y, x = np.meshgrid(axis * half, axis, axis, indexing="ij")  # x fastest, as igl wants
+    camera = np.stack([x.ravel(), y.ravel(), z.ravel(), np.ones(x.size)], axis=1)
+    return (camera @ np.linalg.inv(calib).T)[:, :3]
+
+
+@torch.no_grad()
+def _query(model, features, calib, points, kind, device, chunk=65536):
+    out = []
+    for start in range(0, len(points), chunk):
+        block = torch.as_tensor(points[start:start + chunk], dtype=torch.float32, device=device)[None]
+        if kind == "sdf":
+            out.append(model.query_sdf(features, calib, block)[0].cpu().numpy())
+        else:
+            out.append(model.query_gif(features, calib, block)[0].cpu().numpy())
+    return np.concatenate(out).astype(np.float64)
+
+
+def infer(model, rgb, segmentation, calib, categories, covers, resolution=64, epsilon=EPSILON, device="cpu"):
+    """Meshes of every layer from one view.
+
+    Parameters
+    ----------
+    rgb : (H, W, 3) uint8
+    segmentation : (H, W) uint8 labels (lgnprep.render.views.LABELS)
+    calib : (4, 4) the view's camera (``calib`` of a view shard)
+    categories : layer categories inside out, the body first
+    covers : ``(j, i)`` layer-index pairs
+
+    Returns ``{layer index: (vertices, faces)}``, and the post-processed grid SDF ``(R^3, L)``.
+    """
+    import igl
+
+    from lgnprep.net.model import N_LABELS
+
+    slots = [SLOTS.index(c) for c in categories]
+    rgb_t = torch.as_tensor(rgb, dtype=torch.float32, device=device).permute(2, 0, 1)[None] / 255.0
+    seg_t = torch.as_tensor(np.eye(N_LABELS, dtype=np.float32)[segmentation], device=device).permute(2, 0, 1)[None]
+    calib_t = torch.as_tensor(calib, dtype=torch.float32, device=device)[None]
+    with torch.no_grad():
+        complete_logits, indicator_logits = model.masks(rgb_t, seg_t)
+        complete = (torch.sigmoid(complete_logits) > 0.5).float()
+        indicator = (torch.sigmoid(indicator_logits) > 0.5).float()
+        silhouette = (complete[:, slots].amax(dim=1) > 0).float()
+        front, back = model.normals(rgb_t, silhouette)
+        sdf_features = model.encode_sdf(rgb_t, front, back, complete)
+        gif_features = model.encode_gif(seg_t, indicator)
+    points = _grid(np.asarray(calib, dtype=np.float64), resolution)
+    s = _query(model, sdf_features, calib_t, points, "sdf", device)[:, slots]
+    h = _query(model, gif_features, calib_t, points, "gif", device)[:, slots]
+    s = postprocess(s, h, covers, epsilon, grid_shape=(resolution,) * 3)
+    meshes = {}
+    for index, slot in enumerate(slots):
+        vertices, faces = igl.marching_cubes(s[:, index], points, resolution, resolution, resolution, 0.0)[:2]
+        vertices, faces = np.asarray(vertices), np.asarray(faces, dtype=np.int64)
+        if len(faces) and index > 0:
+            g = _query(model, gif_features, calib_t, vertices, "gif", device)[:, slot] - 0.5
+            vertices, faces = trim(vertices, faces, g)
+        meshes[index] = (vertices, faces)
+    return meshes, s
+
+
+def parse_covers(text, categories):
+    """``"pant>shirt,coat>shirt"`` -> layer-index pairs; every garment also covers the body."""
+    pairs = set()
+    for item in filter(None, (text or "").split(",")):
+        outer, _, inner = item.partition(">")
+        if outer not in categories or inner not in categories:
+            raise LgnprepError(f"--covers {text!r}: {item!r} names a layer not in --layers")
+        pairs.add((categories.index(outer), categories.index(inner)))
+    pairs |= {(j, 0) for j in range(1, len(categories))}
+    return sorted(pairs)
+
+
+def write_meshes(out, meshes, categories):
+    from lgnprep.io.mesh import write_ply
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for index, (vertices, faces) in meshes.items():
+        path = out / f"layer_{index:02d}_{categories[index]}.ply"
+        if len(faces):
+            write_ply(path, vertices, faces)
+            paths.append(path)
+    return paths

@@ -1,0 +1,75 @@
+"""Losses, post-processing and trimming on hand-computed inputs."""
+
+import numpy as np
+import pytest
+import torch
+
+from lgnprep.net import losses
+from lgnprep.net.infer import postprocess, trim
+
+
+def test_sdf_and_gif_losses_by_hand():
+    predicted = torch.tensor([[[0.1, 0.5], [0.3, 0.0]]])  # (B=1, P=2, K=2)
+    target = torch.tensor([[[0.0, 0.2], [0.1, 0.4]]])
+    both = torch.tensor([[1.0, 1.0]])
+    # per slot mean |diff|: slot 0 (0.1 + 0.2) / 2 = 0.15, slot 1 (0.3 + 0.4) / 2 = 0.35
+    assert losses.sdf_loss(predicted, target, both).item() == pytest.approx(0.5)
+    assert losses.sdf_loss(predicted, target, torch.tensor([[1.0, 0.0]])).item() == pytest.approx(0.15)
+    assert losses.gif_loss(predicted, target, both).item() == pytest.approx(0.35)  # body slot excluded
+
+
+def test_igr_loss_by_hand():
+    s = torch.tensor([0.1, -0.2])
+    grad = torch.tensor([[0.0, 0.0, 2.0], [1.0, 0.0, 0.0]])
+    normals = torch.tensor([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    # surface: (|0.1| + 1) and (|-0.2| + 0): mean 0.65; eikonal over grads: ((2-1)^2 + 0) / 2 = 0.5
+    value = losses.igr_loss(s, grad, normals, grad, torch.tensor([True, True]), lam=0.1)
+    assert value.item() == pytest.approx(0.65 + 0.1 * 0.5)
+
+
+def test_covering_loss_by_hand():
+    s = torch.tensor([[[0.0, 0.3], [0.0, -0.1]]])  # slot 1 covers slot 0
+    h = torch.tensor([[[1.0, 1.0], [1.0, 1.0]]])
+    # point 0: s_j - s_i = 0.3 -> 0.3 + 0.2 * 0.09 = 0.318; point 1: -0.1 -> 0 + 0.2 * 0.01 = 0.002
+    assert losses.covering_loss(s, h, [[(1, 0)]]).item() == pytest.approx((0.318 + 0.002) / 2)
+    # zero where the GIFs do not overlap, whatever the SDFs
+    apart = torch.tensor([[[1.0, 0.0], [0.0, 1.0]]])
+    assert losses.covering_loss(s, apart, [[(1, 0)]]).item() == 0.0
+    # and zero where the relationship holds and the GIFs do not overlap
+    holds = torch.tensor([[[0.0, -0.1], [0.2, 0.1]]])
+    assert losses.covering_loss(holds, apart, [[(1, 0)]]).item() == 0.0
+
+
+def test_postprocess_makes_the_cover_smaller_where_both_gifs_are_one():
+    rng = np.random.default_rng(0)
+    s = rng.normal(size=(1000, 3))
+    h = (rng.random((1000, 3)) > 0.3).astype(float)
+    h[:, 0] = 1
+    covers = [(1, 0), (2, 0), (2, 1)]
+    fixed = postprocess(s, h, covers, epsilon=1e-3)
+    for j, i in covers:
+        both = (h[:, j] > 0.5) & (h[:, i] > 0.5)
+        assert (fixed[both, j] <= fixed[both, i] - 1e-3 + 1e-12).all()
+        assert np.array_equal(fixed[~both, j] <= s[~both, j], np.ones((~both).sum(), bool))
+    untouched = ~((h[:, 1] > 0.5) | (h[:, 2] > 0.5))
+    assert np.array_equal(fixed[untouched], s[untouched])
+    assert np.array_equal(fixed[:, 0], s[:, 0])  # the innermost layer never moves
+
+
+def test_sphere_trimmed_by_a_plane_gif_is_an_open_hemisphere():
+    from lgnprep.geometry.shapes import sphere
+    from lgnprep.geometry.topology import boundary_edges, mesh_topology
+
+    vertices, faces = sphere(0.5, 4)
+    vertices, faces = trim(vertices, faces, vertices[:, 2] - 0.1)  # keep z > 0.1
+    assert (vertices[:, 2] >= 0.1 - 1e-12).all()
+    topology = mesh_topology(faces, len(vertices))
+    assert topology.boundary_loops == 1 and topology.is_edge_manifold and topology.components == 1
+    edges = boundary_edges(faces)
+    rim = vertices[np.unique(edges)]
+    assert np.abs(rim[:, 2] - 0.1).max() < 1e-12  # the boundary lies on the plane
+    radius = np.sqrt(0.25 - 0.01)
+    assert np.abs(np.hypot(rim[:, 0], rim[:, 1]) - radius).max() < 0.01  # chords of the polygon
+    area = 0.5 * np.linalg.norm(np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]],
+                                         vertices[faces[:, 2]] - vertices[faces[:, 0]]), axis=1).sum()
+    assert area == pytest.approx(2 * np.pi * 0.5 * (0.5 - 0.1), rel=0.01)  # cap area 2 pi R h

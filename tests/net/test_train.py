@@ -1,0 +1,109 @@
+"""Overfitting one analytic outfit with a tiny config on the CPU; resume; inference; eval."""
+
+import csv
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("pyrender", reason="the views need pyrender")
+
+from lgnprep.geometry.shapes import open_tube, sphere  # noqa: E402
+from tests.reference import write_outfit  # noqa: E402
+
+STEPS = {"masks": 200, "fields": 150, "cov": 20}
+
+
+@pytest.fixture(scope="module")
+def shards(tmp_path_factory):
+    from lgnprep.fields.stage import sample_fields
+    from lgnprep.render.stage import render_views
+
+    root = tmp_path_factory.mktemp("net")
+    body = sphere(0.12, 4)
+    shirt_v, shirt_f = open_tube(0.15, 0.5, 64, 24)
+    coat_v, coat_f = open_tube(0.19, 0.3, 64, 16)
+    write_outfit(root / "outfits", "o0000_rest",
+                 [("body", *body), ("shirt", shirt_v, shirt_f), ("coat", coat_v + [0, -0.05, 0], coat_f)])
+    sample_fields(root / "outfits", root / "shards", config={
+        "surface_count": 2048, "gif_count": 2048, "boundary_count": 256, "remesh_resolution": 64,
+        "gif_resolution": 32}, log=lambda m: None)
+    render_views(root / "outfits", root / "shards", config={"views": 2, "size": 64}, log=lambda m: None)
+    return root
+
+
+@pytest.fixture(scope="module")
+def trained(shards):
+    from lgnprep.net.train import train
+
+    config = yaml.safe_load(open("pipelines/tiny.yaml"))
+    config["train"]["phases"] = [{"name": k, "steps": v} for k, v in STEPS.items()]
+    config["train"]["checkpoint_every"] = 40
+    config["data"].update(sdf_points=512, gif_points=256, surface_points=256)
+    path = shards / "tiny_test.yaml"
+    path.write_text(yaml.safe_dump(config))
+    run = shards / "run"
+    train(shards / "shards", path, run, max_steps=220, log=lambda m: None)  # interrupted...
+    lines = []
+    train(shards / "shards", path, run, log=lines.append)  # ...and resumed
+    return run, lines
+
+
+def test_training_resumes_and_writes_metrics(trained):
+    run, lines = trained
+    assert lines[0].startswith("resumed from") and "step 220" in lines[0]
+    rows = list(csv.DictReader(open(run / "metrics.csv")))
+    assert [int(r["step"]) for r in rows] == list(range(1, sum(STEPS.values()) + 1))
+    assert [r["phase"] for r in rows] == [k for k, v in STEPS.items() for _ in range(v)]
+    assert {"loss", "l_sdf", "l_gif", "l_igr", "l_cov", "l_mask", "l_normal"} <= set(rows[0])
+    assert float(rows[-1]["l_cov"]) >= 0 and float(rows[0]["l_cov"]) == 0
+    assert (run / "loss.png").stat().st_size > 5000
+    assert (run / "checkpoints" / "last.pt").exists()
+
+
+def test_overfitting_drops_the_sdf_error(trained):
+    run, _ = trained
+    rows = [r for r in csv.DictReader(open(run / "metrics.csv")) if r["phase"] != "masks"]
+    first = np.mean([float(r["l_sdf"]) for r in rows[:5]])
+    last = np.mean([float(r["l_sdf"]) for r in rows[-10:]])
+    assert last < first / 4, (first, last)
+
+
+def test_inference_on_its_own_view_gives_separated_layers(trained, shards, tmp_path):
+    from lgnprep.fields.shards import read_outfit
+    from lgnprep.net.evaluate import evaluate
+    from lgnprep.net.infer import infer, load_model, write_meshes
+    from lgnprep.outfits.correct import Surface, penetration
+    from lgnprep.render.views import DATASETS
+
+    run, _ = trained
+    model, _ = load_model(run / "checkpoints" / "last.pt")
+    data = read_outfit(shards / "shards" / "views-00000-of-00001.h5", "o0000_rest", DATASETS, "views/")
+    categories = ["body", "shirt", "coat"]
+    covers = [(1, 0), (2, 0), (2, 1)]
+    meshes, s = infer(model, data["rgb"][0], data["segmentation"][0], data["calib"][0].astype(np.float64),
+                      categories, covers, resolution=48)
+    assert all(len(meshes[k][1]) > 100 for k in range(3))
+    for j, i in covers:
+        report = penetration(Surface(*meshes[j], closed=False), Surface(*meshes[i], closed=(i == 0)))
+        assert report.penetration_m < 1e-4, (j, i, report)
+    write_meshes(tmp_path, meshes, categories)
+    result = evaluate(tmp_path, shards / "outfits" / "o0000_rest", samples=2000)
+    assert [r["layer"] for r in result["layers"]] == categories
+    assert all(np.isfinite(r["chamfer_cm"]) for r in result["layers"])
+
+
+def test_cli_infer_and_eval(trained, shards, tmp_path, capsys):
+    from lgnprep.net.cli import main
+
+    run, _ = trained
+    view = f"{shards / 'shards' / 'views-00000-of-00001.h5'}:o0000_rest:1"
+    assert main(["infer", "--view", view, "--layers", "shirt,coat", "--covers", "coat>shirt",
+                 "--checkpoint", str(run / "checkpoints" / "last.pt"), "--out", str(tmp_path / "pred"),
+                 "--resolution", "32"]) == 0
+    assert sorted(p.name for p in (tmp_path / "pred").glob("*.ply"))[-1] == "layer_02_coat.ply"
+    assert main(["eval", str(tmp_path / "pred"), str(shards / "outfits" / "o0000_rest")]) == 0
+    printed = capsys.readouterr().out
+    assert "Chamfer cm" in printed and "max penetration coat over shirt" in printed
+    assert main(["infer", "--layers", "shirt", "--checkpoint", str(tmp_path / "none.pt"),
+                 "--out", str(tmp_path / "x")]) == 2
