@@ -1,0 +1,94 @@
+"""Training iterations per second and peak memory: the tiny config on the CPU, the paper-sized one
+on a CUDA GPU where there is one (skipped otherwise), each phase measured separately, on an
+analytic outfit (sphere body in two open tubes) rendered at the config's view size.
+
+    .venv/bin/python bench/train.py [--steps 20] [--paper-size 512]
+"""
+
+import argparse
+import resource
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+import yaml
+
+
+def make_shards(root, size):
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from lgnprep.fields.stage import sample_fields
+    from lgnprep.geometry.shapes import open_tube, sphere
+    from lgnprep.render.stage import render_views
+    from tests.reference import write_outfit
+
+    body = sphere(0.12, 4)
+    shirt_v, shirt_f = open_tube(0.15, 0.5, 64, 24)
+    coat_v, coat_f = open_tube(0.19, 0.3, 64, 16)
+    write_outfit(root / "outfits", "o0000_rest",
+                 [("body", *body), ("shirt", shirt_v, shirt_f), ("coat", coat_v + [0, -0.05, 0], coat_f)])
+    sample_fields(root / "outfits", root / "shards", config={"surface_count": 20480, "gif_count": 20480,
+                  "remesh_resolution": 96, "gif_resolution": 48}, log=lambda m: None)
+    render_views(root / "outfits", root / "shards", config={"views": 4, "size": size}, log=lambda m: None)
+    return root / "shards"
+
+
+def measure(config_path, shards, device, steps):
+    from lgnprep.net.data import LayeredDataset, collate
+    from lgnprep.net.model import LayeredGarmentNet
+    from lgnprep.net.train import field_losses, mask_losses
+
+    config = yaml.safe_load(open(config_path))
+    data = config["data"]
+    dataset = LayeredDataset(shards, data["sdf_points"], data["gif_points"], data["surface_points"])
+    batch = collate([dataset[k % len(dataset)] for k in range(data["batch_size"])])
+    batch = {k: (v.to(device) if torch.is_tensor(v) else v) for k, v in batch.items()}
+    model = LayeredGarmentNet(config["model"]).to(device)
+    optimiser = torch.optim.Adam(model.parameters(), lr=1e-4)
+    parameters = sum(p.numel() for p in model.parameters())
+    results = {}
+    for phase, loss_fn in (("masks", lambda: sum(mask_losses(model, batch))),
+                           ("fields", lambda: sum(field_losses(model, batch))),
+                           ("cov", lambda: sum(field_losses(model, batch, with_cov=True)))):
+        for k in range(steps + 2):  # two warm-up steps
+            if k == 2:
+                if device.type == "cuda":
+                    torch.cuda.synchronize()
+                start = time.perf_counter()
+            loss = loss_fn()
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        results[phase] = steps / (time.perf_counter() - start)
+    if device.type == "cuda":
+        peak = torch.cuda.max_memory_allocated() / 2 ** 20
+    else:
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return parameters, results, peak
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--steps", type=int, default=20)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        shards = make_shards(Path(tmp) / "tiny", 64)
+        parameters, rates, peak = measure("pipelines/tiny.yaml", shards, torch.device("cpu"), args.steps)
+        print(f"tiny on cpu ({torch.get_num_threads()} threads, {parameters / 1e6:.2f} M parameters, batch "
+              f"{yaml.safe_load(open('pipelines/tiny.yaml'))['data']['batch_size']}): "
+              + ", ".join(f"{k} {v:.2f} it/s" for k, v in rates.items()) + f"; peak memory {peak:.0f} MB (RSS)")
+        if torch.cuda.is_available():
+            shards = make_shards(Path(tmp) / "paper", 512)
+            parameters, rates, peak = measure("pipelines/paper.yaml", shards, torch.device("cuda"), args.steps)
+            print(f"paper on {torch.cuda.get_device_name(0)} ({parameters / 1e6:.1f} M parameters): "
+                  + ", ".join(f"{k} {v:.2f} it/s" for k, v in rates.items()) + f"; peak GPU memory {peak:.0f} MB")
+        else:
+            print("paper config: no CUDA GPU here, skipped")
+
+
+if __name__ == "__main__":
+    main()
