@@ -51,9 +51,48 @@ def build_parser():
         "indicator masks per layer, depth and the camera; see docs/shards.md.",
     )
     render_stage.add_arguments(render)
+    run = commands.add_parser("run", help="the whole chain from one pipeline config, with report.html")
+    run.add_argument("pipeline", type=Path, help="e.g. pipelines/demo.yaml")
+    run.add_argument("--out", required=True, type=Path)
+    run.set_defaults(run=_run)
+    manifest = commands.add_parser("manifest", help="data_manifest.yaml: verify checksums")
+    manifest.add_argument("action", choices=["verify"])
+    manifest.add_argument("path", type=Path, nargs="?", default=Path("data_manifest.yaml"))
+    manifest.set_defaults(run=_manifest)
+    export = commands.add_parser("export", help="write outfits and shards in another project's layout")
+    export.add_argument("outfits", type=Path)
+    export.add_argument("shards", type=Path)
+    export.add_argument("--format", choices=["lgn"], default="lgn")
+    export.add_argument("--out", required=True, type=Path)
+    export.set_defaults(run=_export)
     inspect_parser = commands.add_parser("inspect", help="summary, picture and covering check of a shard")
     inspect_cli.add_arguments(inspect_parser)
     return parser
+
+
+def _run(args):
+    from lgnprep.pipeline import run_pipeline
+
+    run_pipeline(args.pipeline, args.out, log=lambda message: print(message, flush=True))
+    return 0
+
+
+def _manifest(args):
+    from lgnprep.io.manifest import verify
+
+    checked, problems = verify(args.path)
+    for problem in problems:
+        print(problem)
+    print(f"{args.path}: {checked} files checked, {len(problems)} problems")
+    return 1 if problems else 0
+
+
+def _export(args):
+    from lgnprep.export import export_lgn
+
+    count = export_lgn(args.outfits, args.shards, args.out, log=lambda message: print(message, flush=True))
+    print(f"exported {count} outfits to {args.out}")
+    return 0
 
 
 def _poses(text):

@@ -78,12 +78,20 @@ def _import_makehuman(args):
 
 
 def _show(args):
+    out = args.out or args.library / "library.png"
+    count = library_sheet(args.library, out)
+    print(f"wrote {out} ({count} garments)", file=sys.stdout)
+    return 0
+
+
+def library_sheet(library, out):
+    """Contact-sheet PNG of a library on its bodies (front and side); returns the garment count."""
     from lgnprep.body.anny_body import make_body
     from lgnprep.garments.library import list_library, load_garment
     from lgnprep.viz.meshes import contact_sheet
 
     items, bodies = [], {}
-    for folder in list_library(args.library):
+    for folder in list_library(library):
         garment = load_garment(folder)
         spec = garment.meta["body"]
         key = (tuple(sorted(spec["phenotype"].items())), spec["pose"])
@@ -95,7 +103,5 @@ def _show(args):
             f"{garment.id}\n{garment.category} {variant}",
             [(body.vertices, body.faces, (0.85, 0.72, 0.62)), (garment.vertices, garment.faces, (0.3, 0.5, 0.85))],
         ))
-    out = args.out or args.library / "library.png"
     contact_sheet(out, items, columns=min(6, len(items)))
-    print(f"wrote {out} ({len(items)} garments)", file=sys.stdout)
-    return 0
+    return len(items)

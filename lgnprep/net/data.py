@@ -37,11 +37,12 @@ def index_shards(folder):
 
 
 class LayeredDataset(torch.utils.data.Dataset):
-    def __init__(self, folder, sdf_points=2048, gif_points=1024, surface_points=1024, seed=0, outfits=None):
+    def __init__(self, folder, sdf_points=2048, gif_points=1024, surface_points=1024, seed=0, outfits=None,
+                 exclude_views=()):
         self.index = index_shards(folder)
         if outfits is not None:
             self.index = {o: self.index[o] for o in outfits}
-        self.items = [(o, v) for o, (_, _, n) in self.index.items() for v in range(n)]
+        self.items = [(o, v) for o, (_, _, n) in self.index.items() for v in range(n) if v not in exclude_views]
         self.counts = (sdf_points, gif_points, surface_points)
         self.seed = seed
         self.epoch = 0

@@ -130,7 +130,8 @@ def train(shards, config_path, out, device=None, log=print, max_steps=None):
     torch.manual_seed(seed)
     data_cfg = config["data"]
     dataset = LayeredDataset(shards, data_cfg.get("sdf_points", 2048), data_cfg.get("gif_points", 1024),
-                             data_cfg.get("surface_points", 1024), seed, data_cfg.get("outfits"))
+                             data_cfg.get("surface_points", 1024), seed, data_cfg.get("outfits"),
+                             exclude_views=tuple(data_cfg.get("holdout_views", ())))
     generator = torch.Generator().manual_seed(seed)
     loader = torch.utils.data.DataLoader(dataset, batch_size=data_cfg.get("batch_size", 2), shuffle=True,
                                          num_workers=data_cfg.get("workers", 0), collate_fn=collate,

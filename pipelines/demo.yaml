@@ -1,0 +1,48 @@
+# The README demo: the whole chain on 2 CPU cores in minutes (lgnprep run pipelines/demo.yaml).
+# Each section is what the stage command reads with --config.
+seed: 0
+workers: 2
+garments:
+  count: 1
+  spacing: 0.015
+combine:
+  poses: [rest, t_pose]
+  count: 3
+  clearance: 0.003
+sample_fields:
+  surface_count: 4096
+  gif_count: 4096
+  boundary_count: 512
+  remesh_resolution: 128
+  gif_resolution: 48
+render_views:
+  views: 8
+  size: 96
+model:
+  width: 16
+  stacks: 1
+  hourglass_depth: 2
+  gif_stacks: 1
+  unet_base: 8
+  unet_depth: 2
+  decoder_hidden: [64, 64]
+data:
+  sdf_points: 1024
+  gif_points: 512
+  surface_points: 512
+  batch_size: 2
+  workers: 0
+  holdout_views: [0]
+train:
+  lr: 0.001
+  seed: 0
+  checkpoint_every: 100
+  igr_weight: 0.1
+  cov_weight: 1.0
+  phases:
+    - {name: masks, steps: 200}
+    - {name: fields, steps: 200}
+    - {name: cov, steps: 40}
+infer:
+  resolution: 64
+  epsilon: 0.001

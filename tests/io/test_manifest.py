@@ -1,0 +1,26 @@
+from pathlib import Path
+
+from lgnprep.io import manifest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_repository_manifest_matches_the_shipped_files():
+    checked, problems = manifest.verify(ROOT / "data_manifest.yaml")
+    assert checked >= 5 and problems == []
+
+
+def test_record_and_verify_catch_missing_and_changed_files(tmp_path):
+    a, b = tmp_path / "a.bin", tmp_path / "sub" / "b.bin"
+    b.parent.mkdir()
+    a.write_bytes(b"one")
+    b.write_bytes(b"two")
+    path = tmp_path / "data_manifest.yaml"
+    manifest.record(path, "stage", [a, b], inputs={"thing": {"path": "a.bin", "sha256": manifest.sha256_file(a)}})
+    assert manifest.verify(path) == (3, [])
+    b.write_bytes(b"changed")
+    a.unlink()
+    checked, problems = manifest.verify(path)
+    assert checked == 3
+    assert sorted(problems) == sorted([f"stage: {a} is missing", f"stage: {b} changed (sha256 differs from the manifest)",
+                                       f"input thing: {a} is missing"])
