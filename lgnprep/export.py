@@ -8,7 +8,7 @@ DIR/RENDERS/<combination>/<pose>_<...>_v<k>.png (.pgn.png, _<category>_ind.png) 
 DIR/GEO/<combination>/<pose>_<...>/<category>.pkl                                  per layer (body too)
 ```
 Each garment slot of the name holds the garment's library id with ``_`` written ``-`` (the name
-is split at ``_``), or ``0`` when the outfit has no garment of that category. Segmentation PNGs use the official colours, which the official code
+is split at ``_``; so is the pose name), or ``0`` when the outfit has no garment of that category. Segmentation PNGs use the official colours, which the official code
 gives in BGR (OpenCV): shirt [0,65,145], pant [65,0,65], coat [65,145,0], skirt [65,0,145],
 dress [145,65,65]; the files hold them so that ``cv2.imread`` returns exactly those; the body is
 (BGR) [150,180,220] for skin and [190,220,255] for the face (our choice).
@@ -36,7 +36,7 @@ NAME_SLOTS = ("pant", "shirt", "coat", "skirt", "dress")
 def _stem(meta):
     by_category = {layer["category"]: str(layer.get("name", layer["category"])).replace("_", "-")
                    for layer in meta["layers"][1:]}
-    return "_".join([meta["pose"]] + [str(by_category.get(c, 0)) for c in NAME_SLOTS])
+    return "_".join([meta["pose"].replace("_", "-")] + [str(by_category.get(c, 0)) for c in NAME_SLOTS])
 
 
 def _layer_pickle(fields, layer, garment, config, rng):

@@ -87,7 +87,7 @@ def test_export_has_the_official_keys_shapes_and_colours(demo, tmp_path):
     front = [p for p in renders if "_v" not in p.name][0]
     stem = front.name[: -len(".pgn.png")]
     parts = stem.split("_")
-    assert parts[0] == "t-pose" or parts[0] == "t" or len(parts) >= 6
+    assert parts[0] == "t-pose" and len(parts) == 6  # pose and the 5 garment slots
     bgr = np.asarray(Image.open(front).convert("RGB"))[..., ::-1]  # as cv2.imread reads it
     official = {(0, 0, 0), (0, 65, 145), (65, 0, 65), (65, 145, 0), (65, 0, 145), (145, 65, 65),
                 (150, 180, 220), (190, 220, 255)}
