@@ -36,6 +36,6 @@ inputs:
     sha256: 1eada8db2457f1aa2736322f60a3f49c0d32a16455e2452944ce4fd8e756b2fc
     licence: same as lgnprep
   - path: pipelines/paper.yaml
-    sha256: 0f5d164e789de8b48c9917afa62800be0a810cc4d8014a96cf09454b56182e21
+    sha256: 80b9af312f8d2b4241c35dec2755662482a1adde7b8473bfc1f47b8271110f6f
     licence: same as lgnprep
 outputs: {}
