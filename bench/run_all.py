@@ -8,6 +8,7 @@ machine and prints each one's output and, at the end, the lines that carry the h
 """
 
 import argparse
+import re
 import subprocess
 import sys
 import tempfile
@@ -53,8 +54,7 @@ def main():
     print("== headline figures (same machine, same run)")
     for stage, text in outputs.items():
         for line in text.splitlines():
-            if any(key in line for key in ("s, penetration", "ratio", "x)", "x;", "x,", "it/s", "extrapolated",
-                                           "seconds per")) or ("x " in line and "vs" in line):
+            if re.search(r"\d(\.\d+)?x\b", line) or any(key in line for key in ("s, penetration", "it/s", " s for ")):
                 print(f"{stage:>14}: {line.strip()}")
 
 
