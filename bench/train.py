@@ -20,15 +20,10 @@ def make_shards(root, size):
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from lgnprep.fields.stage import sample_fields
-    from lgnprep.geometry.shapes import open_tube, sphere
     from lgnprep.render.stage import render_views
-    from tests.reference import write_outfit
+    from tests.reference import sleeve_outfit_layers, write_outfit
 
-    body = sphere(0.12, 4)
-    shirt_v, shirt_f = open_tube(0.15, 0.5, 64, 24)
-    coat_v, coat_f = open_tube(0.19, 0.3, 64, 16)
-    write_outfit(root / "outfits", "o0000_rest",
-                 [("body", *body), ("shirt", shirt_v, shirt_f), ("coat", coat_v + [0, -0.05, 0], coat_f)])
+    write_outfit(root / "outfits", "o0000_rest", sleeve_outfit_layers())
     sample_fields(root / "outfits", root / "shards", config={"surface_count": 20480, "gif_count": 20480,
                   "remesh_resolution": 96, "gif_resolution": 48}, log=lambda m: None)
     render_views(root / "outfits", root / "shards", config={"views": 4, "size": size}, log=lambda m: None)

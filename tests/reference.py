@@ -69,3 +69,13 @@ def write_outfit(folder, outfit_id, layers, covers=None):
     (folder / "outfit.json").write_text(json.dumps(
         {"id": outfit_id, "layers": entries, "covers": covers, "pose": "rest"}))
     return folder
+
+
+def sleeve_outfit_layers():
+    """An analytic 3-layer outfit: a sphere body (r 12 cm) in an open tube "shirt" (r 15 cm, 50 cm
+    long) under a shorter, wider open tube "coat" (r 19 cm, 30 cm, 5 cm lower)."""
+    from lgnprep.geometry.shapes import open_tube, sphere
+
+    shirt_v, shirt_f = open_tube(0.15, 0.5, 64, 24)
+    coat_v, coat_f = open_tube(0.19, 0.3, 64, 16)
+    return [("body", *sphere(0.12, 4)), ("shirt", shirt_v, shirt_f), ("coat", coat_v + [0.0, -0.05, 0.0], coat_f)]

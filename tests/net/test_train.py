@@ -8,8 +8,7 @@ import yaml
 
 pytest.importorskip("pyrender", reason="the views need pyrender")
 
-from lgnprep.geometry.shapes import open_tube, sphere  # noqa: E402
-from tests.reference import write_outfit  # noqa: E402
+from tests.reference import sleeve_outfit_layers, write_outfit  # noqa: E402
 
 STEPS = {"masks": 200, "fields": 150, "cov": 20}
 
@@ -20,11 +19,7 @@ def shards(tmp_path_factory):
     from lgnprep.render.stage import render_views
 
     root = tmp_path_factory.mktemp("net")
-    body = sphere(0.12, 4)
-    shirt_v, shirt_f = open_tube(0.15, 0.5, 64, 24)
-    coat_v, coat_f = open_tube(0.19, 0.3, 64, 16)
-    write_outfit(root / "outfits", "o0000_rest",
-                 [("body", *body), ("shirt", shirt_v, shirt_f), ("coat", coat_v + [0, -0.05, 0], coat_f)])
+    write_outfit(root / "outfits", "o0000_rest", sleeve_outfit_layers())
     sample_fields(root / "outfits", root / "shards", config={
         "surface_count": 2048, "gif_count": 2048, "boundary_count": 256, "remesh_resolution": 64,
         "gif_resolution": 32}, log=lambda m: None)

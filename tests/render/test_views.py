@@ -5,8 +5,8 @@ import pytest
 import scipy.ndimage
 
 from lgnprep.errors import LgnprepError
-from lgnprep.geometry.shapes import open_tube, sphere
-from tests.reference import write_outfit
+from lgnprep.geometry.shapes import sphere
+from tests.reference import sleeve_outfit_layers, write_outfit
 
 pytest.importorskip("pyrender", reason="rendering needs pyrender (pip install -e '.[test]')")
 
@@ -26,11 +26,7 @@ def ball(tmp_path_factory):
 def layered(tmp_path_factory):
     """A sphere in a sleeve-like open tube (shirt) under a shorter wider one (coat), off-centre."""
     root = tmp_path_factory.mktemp("layered")
-    body = sphere(0.12, 4)
-    shirt_v, shirt_f = open_tube(0.15, 0.5, 64, 24)
-    coat_v, coat_f = open_tube(0.19, 0.3, 64, 16)
-    write_outfit(root, "o0000_rest", [("body", *body), ("shirt", shirt_v, shirt_f),
-                                      ("coat", coat_v + [0.0, -0.05, 0.0], coat_f)])
+    write_outfit(root, "o0000_rest", sleeve_outfit_layers())
     return root
 
 
