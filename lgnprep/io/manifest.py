@@ -49,14 +49,31 @@ def file_entry(path, root):
     return {"path": str(path.relative_to(root)), "sha256": sha256_file(path), "bytes": path.stat().st_size}
 
 
+def _relative_input(entry, root):
+    """An input entry's path, relative to the manifest's folder when it lies inside it (so the
+    manifest verifies from anywhere, whatever the working directory was)."""
+    if not (isinstance(entry, dict) and "path" in entry):
+        return entry
+    path = Path(entry["path"]).resolve()
+    try:
+        return dict(entry, path=str(path.relative_to(root.resolve())))
+    except ValueError:
+        return dict(entry, path=str(path))
+
+
 def record(manifest_path, stage, files, inputs=None):
-    """Replace ``stage``'s outputs with ``files`` (and merge ``inputs``) in the manifest."""
+    """Replace ``stage``'s outputs with ``files`` (and merge ``inputs``) in the manifest.
+
+    Paths are filesystem paths (relative ones to the working directory); the manifest stores
+    them relative to its own folder where they lie inside it.
+    """
     manifest_path = Path(manifest_path)
     root = manifest_path.parent
     data = load(manifest_path)
-    data["outputs"][stage] = [file_entry(f, root) for f in sorted(map(Path, files))]
-    if inputs:
-        data["inputs"].update(inputs)
+    data["outputs"][stage] = [file_entry(Path(f).resolve(), root.resolve()) for f in sorted(map(Path, files))]
+    for name, value in (inputs or {}).items():
+        data["inputs"][name] = ([_relative_input(e, root) for e in value] if isinstance(value, list)
+                                else _relative_input(value, root))
     save(manifest_path, data)
     return data
 
