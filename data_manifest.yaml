@@ -32,10 +32,13 @@ inputs:
   - path: pipelines/demo.yaml
     sha256: 5fe3eae202148662f87f6182877e92fa8dd75db5e85c6dbffb1203615eb18cd1
     licence: same as lgnprep
-  - path: pipelines/tiny.yaml
-    sha256: 1eada8db2457f1aa2736322f60a3f49c0d32a16455e2452944ce4fd8e756b2fc
+  - path: lgnprep/presets/tiny.yaml
+    sha256: e2329601eb2dda229710205f7d7eb130c35f7db974c0d86143f140f7be575dfb
     licence: same as lgnprep
   - path: pipelines/paper.yaml
-    sha256: 80b9af312f8d2b4241c35dec2755662482a1adde7b8473bfc1f47b8271110f6f
+    sha256: a5c41b58fb1bb177019912fd78f53ff7921438a1602d66493b3de9f76f3ca301
+    licence: same as lgnprep
+  - path: lgnprep/presets/paper.yaml
+    sha256: 0f5d45ba515fef8f85b5cd6517ff07d9b4bec605f6efbbec6f03fd436995047d
     licence: same as lgnprep
 outputs: {}

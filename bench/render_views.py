@@ -48,7 +48,7 @@ def raycast_masks_and_normals(layers, calib, size):
 
 
 def main():
-    from lgnprep.fields.sample import load_outfit
+    from lgnprep.outfits.folder import load_outfit
     from lgnprep.render.views import RenderConfig, render_outfit
 
     parser = argparse.ArgumentParser()

@@ -15,9 +15,9 @@ import numpy as np
 
 
 def main():
-    from lgnprep.fields.sample import SampleConfig, sample_outfit
-    from lgnprep.fields.shards import write_shard
-    from lgnprep.fields.stage import list_outfits
+    from lgnprep.fields.sample import DATASETS, SampleConfig, sample_outfit
+    from lgnprep.io.shards import write_shard
+    from lgnprep.outfits.folder import list_outfits
 
     parser = argparse.ArgumentParser()
     parser.add_argument("outfits", type=Path)
@@ -38,7 +38,7 @@ def main():
         # baseline: trimesh closest point + exact winding number for the sign, on a subset
         import trimesh
 
-        from lgnprep.fields.sample import load_outfit
+        from lgnprep.outfits.folder import load_outfit
         from lgnprep.geometry.winding import winding_number
 
         _, layers = load_outfit(folder)
@@ -58,7 +58,7 @@ def main():
             for compression in ("gzip", "lzf"):
                 path = Path(tmp) / f"{compression}.h5"
                 start = time.perf_counter()
-                write_shard(path, [result], {"config_hash": "bench"}, compression=compression)
+                write_shard(path, [result], {"config_hash": "bench"}, DATASETS, compression=compression)
                 print(f"  {compression}: {path.stat().st_size / 1e6:.2f} MB, write {time.perf_counter() - start:.2f} s")
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak memory {peak:.0f} MB")

@@ -12,7 +12,8 @@ import time
 from pathlib import Path
 
 import torch
-import yaml
+
+from lgnprep.config import load_config
 
 
 def make_shards(root, size):
@@ -35,12 +36,12 @@ def measure(config_path, shards, device, steps):
     from lgnprep.net.model import LayeredGarmentNet
     from lgnprep.net.train import field_losses, mask_losses
 
-    config = yaml.safe_load(open(config_path))
-    data = config["data"]
-    dataset = LayeredDataset(shards, data["sdf_points"], data["gif_points"], data["surface_points"])
-    batch = collate([dataset[k % len(dataset)] for k in range(data["batch_size"])])
+    config = load_config(config_path)
+    data = config.data
+    dataset = LayeredDataset(shards, data.sdf_points, data.gif_points, data.surface_points)
+    batch = collate([dataset[k % len(dataset)] for k in range(data.batch_size)])
     batch = {k: (v.to(device) if torch.is_tensor(v) else v) for k, v in batch.items()}
-    model = LayeredGarmentNet(config["model"]).to(device)
+    model = LayeredGarmentNet(config.model).to(device)
     optimiser = torch.optim.Adam(model.parameters(), lr=1e-4)
     parameters = sum(p.numel() for p in model.parameters())
     results = {}
@@ -74,7 +75,7 @@ def main():
         shards = make_shards(Path(tmp) / "tiny", 64)
         parameters, rates, peak = measure("pipelines/tiny.yaml", shards, torch.device("cpu"), args.steps)
         print(f"tiny on cpu ({torch.get_num_threads()} threads, {parameters / 1e6:.2f} M parameters, batch "
-              f"{yaml.safe_load(open('pipelines/tiny.yaml'))['data']['batch_size']}): "
+              f"{load_config('pipelines/tiny.yaml').data.batch_size}): "
               + ", ".join(f"{k} {v:.2f} it/s" for k, v in rates.items()) + f"; peak memory {peak:.0f} MB (RSS)")
         if torch.cuda.is_available():
             shards = make_shards(Path(tmp) / "paper", 512)

@@ -26,11 +26,19 @@ import json
 import pickle
 from pathlib import Path
 
+import igl
 import numpy as np
 
+from lgnprep.categories import LGN_NAME_SLOTS as NAME_SLOTS
+from lgnprep.config import SampleFieldsConfig
 from lgnprep.errors import LgnprepError
-
-NAME_SLOTS = ("pant", "shirt", "coat", "skirt", "dress")
+from lgnprep.geometry.garment import GarmentField
+from lgnprep.geometry.sampling import area_sample
+from lgnprep.geometry.topology import boundary_edges
+from lgnprep.io.atomic import atomic_path, write_png
+from lgnprep.io.shards import index_shards, read_outfit
+from lgnprep.outfits.folder import load_outfit
+from lgnprep.render.stage import label_image, read_views
 
 
 def _stem(meta):
@@ -40,12 +48,6 @@ def _stem(meta):
 
 
 def _layer_pickle(fields, layer, garment, config, rng):
-    import igl
-
-    from lgnprep.fields.sample import area_sample, gif_level_set
-    from lgnprep.geometry.garment import GarmentField
-    from lgnprep.geometry.topology import boundary_edges
-
     rows = fields["surface/layer"] == layer
     data = {
         "surface_pts": fields["surface/points"][rows],
@@ -55,11 +57,8 @@ def _layer_pickle(fields, layer, garment, config, rng):
     }
     if garment is None:
         return data
-    field = GarmentField(garment.vertices, garment.faces, w_h=config.get("w_h", 0.75),
-                         delta=config.get("delta", 0.01))
-    padding = config.get("gif_padding", 0.25)
-    level_v, level_f = gif_level_set(field, (garment.vertices.min(0) - padding, garment.vertices.max(0) + padding),
-                                     config.get("gif_resolution", 96), field.delta)
+    field = GarmentField(garment.vertices, garment.faces, w_h=config.w_h, delta=config.delta)
+    level_v, level_f = field.gif_level_set(config.gif_padding, config.gif_resolution)
     count = int((fields["gif/source_layer"] == layer).sum()) or 1024
     points, normals = area_sample(level_v, level_f, count, rng)
     ind_p = fields["gif/points"].astype(np.float64)
@@ -78,17 +77,10 @@ def _layer_pickle(fields, layer, garment, config, rng):
 
 def export_lgn(outfits, shards, out, log=print):
     """Export every outfit that has a field shard and a view shard; returns the count."""
-    from PIL import Image
-
-    from lgnprep.fields.sample import load_outfit
-    from lgnprep.fields.shards import read_outfit
-    from lgnprep.net.data import index_shards
-    from lgnprep.render.stage import label_image
-    from lgnprep.render.views import DATASETS
-
     index = index_shards(shards)
     config_path = Path(shards) / "fields_config.json"
-    config = json.loads(config_path.read_text())["config"] if config_path.exists() else {}
+    config = SampleFieldsConfig.from_dict(json.loads(config_path.read_text())["config"] if config_path.exists()
+                                          else {}, str(config_path))
     out = Path(out)
     count = 0
     for outfit_id, (fields_path, views_path, _) in index.items():
@@ -100,21 +92,21 @@ def export_lgn(outfits, shards, out, log=print):
         stem = _stem(meta)
         renders = out / "RENDERS" / combination
         renders.mkdir(parents=True, exist_ok=True)
-        views = read_outfit(views_path, outfit_id, DATASETS, "views/")
+        views = read_views(views_path, outfit_id)
         for v in range(len(views["rgb"])):
             name = stem if v == 0 else f"{stem}_v{v}"
-            Image.fromarray(views["rgb"][v]).save(renders / f"{name}.png")
-            Image.fromarray(label_image(views["segmentation"][v])).save(renders / f"{name}.pgn.png")
+            write_png(renders / f"{name}.png", views["rgb"][v])
+            write_png(renders / f"{name}.pgn.png", label_image(views["segmentation"][v]))
             for k, layer in enumerate(layers[1:], start=1):
                 mask = views["mask_indicator"][v, k].astype(np.uint8) * 255
-                Image.fromarray(mask).save(renders / f"{name}_{layer.category}_ind.png")
+                write_png(renders / f"{name}_{layer.category}_ind.png", mask)
         fields = read_outfit(fields_path, outfit_id)
         geo = out / "GEO" / combination / stem
         geo.mkdir(parents=True, exist_ok=True)
         rng = np.random.default_rng(fields["seed"])
         for k, layer in enumerate(layers):
             data = _layer_pickle(fields, k, layer if k else None, config, rng)
-            with open(geo / f"{layer.category}.pkl", "wb") as handle:
+            with atomic_path(geo / f"{layer.category}.pkl") as tmp, open(tmp, "wb") as handle:
                 pickle.dump(data, handle, protocol=4)
         count += 1
         log(f"  {outfit_id} -> RENDERS/{combination}/{stem}.png, GEO/{combination}/{stem}/")

@@ -33,7 +33,8 @@ def body_distance(making_body):
 @pytest.fixture(scope="session")
 def synthesized(making_body, body_distance):
     """Every variant once, at a coarse grid, keyed by (category, variant)."""
-    from lgnprep.garments.synth import VARIANTS, sample_parameters, synthesize
+    from lgnprep.categories import VARIANTS
+    from lgnprep.garments.synth import sample_parameters, synthesize
 
     garments = {}
     for index, (category, variant) in enumerate(VARIANTS):

@@ -64,3 +64,34 @@ def test_garments_synth_and_show(tmp_path, anny_available, capsys):
     assert main(["garments", "import", str(tmp_path / "missing.obj"), "--category", "shirt",
                  "--sleeve", "short", "--out", str(library)]) == 2
     assert "missing.obj: no such file" in capsys.readouterr().err
+
+
+def _one_line(capsys):
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1, error
+    return error
+
+
+def test_geometry_refusals_are_one_line_exit_2(tmp_path, capsys):
+    out = str(tmp_path / "o")
+    assert main(["fields", "--builtin", "tube", "--out", out, "--resolution", "10"]) == 2
+    assert "builtin:tube: resolution must be at least 17, got 10" in _one_line(capsys)
+    flat = tmp_path / "flat.obj"  # an open square encloses nothing: no W = 0.5 surface
+    flat.write_text("v 0 0 0\nv 0.3 0 0\nv 0.3 0.3 0\nv 0 0.3 0\nf 1 2 3\nf 1 3 4\n")
+    assert main(["fields", str(flat), "--out", out, "--resolution", "24"]) == 2
+    assert "flat.obj: " in (line := _one_line(capsys)) and "nothing is enclosed" in line
+    nan = tmp_path / "nan.obj"
+    nan.write_text("v 0 0 0\nv nan 0 0\nv 0 0.3 0\nf 1 2 3\n")
+    assert main(["fields", str(nan), "--out", out]) == 2
+    assert "nan.obj" in _one_line(capsys)
+
+
+def test_runner_flags_are_checked(tmp_path, capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as done:
+        main(["sample-fields", str(tmp_path), "--shard", "5/3"])
+    assert done.value.code == 2
+    assert "--shard '5/3': expected i/n with 0 <= i < n" in capsys.readouterr().err
+    assert main(["sample-fields", str(tmp_path / "none"), "--out", str(tmp_path / "s")]) == 2
+    assert "none: no such folder" in _one_line(capsys)

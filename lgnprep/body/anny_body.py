@@ -43,10 +43,22 @@ def cache_dir():
     return Path(os.environ.get("LGNPREP_CACHE_DIR", Path.home() / ".cache" / "lgnprep"))
 
 
+def _quiet_warp():
+    """anny's skinning runs on NVIDIA Warp, whose start-up banner and CUDA notices would fill every
+    log (lgnprep runs anny on the CPU): errors only."""
+    try:
+        import warp
+    except ImportError:
+        return
+    if hasattr(warp, "LOG_ERROR"):
+        warp.config.log_level = warp.LOG_ERROR
+
+
 @lru_cache(maxsize=None)
 def anny_model():
     """The anny model (built once per process; the first build is cached on disk)."""
     try:
+        _quiet_warp()
         import anny
         import anny.paths
     except ImportError as error:

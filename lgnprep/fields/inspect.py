@@ -1,8 +1,12 @@
-"""``lgnprep inspect SHARD``: what a field shard holds, a picture of it, and the covering check."""
+"""``lgnprep inspect FIELD_SHARD``: what a field shard holds, a picture of it, and the covering check."""
 
 from pathlib import Path
 
 import numpy as np
+
+from lgnprep.fields.sample import DATASETS
+from lgnprep.io.atomic import atomic_path
+from lgnprep.io.shards import check_shard, outfit_ids, read_outfit
 
 #: Samples this close to the inner surface must satisfy s_j < s_i (SPEC.md, from the clearance)...
 NEAR_INNER = 0.001
@@ -41,8 +45,6 @@ def slice_figure(path, data, title, thickness=0.02):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from lgnprep.io.atomic import atomic_path
-
     points, values, gif = data["sdf/points"], data["sdf/values"], data["sdf/gif"]
     middle = np.median(points[:, 2])
     slab = np.abs(points[:, 2] - middle) < thickness
@@ -69,20 +71,16 @@ def slice_figure(path, data, title, thickness=0.02):
 
 
 def inspect(shard, png=None, log=print):
-    """Print a summary per outfit; write the PNG; returns ``(summaries, failures)``."""
-    from lgnprep.errors import LgnprepError
-    from lgnprep.fields.shards import outfit_ids, read_outfit
+    """Print a summary per outfit; write the PNG; returns ``(summaries, failures)``.
 
+    Every dataset's checksum is verified first: a damaged shard raises
+    :class:`~lgnprep.errors.ShardError` naming the dataset.
+    """
     shard = Path(shard)
-    try:
-        ids = outfit_ids(shard)
-    except (OSError, KeyError) as error:
-        raise LgnprepError(f"{shard}: not a readable field shard ({error})")
-    if ids and _is_view_shard(shard, ids[0]):
-        return inspect_views(shard, ids, png, log)
+    check_shard(shard)
     summaries, failures = [], []
-    for number, outfit_id in enumerate(ids):
-        data = read_outfit(shard, outfit_id)
+    for number, outfit_id in enumerate(outfit_ids(shard)):
+        data = read_outfit(shard, outfit_id, DATASETS)
         counts = np.bincount(data["sdf/source_layer"].astype(int) + 1, minlength=len(data["layer_names"]) + 1)
         log(f"{outfit_id}: pose {data['pose']}, layers {', '.join(data['layer_categories'])}; "
             f"SDF samples {len(data['sdf/points'])} (uniform {counts[0]}, per layer {counts[1:].tolist()}), "
@@ -107,43 +105,3 @@ def inspect(shard, png=None, log=print):
     for failure in failures:
         log(f"covering check failed: {failure}")
     return summaries, failures
-
-
-def _is_view_shard(shard, outfit_id):
-    import h5py
-
-    with h5py.File(shard, "r") as handle:
-        return "views" in handle["outfits"][outfit_id]
-
-
-def inspect_views(shard, ids, png=None, log=print):
-    """View shards: per outfit the views, layers and mask coverage; a contact sheet PNG."""
-    from lgnprep.fields.shards import read_outfit
-    from lgnprep.render.stage import contact_sheet
-    from lgnprep.render.views import DATASETS
-
-    summaries = []
-    for number, outfit_id in enumerate(ids):
-        data = read_outfit(shard, outfit_id, DATASETS, "views/")
-        complete = data["mask_complete"].mean(axis=(0, 2, 3))
-        visible = data["mask_visible"].mean(axis=(0, 2, 3))
-        log(f"{outfit_id}: {len(data['rgb'])} views of {data['rgb'].shape[1]}x{data['rgb'].shape[2]}, layers "
-            + ", ".join(f"{c} (complete {a * 100:.1f}%, visible {b * 100:.1f}%)"
-                        for c, a, b in zip(data["layer_categories"], complete, visible)))
-        summaries.append({"id": outfit_id, "complete": complete.tolist(), "visible": visible.tolist()})
-        if number == 0:
-            png = Path(png) if png else shard.with_suffix(".png")
-            contact_sheet(shard, outfit_id, png)
-            log(f"wrote {png}")
-    return summaries, []
-
-
-def main(args):
-    _, failures = inspect(args.shard, args.png, log=lambda message: print(message, flush=True))
-    return 1 if failures else 0
-
-
-def add_arguments(parser):
-    parser.add_argument("shard", type=Path)
-    parser.add_argument("--png", type=Path, help="picture path (default: SHARD with .png)")
-    parser.set_defaults(run=main)

@@ -14,96 +14,23 @@ uniform points at 1:``uniform_ratio``, and points along the garment's boundary e
 by ``N(0, boundary_sigma)``; every GIF sample gets the GIF of every layer (body: 1).
 """
 
-import json
-from dataclasses import asdict, dataclass
-from pathlib import Path
+import time
 
 import numpy as np
 
-from lgnprep.conventions import GIF_DELTA, W_H
-from lgnprep.errors import LgnprepError
+from lgnprep.config import SampleFieldsConfig
+from lgnprep.geometry.garment import GarmentField
+from lgnprep.geometry.gif import gif
+from lgnprep.geometry.sampling import area_sample, boundary_sample
+from lgnprep.geometry.sdf import signed_distance
+from lgnprep.geometry.winding import winding_number
+from lgnprep.outfits.folder import load_outfit
 
-
-@dataclass(frozen=True)
-class SampleConfig:
-    """Counts and scales of the samples; the paper's values are the defaults."""
-
-    surface_count: int = 20480  # per layer, on the surface
-    sigma: float = 0.05  # m, perturbation of surface and GIF level-set points
-    uniform_ratio: int = 16  # near-surface : uniform
-    gif_count: int = 20480  # per garment layer, on the GIF 0.5 level set
-    boundary_count: int = 2048  # per garment layer, along its boundary edges
-    boundary_sigma: float = 0.01  # m
-    bounds_padding: float = 0.1  # m around the outfit's box for uniform samples
-    remesh_resolution: int = 256  # watertight remesh grid
-    gif_resolution: int = 96  # grid for the GIF level set
-    gif_padding: float = 0.25  # m around a garment for its GIF level set (the GIF reaches 15-20 cm out)
-    w_h: float = W_H
-    delta: float = GIF_DELTA
-
-    def as_dict(self):
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data):
-        known = set(cls.__dataclass_fields__)
-        unknown = set(data) - known
-        if unknown:
-            raise LgnprepError(f"sample config: unknown keys {', '.join(sorted(unknown))}")
-        return cls(**data)
-
-
-def area_sample(vertices, faces, count, rng):
-    """``count`` area-uniform points on a triangle mesh and the unit normals of their faces."""
-    tri = vertices[faces]
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area = np.linalg.norm(cross, axis=1)
-    if area.sum() <= 0:
-        raise LgnprepError("cannot sample a surface of zero area")
-    face = np.searchsorted(np.cumsum(area) / area.sum(), rng.random(count), side="right")
-    face = np.minimum(face, len(faces) - 1)
-    u, v = rng.random(count), rng.random(count)
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    t = tri[face]
-    points = t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
-    normals = cross[face] / area[face, None]
-    return points, normals
-
-
-def boundary_sample(vertices, faces, count, rng):
-    """``count`` points uniform by length along a mesh's boundary edges."""
-    from lgnprep.geometry.topology import edge_incidence
-
-    edges, incidence, _ = edge_incidence(faces)
-    boundary = edges[incidence == 1]
-    if len(boundary) == 0:
-        return np.zeros((0, 3))
-    a, b = vertices[boundary[:, 0]], vertices[boundary[:, 1]]
-    length = np.linalg.norm(b - a, axis=1)
-    edge = np.minimum(np.searchsorted(np.cumsum(length) / length.sum(), rng.random(count), side="right"),
-                      len(boundary) - 1)
-    t = rng.random(count)[:, None]
-    return a[edge] + t * (b[edge] - a[edge])
-
-
-def gif_level_set(field, bounds, resolution, delta):
-    """The GIF's 0.5 level set (``h'(W) = delta``) as a triangle mesh, by marching cubes."""
-    import igl
-
-    from lgnprep.geometry.gif import open_region
-
-    low, high = bounds
-    step = (high - low).max() / (resolution - 1)
-    shape = np.maximum(np.ceil((high - low) / step).astype(int) + 1, 2)
-    axes = [low[k] + step * np.arange(shape[k]) for k in range(3)]
-    z, y, x = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")  # x varies fastest, as igl wants
-    grid = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
-    values = open_region(field.winding(grid), field.w_h) - delta
-    vertices, faces = igl.marching_cubes(values, grid, int(shape[0]), int(shape[1]), int(shape[2]), 0.0)[:2]
-    return np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
-
-
+#: The sample-fields section of the config (``lgnprep.config.SampleFieldsConfig``).
+SampleConfig = SampleFieldsConfig
+#: Datasets of one outfit in a field shard (``docs/shards.md``).
+DATASETS = ("sdf/points", "sdf/values", "sdf/gif", "sdf/source_layer", "surface/points", "surface/normals",
+            "surface/layer", "gif/points", "gif/values", "gif/source_layer")
 #: Fast winding numbers are within ~4e-3 of exact (DESIGN.md); within this margin of a GIF
 #: threshold the exact winding number decides.
 EXACT_MARGIN = 0.02
@@ -116,9 +43,6 @@ def gif_values(field, points):
     flips the value (measured: 2.8% of the GIF samples of a tube); points whose fast W lies
     within ``EXACT_MARGIN`` of a threshold are recomputed exactly.
     """
-    from lgnprep.geometry.gif import gif
-    from lgnprep.geometry.winding import winding_number
-
     w = field.winding(points)
     root = np.sqrt(field.w_h ** 2 + 4 * field.delta)
     thresholds = ((field.w_h + root) / 2, (field.w_h - root) / 2)  # h'(W) = delta
@@ -130,54 +54,8 @@ def gif_values(field, points):
     return gif(w, field.w_h, field.delta)
 
 
-@dataclass
-class Layer:
-    name: str
-    category: str
-    vertices: np.ndarray
-    faces: np.ndarray
-
-
-def load_outfit(folder):
-    """``(meta, [Layer, ...])`` of an outfit folder written by ``lgnprep combine``."""
-    import trimesh
-
-    folder = Path(folder)
-    meta_path = folder / "outfit.json"
-    if not meta_path.exists():
-        raise LgnprepError(f"{meta_path}: missing (not an outfit folder written by lgnprep combine)")
-    try:
-        meta = json.loads(meta_path.read_text())
-    except json.JSONDecodeError as error:
-        raise LgnprepError(f"{meta_path}: not valid JSON ({error})")
-    for key in ("id", "layers", "covers", "pose"):
-        if key not in meta:
-            raise LgnprepError(f"{meta_path}: missing metadata {key!r}")
-    layers = []
-    for entry in meta["layers"]:
-        path = folder / entry["mesh"]
-        if not path.exists():
-            raise LgnprepError(f"{path}: missing (listed in {meta_path})")
-        mesh = trimesh.load(path, process=False, force="mesh")
-        vertices = np.asarray(mesh.vertices, dtype=np.float64)
-        if len(mesh.faces) == 0:
-            raise LgnprepError(f"{path}: empty mesh")
-        if not np.isfinite(vertices).all():
-            raise LgnprepError(f"{path}: NaN or infinite vertex coordinates")
-        layers.append(Layer(entry.get("name", entry["category"]), entry["category"], vertices,
-                            np.asarray(mesh.faces, dtype=np.int64)))
-    if layers[0].category != "body":
-        raise LgnprepError(f"{meta_path}: layer 0 must be the body")
-    return meta, layers
-
-
-def sample_outfit(folder, config=SampleConfig(), seed=0, timings=None):
+def sample_outfit(folder, config=SampleFieldsConfig(), seed=0, timings=None):
     """All samples of one outfit as a dict of arrays (see ``docs/shards.md``)."""
-    import time
-
-    from lgnprep.geometry.garment import GarmentField
-    from lgnprep.geometry.sdf import signed_distance
-
     clock = time.perf_counter
     timings = {} if timings is None else timings
 
@@ -212,9 +90,7 @@ def sample_outfit(folder, config=SampleConfig(), seed=0, timings=None):
     gif_points, gif_source = [], []
     for index in range(1, n_layers):
         garment = layers[index]
-        g_low = garment.vertices.min(axis=0) - config.gif_padding
-        g_high = garment.vertices.max(axis=0) + config.gif_padding
-        level_v, level_f = gif_level_set(fields[index], (g_low, g_high), config.gif_resolution, config.delta)
+        level_v, level_f = fields[index].gif_level_set(config.gif_padding, config.gif_resolution)
         if len(level_f):
             points, _ = area_sample(level_v, level_f, config.gif_count, rng)
             gif_points.append(points + rng.normal(0.0, config.sigma, points.shape))

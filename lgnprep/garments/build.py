@@ -1,35 +1,32 @@
 """Making garment libraries: synthesis, import of real meshes, import of MakeHuman clothes."""
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
 import yaml
 
 from lgnprep.body.anny_body import check_phenotype, make_body
+from lgnprep.categories import EXPECTED_LOOPS, SLEEVED, VARIANTS
 from lgnprep.errors import LgnprepError
 from lgnprep.garments import makehuman
 from lgnprep.garments.library import check_variant, load_garment, save_garment
 from lgnprep.garments.skinning import dense_weights, top_bones, transfer_weights
 from lgnprep.garments.synth import (
-    EXPECTED_LOOPS, MAKING_POSE, VARIANTS, BodyDistance, Landmarks, check_garment,
-    sample_parameters, synthesize,
+    MAKING_POSE, BodyDistance, Landmarks, check_garment, sample_parameters, synthesize,
 )
 from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.topology import face_components
+from lgnprep.io.atomic import write_text
 from lgnprep.io.mesh import load_mesh
+from lgnprep.run.seeds import derive_seed
 
+#: The resolved config of ``garments synth``, written beside the library.
+CONFIG_FILE = "garments_stage_config.yaml"
 SYNTH_LICENCE = "CC0-1.0 (made by lgnprep on the anny body, whose MakeHuman assets are CC0)"
 
 
-def derive_seed(seed, key):
-    """A 63-bit seed from a global seed and an item's key (stable across runs and machines)."""
-    digest = hashlib.sha256(f"{int(seed)}:{key}".encode()).digest()
-    return int.from_bytes(digest[:8], "little") >> 1
-
-
 def _variant_fields(category, variant):
-    if category in ("shirt", "coat", "dress"):
+    if category in SLEEVED:
         return {"sleeve": variant}
     if category == "pant":
         return {"length": variant}
@@ -57,6 +54,10 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print):
     Returns the garment folders in order.
     """
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_text(out / CONFIG_FILE, yaml.safe_dump(
+        {"config": {"count": int(count), "spacing": float(spacing)}, "seed": int(seed),
+         "phenotype": phenotype}, sort_keys=False))
     body = make_body(phenotype, pose=MAKING_POSE)
     distance = None
     folders = []

@@ -9,7 +9,6 @@ LIB/<garment_id>/
 ```
 """
 
-import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,22 +16,18 @@ import numpy as np
 import trimesh
 import yaml
 
+from lgnprep.categories import CATEGORIES, LENGTHS, SLEEVED, SLEEVES
 from lgnprep.errors import LgnprepError
 from lgnprep.io.atomic import atomic_folder, list_folders
+from lgnprep.io.checksum import sha256_file
 from lgnprep.io.mesh import write_ply
-
-CATEGORIES = ("shirt", "coat", "dress", "pant", "skirt")
-SLEEVES = ("none", "short", "long")
-LENGTHS = ("long", "short")
-#: Sleeve length order, for the combination rule "inner sleeves never shorter than outer".
-SLEEVE_ORDER = {"none": 0, "short": 1, "long": 2}
 
 
 def check_variant(category, sleeve=None, length=None, name="garment"):
     """Validate category and variant; returns ``(sleeve, length)`` with defaults applied."""
     if category not in CATEGORIES:
         raise LgnprepError(f"{name}: unknown category {category!r} (expected one of {', '.join(CATEGORIES)})")
-    if category in ("shirt", "coat", "dress"):
+    if category in SLEEVED:
         if sleeve not in SLEEVES:
             raise LgnprepError(f"{name}: a {category} needs --sleeve {'|'.join(SLEEVES)}, got {sleeve!r}")
         if length is not None:
@@ -45,14 +40,6 @@ def check_variant(category, sleeve=None, length=None, name="garment"):
     elif sleeve is not None or length is not None:
         raise LgnprepError(f"{name}: a skirt has no sleeve or length variant")
     return sleeve, length
-
-
-def sha256_file(path):
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 @dataclass
@@ -136,3 +123,14 @@ def load_garment(folder):
 def list_library(root):
     """Every garment folder under ``root`` (sorted by id)."""
     return list_folders(root, "garment.yaml", "garment")
+
+
+def manifest_entries(library):
+    """The library's garments as data-manifest inputs: id, category, source, licence, path, sha256."""
+    entries = []
+    for folder in list_library(library):
+        garment = load_garment(folder)
+        entries.append({"id": garment.id, "category": garment.category, "source": garment.meta["source"],
+                        "licence": garment.meta["licence"], "path": str(folder / "mesh.ply"),
+                        "sha256": garment.meta["sha256"]})
+    return entries

@@ -5,21 +5,10 @@ import numpy as np
 import scipy.sparse
 
 from lgnprep.body.anny_body import linear_blend
+from lgnprep.geometry.triangles import barycentric
 
 #: Bones kept per garment vertex.
 TOP_BONES = 4
-
-
-def barycentric(points, triangles):
-    """Barycentric coordinates ``(N, 3)`` of ``points (N, 3)`` in ``triangles (N, 3, 3)``."""
-    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
-    v0, v1, v2 = b - a, c - a, points - a
-    d00, d01, d11 = (np.einsum("ij,ij->i", x, y) for x, y in ((v0, v0), (v0, v1), (v1, v1)))
-    d20, d21 = np.einsum("ij,ij->i", v2, v0), np.einsum("ij,ij->i", v2, v1)
-    denominator = np.where(np.abs(d00 * d11 - d01 * d01) > 0, d00 * d11 - d01 * d01, 1.0)
-    v = (d11 * d20 - d01 * d21) / denominator
-    w = (d00 * d21 - d01 * d20) / denominator
-    return np.clip(np.stack([1 - v - w, v, w], axis=1), 0.0, 1.0)
 
 
 def dense_weights(bones, weights, n_bones):

@@ -17,25 +17,11 @@ from dataclasses import dataclass
 import igl
 import numpy as np
 
+from lgnprep.categories import EXPECTED_LOOPS, SLEEVED
 from lgnprep.errors import LgnprepError
 from lgnprep.geometry.topology import face_components, mesh_topology
+from lgnprep.geometry.triangles import self_intersecting_faces
 from lgnprep.io.mesh import clean_mesh
-
-#: Every (category, variant) the synthesizer makes; variant is the sleeve for tops, the length
-#: for pants, None for skirts.
-VARIANTS = [
-    ("shirt", "none"), ("shirt", "short"), ("shirt", "long"),
-    ("coat", "none"), ("coat", "short"), ("coat", "long"),
-    ("dress", "none"), ("dress", "short"), ("dress", "long"),
-    ("pant", "long"), ("pant", "short"),
-    ("skirt", None),
-]
-
-#: Boundary loops each (category, variant) has (the coat's neck, front slit and hem are one).
-EXPECTED_LOOPS = {
-    "shirt": 4, "dress": 4, "coat": 3, "pant": 3, "skirt": 2,
-}
-
 
 MAX_CUT_ATTEMPTS = 8
 
@@ -170,7 +156,7 @@ def sample_parameters(category, variant, rng):
         p["looseness"] = rng.uniform(0.012, 0.02)
     else:
         p["looseness"] = rng.uniform(0.014, 0.02)
-    if category in ("shirt", "coat", "dress"):
+    if category in SLEEVED:
         p["neck_drop"] = rng.uniform(0.0, 0.02)
         p["sleeve_fraction"] = {"none": 0.0, "short": rng.uniform(0.35, 0.55), "long": rng.uniform(0.8, 0.9)}[variant]
     if category == "shirt":
@@ -227,7 +213,7 @@ def synthesize(body, distance, params):
     cuts = []
     up = np.array([0.0, 1.0, 0.0])
     torso_centre = np.array([0.0, (marks.waist_y + marks.neck[1]) / 2, marks.neck[2]])
-    if category in ("shirt", "coat", "dress"):
+    if category in SLEEVED:
         neck = marks.neck - up * params["neck_drop"]
         cuts.append((neck, -up, 0.16))
         for side in range(2):
@@ -274,16 +260,6 @@ def synthesize(body, distance, params):
         f"{category} {variant}: the cut garment still intersects itself after "
         f"{MAX_CUT_ATTEMPTS} attempts"
     )
-
-
-def self_intersecting_faces(vertices, faces):
-    """Number of faces that intersect another face of the mesh (pymeshlab)."""
-    import pymeshlab
-
-    meshes = pymeshlab.MeshSet()
-    meshes.add_mesh(pymeshlab.Mesh(vertices, faces.astype(np.int32)))
-    meshes.apply_filter("compute_selection_by_self_intersections_per_face")
-    return int(meshes.current_mesh().selected_face_number())
 
 
 def _open_front(vertices, faces, half_width, marks, clearance):

@@ -2,15 +2,17 @@
 
 import numpy as np
 
+from lgnprep.errors import GeometryError
+
 
 def as_points(points, name="points"):
-    """Return ``points`` as a C-contiguous ``(N, 3) float64`` array, or raise ValueError."""
+    """Return ``points`` as a C-contiguous ``(N, 3) float64`` array, or raise GeometryError."""
     array = np.ascontiguousarray(points, dtype=np.float64)
     if array.ndim != 2 or array.shape[1] != 3:
-        raise ValueError(f"{name}: expected shape (N, 3), got {array.shape}")
+        raise GeometryError(f"{name}: expected shape (N, 3), got {array.shape}")
     if not np.isfinite(array).all():
         bad = int(np.count_nonzero(~np.isfinite(array).all(axis=1)))
-        raise ValueError(f"{name}: {bad} rows contain NaN or inf")
+        raise GeometryError(f"{name}: {bad} rows contain NaN or inf")
     return array
 
 
@@ -19,11 +21,11 @@ def as_mesh(vertices, faces):
     vertices = as_points(vertices, "vertices")
     faces = np.ascontiguousarray(faces, dtype=np.int64)
     if faces.ndim != 2 or faces.shape[1] != 3:
-        raise ValueError(f"faces: expected shape (F, 3), got {faces.shape}")
+        raise GeometryError(f"faces: expected shape (F, 3), got {faces.shape}")
     if len(faces) == 0:
-        raise ValueError("faces: mesh has no faces")
+        raise GeometryError("faces: mesh has no faces")
     if faces.min() < 0 or faces.max() >= len(vertices):
-        raise ValueError(
+        raise GeometryError(
             f"faces: indices must lie in [0, {len(vertices)}), got [{faces.min()}, {faces.max()}]"
         )
     return vertices, faces

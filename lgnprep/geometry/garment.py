@@ -4,7 +4,7 @@ from functools import cached_property
 
 from lgnprep.conventions import GIF_DELTA, W_H
 from lgnprep.geometry._validate import as_mesh
-from lgnprep.geometry.gif import gif, open_region
+from lgnprep.geometry.gif import gif, gif_level_set, open_region
 from lgnprep.geometry.sdf import signed_distance
 from lgnprep.geometry.watertight import watertight
 from lgnprep.geometry.winding import winding_number
@@ -74,3 +74,9 @@ class GarmentField:
         """Ground-truth signed distance to the watertight surface, negative inside, ``(N,)``."""
         vertices, faces = self.watertight_mesh
         return signed_distance(vertices, faces, points)
+
+    def gif_level_set(self, padding, resolution):
+        """The GIF's 0.5 level set on a grid over the garment's bounds padded by ``padding``
+        metres: ``(vertices (V, 3) float64, faces (F, 3) int64)`` (:func:`~lgnprep.geometry.gif.gif_level_set`)."""
+        bounds = (self.vertices.min(axis=0) - padding, self.vertices.max(axis=0) + padding)
+        return gif_level_set(self.winding, bounds, resolution, self.w_h, self.delta)

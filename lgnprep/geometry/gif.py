@@ -3,6 +3,7 @@
 import numpy as np
 
 from lgnprep.conventions import GIF_DELTA, W_H
+from lgnprep.errors import GeometryError
 
 
 def open_region(w, w_h=W_H):
@@ -20,7 +21,7 @@ def open_region(w, w_h=W_H):
     h : (N,) float64
     """
     if not 0.5 < w_h < 1.0:
-        raise ValueError(f"w_h must lie in (0.5, 1), got {w_h}")
+        raise GeometryError(f"w_h must lie in (0.5, 1), got {w_h}")
     w = np.asarray(w, dtype=np.float64)
     return w * (w - w_h)
 
@@ -45,3 +46,36 @@ def gif(w, w_h=W_H, delta=GIF_DELTA):
     g : (N,) uint8
     """
     return (open_region(w, w_h) - delta > 0).astype(np.uint8)
+
+
+def gif_level_set(winding, bounds, resolution, w_h=W_H, delta=GIF_DELTA):
+    """The GIF's 0.5 level set (``h'(W) = delta``) as a triangle mesh, by marching cubes.
+
+    Parameters
+    ----------
+    winding : callable
+        ``(N, 3) float64 -> (N,) float64`` winding numbers of the garment (e.g.
+        :meth:`lgnprep.geometry.GarmentField.winding`).
+    bounds : ((3,) float64, (3,) float64)
+        Box of the grid, lowest and highest corner.
+    resolution : int
+        Grid nodes along the box's longest side (cubic cells).
+    w_h, delta : float
+        Constants of SPEC.md.
+
+    Returns
+    -------
+    vertices : (V, 3) float64
+    faces : (F, 3) int64
+    """
+    import igl
+
+    low, high = (np.asarray(b, dtype=np.float64) for b in bounds)
+    step = (high - low).max() / (resolution - 1)
+    shape = np.maximum(np.ceil((high - low) / step).astype(int) + 1, 2)
+    axes = [low[k] + step * np.arange(shape[k]) for k in range(3)]
+    z, y, x = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")  # x varies fastest, as igl wants
+    grid = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
+    values = open_region(winding(grid), w_h) - delta
+    vertices, faces = igl.marching_cubes(values, grid, int(shape[0]), int(shape[1]), int(shape[2]), 0.0)[:2]
+    return np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)

@@ -19,7 +19,7 @@ import manifold3d
 import numpy as np
 import trimesh
 
-from lgnprep.errors import MeshError
+from lgnprep.errors import GeometryError, MeshError
 from lgnprep.geometry._validate import as_mesh
 from lgnprep.geometry.topology import face_components, mesh_topology
 from lgnprep.geometry.winding import winding_number
@@ -343,9 +343,9 @@ def watertight(
     """
     vertices, faces = as_mesh(vertices, faces)
     if block < 1 or block & (block - 1):
-        raise ValueError(f"block must be a power of two, got {block}")
+        raise GeometryError(f"block must be a power of two, got {block}")
     if resolution < 2 * block + 1:
-        raise ValueError(f"resolution must be at least {2 * block + 1}, got {resolution}")
+        raise GeometryError(f"resolution must be at least {2 * block + 1}, got {resolution}")
     grid = make_grid(vertices, resolution, block, padding)
     if dense:
         cells, values, evaluations = dense_crossing_cells(vertices, faces, grid, exact)

@@ -1,4 +1,8 @@
-"""Atomic file output: write to a temporary name beside the target, then rename."""
+"""Atomic file output: write to a temporary name beside the target, then rename.
+
+The one writer of every file a stage writes (meshes, shards, configs, checkpoints, pictures,
+``report.html``): an interrupted run never leaves a half-written file under its final name.
+"""
 
 import contextlib
 import os
@@ -45,6 +49,29 @@ def atomic_folder(folder):
     finally:
         if tmp.exists():
             shutil.rmtree(tmp)
+
+
+def write_text(path, text):
+    """Write ``text`` to ``path`` atomically; returns ``path``."""
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(text)
+    return Path(path)
+
+
+def write_bytes(path, data):
+    """Write ``data`` to ``path`` atomically; returns ``path``."""
+    with atomic_path(path) as tmp:
+        Path(tmp).write_bytes(data)
+    return Path(path)
+
+
+def write_png(path, image):
+    """Write an ``(H, W)`` or ``(H, W, 3)`` uint8 array as a PNG, atomically (Pillow)."""
+    from PIL import Image
+
+    with atomic_path(path) as tmp:
+        Image.fromarray(image).save(tmp, format="PNG")
+    return Path(path)
 
 
 def list_folders(root, marker, what):

@@ -19,8 +19,8 @@ from pathlib import Path
 import yaml
 
 from lgnprep import __version__
-from lgnprep.errors import LgnprepError
-from lgnprep.garments.library import sha256_file
+from lgnprep.errors import LgnprepError, ShardError
+from lgnprep.io.checksum import sha256_file
 from lgnprep.io.atomic import atomic_path
 
 SCHEMA_VERSION = 1
@@ -78,16 +78,17 @@ def record(manifest_path, stage, files, inputs=None):
     return data
 
 
-def garment_inputs(library):
-    from lgnprep.garments.library import list_library, load_garment
+def _damage(path):
+    """For a changed shard, which dataset fails its checksum (empty if every one holds)."""
+    if path.suffix != ".h5":
+        return ""
+    from lgnprep.io.shards import check_shard
 
-    entries = []
-    for folder in list_library(library):
-        garment = load_garment(folder)
-        entries.append({"id": garment.id, "category": garment.category, "source": garment.meta["source"],
-                        "licence": garment.meta["licence"], "path": str(folder / "mesh.ply"),
-                        "sha256": garment.meta["sha256"]})
-    return entries
+    try:
+        check_shard(path)
+    except ShardError as error:
+        return f"; {str(error).removeprefix(f'{path}: ')}"
+    return ""
 
 
 def verify(manifest_path):
@@ -109,5 +110,5 @@ def verify(manifest_path):
         if not path.exists():
             problems.append(f"{stage}: {path} is missing")
         elif sha256_file(path) != entry["sha256"]:
-            problems.append(f"{stage}: {path} changed (sha256 differs from the manifest)")
+            problems.append(f"{stage}: {path} changed (sha256 differs from the manifest)" + _damage(path))
     return checked, problems

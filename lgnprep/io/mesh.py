@@ -16,6 +16,7 @@ import trimesh
 
 from lgnprep.conventions import UNIT_SCALE
 from lgnprep.errors import MeshError
+from lgnprep.io.atomic import atomic_path
 from lgnprep.geometry.topology import MeshTopology, mesh_topology
 
 SUPPORTED_SUFFIXES = (".obj", ".ply", ".glb", ".gltf", ".off", ".stl")
@@ -200,7 +201,8 @@ def load_mesh(path, units=None):
 
 
 def write_ply(path, vertices, faces):
-    """Write a binary little-endian PLY with float64 vertices (trimesh's writer rounds to float32).
+    """Write a binary little-endian PLY with float64 vertices (trimesh's writer rounds to float32),
+    atomically.
 
     Parameters
     ----------
@@ -218,7 +220,7 @@ def write_ply(path, vertices, faces):
     records = np.empty(len(faces), dtype=[("n", "u1"), ("v", "<i4", (3,))])
     records["n"] = 3
     records["v"] = faces
-    with open(path, "wb") as handle:
+    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
         handle.write(header.encode("ascii"))
         handle.write(vertices.tobytes())
         handle.write(records.tobytes())

@@ -6,34 +6,12 @@ outfit's samples with per-slot targets (``lgnprep.net.model.SLOTS``).
 """
 
 import json
-from pathlib import Path
 
 import numpy as np
 import torch
 
-from lgnprep.errors import LgnprepError
-from lgnprep.net.model import N_LABELS, SLOTS
-
-
-def index_shards(folder):
-    """``{outfit_id: (fields_path, views_path, n_views)}`` for outfits present in both kinds."""
-    import h5py
-
-    folder = Path(folder)
-    fields, views = {}, {}
-    for path in sorted(folder.glob("fields-*.h5")):
-        with h5py.File(path, "r") as handle:
-            for outfit_id in handle["outfits"]:
-                fields[outfit_id] = str(path)
-    for path in sorted(folder.glob("views-*.h5")):
-        with h5py.File(path, "r") as handle:
-            for outfit_id, group in handle["outfits"].items():
-                views[outfit_id] = (str(path), group["views/rgb"].shape[0])
-    common = sorted(set(fields) & set(views))
-    if not common:
-        raise LgnprepError(f"{folder}: no outfit has both a field shard (fields-*.h5) and a view shard "
-                           "(views-*.h5): run lgnprep sample-fields and lgnprep render-views into it")
-    return {o: (fields[o], views[o][0], views[o][1]) for o in common}
+from lgnprep.categories import N_LABELS, NET_SLOTS as SLOTS
+from lgnprep.io.shards import index_shards
 
 
 class LayeredDataset(torch.utils.data.Dataset):

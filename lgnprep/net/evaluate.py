@@ -7,27 +7,26 @@ samples, seeded). Penetration: :func:`lgnprep.outfits.correct.penetration` betwe
 layers for each covering pair of the ground truth whose layers were predicted (cm).
 """
 
-import json
 from pathlib import Path
 
+import igl
 import numpy as np
+import trimesh
 
 from lgnprep.errors import LgnprepError
+from lgnprep.geometry.sampling import area_sample
+from lgnprep.outfits.correct import Surface, penetration
+from lgnprep.outfits.folder import categories as outfit_categories
+from lgnprep.outfits.folder import load_outfit
 
 
 def _distance(points, vertices, faces):
-    import igl
-
     squared, _, _ = igl.point_mesh_squared_distance(points, vertices, faces)
     return np.sqrt(np.asarray(squared))
 
 
 def evaluate(pred_dir, gt_outfit, samples=10000, seed=0):
-    import trimesh
-
-    from lgnprep.fields.sample import area_sample, load_outfit
-    from lgnprep.outfits.correct import Surface, penetration
-
+    """``{"outfit", "layers": [{layer, p2s_cm, chamfer_cm}], "penetration": [...]}``."""
     meta, gt_layers = load_outfit(gt_outfit)
     predicted = {}
     for path in sorted(Path(pred_dir).glob("layer_*_*.ply")):
@@ -47,7 +46,7 @@ def evaluate(pred_dir, gt_outfit, samples=10000, seed=0):
         p2s = _distance(p_points, layer.vertices, layer.faces).mean() * 100
         reverse = _distance(g_points, pv, pf).mean() * 100
         rows.append({"layer": layer.category, "p2s_cm": float(p2s), "chamfer_cm": float((p2s + reverse) / 2)})
-    categories = [l.category for l in gt_layers]
+    categories = outfit_categories(meta)
     pairs = []
     for j, i in meta["covers"]:
         outer, inner = categories[j], categories[i]
@@ -65,12 +64,3 @@ def format_report(report):
     lines += [f"max penetration {p['pair'][0]} over {p['pair'][1]}: {p['penetration_cm']:.3f} cm "
               f"({p['crossings']} crossing edges)" for p in report["penetration"]]
     return "\n".join(lines)
-
-
-def main(args):
-    report = evaluate(args.pred, args.gt)
-    print(format_report(report))
-    out = Path(args.json) if args.json else Path(args.pred) / "eval.json"
-    out.write_text(json.dumps(report, indent=1))
-    print(f"wrote {out}")
-    return 0

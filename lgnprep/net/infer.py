@@ -11,8 +11,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from lgnprep.categories import N_LABELS, NET_SLOTS as SLOTS
 from lgnprep.errors import LgnprepError
-from lgnprep.net.model import SLOTS, LayeredGarmentNet
+from lgnprep.io.mesh import write_ply
+from lgnprep.net.model import LayeredGarmentNet
 
 EPSILON = 1e-3
 
@@ -120,7 +122,7 @@ def infer(model, rgb, segmentation, calib, categories, covers, resolution=64, ep
     Parameters
     ----------
     rgb : (H, W, 3) uint8
-    segmentation : (H, W) uint8 labels (lgnprep.render.views.LABELS)
+    segmentation : (H, W) uint8 labels (lgnprep.categories.LABELS)
     calib : (4, 4) the view's camera (``calib`` of a view shard)
     categories : layer categories inside out, the body first
     covers : ``(j, i)`` layer-index pairs
@@ -128,8 +130,6 @@ def infer(model, rgb, segmentation, calib, categories, covers, resolution=64, ep
     Returns ``{layer index: (vertices, faces)}``, and the post-processed grid SDF ``(R^3, L)``.
     """
     import igl
-
-    from lgnprep.net.model import N_LABELS
 
     slots = [SLOTS.index(c) for c in categories]
     rgb_t = torch.as_tensor(rgb, dtype=torch.float32, device=device).permute(2, 0, 1)[None] / 255.0
@@ -171,8 +171,7 @@ def parse_covers(text, categories):
 
 
 def write_meshes(out, meshes, categories):
-    from lgnprep.io.mesh import write_ply
-
+    """``OUT/layer_<k>_<category>.ply`` of every non-empty layer; returns the paths."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = []

@@ -1,15 +1,17 @@
-"""The network of SPEC.md, thin: sizes come from the config (``pipelines/tiny.yaml``, ``paper.yaml``).
+"""The network of SPEC.md, thin: sizes come from the config's ``model`` section
+(:class:`lgnprep.config.ModelConfig`; presets ``tiny`` and ``paper``).
 
-Layer slots: one per kind of layer, so one decoder per layer kind (``SLOTS``): slot 0 is the
-body, then each garment category. An outfit uses the slots of its categories.
+Layer slots: one per kind of layer, so one decoder per layer kind (``SLOTS``,
+:data:`lgnprep.categories.NET_SLOTS`): slot 0 is the body, then each garment category. An
+outfit uses the slots of its categories.
 """
 
 import torch
 from torch import nn
 from torch.nn import functional as F
 
-SLOTS = ("body", "shirt", "pant", "coat", "skirt", "dress")
-N_LABELS = 8  # segmentation labels (lgnprep.render.views.LABELS)
+from lgnprep.categories import N_LABELS, NET_SLOTS as SLOTS
+from lgnprep.config import ModelConfig
 
 
 def _block(cin, cout, stride=1):
@@ -104,16 +106,19 @@ def sample_features(features, xy):
 
 
 class LayeredGarmentNet(nn.Module):
+    """The whole network. ``config``: a :class:`~lgnprep.config.ModelConfig` (or its mapping)."""
+
     def __init__(self, config):
         super().__init__()
+        if not isinstance(config, ModelConfig):
+            config = ModelConfig.from_dict(config)
         k = len(SLOTS)
-        width = config.get("width", 32)
-        self.mask_generator = UNet(3 + N_LABELS, 2 * k, config.get("unet_base", 16), config.get("unet_depth", 3))
-        self.normal_net = UNet(3, 6, config.get("unet_base", 16), config.get("unet_depth", 3))
-        self.sdf_encoder = StackedHourglass(9, width, config.get("stacks", 4), config.get("hourglass_depth", 3))
-        self.gif_encoder = StackedHourglass(N_LABELS + 1, width, config.get("gif_stacks", 1),
-                                            config.get("hourglass_depth", 3))
-        hidden = tuple(config.get("decoder_hidden", (128, 128, 64)))
+        width = config.width
+        self.mask_generator = UNet(3 + N_LABELS, 2 * k, config.unet_base, config.unet_depth)
+        self.normal_net = UNet(3, 6, config.unet_base, config.unet_depth)
+        self.sdf_encoder = StackedHourglass(9, width, config.stacks, config.hourglass_depth)
+        self.gif_encoder = StackedHourglass(N_LABELS + 1, width, config.gif_stacks, config.hourglass_depth)
+        hidden = tuple(config.decoder_hidden)
         self.sdf_decoders = nn.ModuleList([Decoder(width + 1, hidden) for _ in range(k)])
         self.gif_decoders = nn.ModuleList([Decoder(width + 1, hidden) for _ in range(k - 1)])
 

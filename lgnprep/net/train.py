@@ -6,7 +6,7 @@ normals; ``cov`` fine-tunes with the covering loss added (``+ w_cov L_cov``).
 """
 
 import csv
-import os
+import io
 import time
 from pathlib import Path
 
@@ -15,7 +15,8 @@ import torch
 import yaml
 from torch.nn import functional as F
 
-from lgnprep.errors import LgnprepError
+from lgnprep.config import Config, load_config
+from lgnprep.io.atomic import atomic_path, write_text
 from lgnprep.net import losses
 from lgnprep.net.data import LayeredDataset, collate
 from lgnprep.net.model import LayeredGarmentNet
@@ -24,17 +25,9 @@ COLUMNS = ("step", "phase", "loss", "l_mask", "l_normal", "l_sdf", "l_gif", "l_i
 PHASES = ("masks", "fields", "cov")
 
 
-def load_config(path):
-    path = Path(path)
-    if not path.exists():
-        raise LgnprepError(f"{path}: no such config")
-    config = yaml.safe_load(path.read_text()) or {}
-    for key in ("model", "data", "train"):
-        config.setdefault(key, {})
-    for phase in config["train"].get("phases", []):
-        if phase.get("name") not in PHASES:
-            raise LgnprepError(f"{path}: phase {phase!r}: name must be one of {', '.join(PHASES)}")
-    return config
+def load_net_config(path):
+    """The network's sections of a config file (a preset, or any pipeline config), typed."""
+    return load_config(path)
 
 
 def pick_device(name=None):
@@ -86,9 +79,8 @@ def field_losses(model, batch, igr_lambda=losses.IGR_LAMBDA, with_cov=False, cov
 
 
 def _save(path, state):
-    tmp = Path(f"{path}.tmp-{os.getpid()}")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        torch.save(state, tmp)
 
 
 def loss_figure(metrics_path, png_path):
@@ -115,104 +107,131 @@ def loss_figure(metrics_path, png_path):
     ax.set_xlabel("step")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(png_path, dpi=90)
+    with atomic_path(png_path) as tmp:
+        fig.savefig(tmp, dpi=90, format="png")
     plt.close(fig)
 
 
-def train(shards, config_path, out, device=None, log=print, max_steps=None):
-    """Run (or resume) the phases of the config; returns the path of the last checkpoint."""
-    config = load_config(config_path)
-    out = Path(out)
-    (out / "checkpoints").mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
-    device = pick_device(device or config["train"].get("device"))
-    seed = int(config["train"].get("seed", 0))
-    torch.manual_seed(seed)
-    data_cfg = config["data"]
-    dataset = LayeredDataset(shards, data_cfg.get("sdf_points", 2048), data_cfg.get("gif_points", 1024),
-                             data_cfg.get("surface_points", 1024), seed, data_cfg.get("outfits"),
-                             exclude_views=tuple(data_cfg.get("holdout_views", ())))
-    generator = torch.Generator().manual_seed(seed)
-    loader = torch.utils.data.DataLoader(dataset, batch_size=data_cfg.get("batch_size", 2), shuffle=True,
-                                         num_workers=data_cfg.get("workers", 0), collate_fn=collate,
-                                         generator=generator, drop_last=False)
-    model = LayeredGarmentNet(config["model"]).to(device)
-    optimiser = torch.optim.Adam(model.parameters(), lr=float(config["train"].get("lr", 1e-3)))
-    phases = config["train"].get("phases") or [{"name": p, "steps": 100} for p in PHASES]
-    schedule = [(p["name"], int(p["steps"])) for p in phases]
-    total = sum(n for _, n in schedule)
-    last = out / "checkpoints" / "last.pt"
-    step = 0
-    metrics_path = out / "metrics.csv"
-    if last.exists():
-        state = torch.load(last, map_location=device, weights_only=False)
-        model.load_state_dict(state["model"])
-        optimiser.load_state_dict(state["optimizer"])
-        step = state["step"]
-        torch.set_rng_state(state["torch_rng"])
-        generator.set_state(state["loader_rng"])
-        dataset.epoch = state["epoch"]
-        log(f"resumed from {last} at step {step}")
-        if metrics_path.exists():  # drop rows written after that checkpoint
-            rows = [r for r in csv.DictReader(open(metrics_path)) if int(r["step"]) <= step]
-            with open(metrics_path, "w", newline="") as handle:
-                writer = csv.DictWriter(handle, COLUMNS)
-                writer.writeheader()
-                writer.writerows(rows)
-    if not metrics_path.exists():
-        with open(metrics_path, "w", newline="") as handle:
-            csv.DictWriter(handle, COLUMNS).writeheader()
-    every = int(config["train"].get("checkpoint_every", 100))
-    igr_weight = float(config["train"].get("igr_weight", 0.1))
-    cov_weight = float(config["train"].get("cov_weight", 1.0))
-    log(f"training on {device}: {len(dataset)} items ({len(dataset.index)} outfits), {total} steps "
-        + ", ".join(f"{name} {n}" for name, n in schedule))
-    iterator = iter(loader)
-    stop = total if max_steps is None else min(total, max_steps)
-    with open(metrics_path, "a", newline="") as handle:
+def _schedule(train_config):
+    return [(p.name, int(p.steps)) for p in train_config.phases]
+
+
+def _phase_at(schedule, step):
+    boundary = 0
+    for name, n in schedule:
+        boundary += n
+        if step < boundary:
+            return name
+    return schedule[-1][0]
+
+
+class Run:
+    """A training run in a folder: model, optimiser, loader, and the state a resume restores."""
+
+    def __init__(self, shards, config, out, device=None):
+        self.config, self.out = config, Path(out)
+        (self.out / "checkpoints").mkdir(parents=True, exist_ok=True)
+        write_text(self.out / "config.yaml", yaml.safe_dump(config.net_dict(), sort_keys=False))
+        self.device = pick_device(device or config.train.device)
+        self.seed = config.train.seed
+        torch.manual_seed(self.seed)
+        data = config.data
+        self.dataset = LayeredDataset(shards, data.sdf_points, data.gif_points, data.surface_points, self.seed,
+                                      data.outfits, exclude_views=tuple(data.holdout_views))
+        self.generator = torch.Generator().manual_seed(self.seed)
+        self.loader = torch.utils.data.DataLoader(self.dataset, batch_size=data.batch_size, shuffle=True,
+                                                  num_workers=data.workers, collate_fn=collate,
+                                                  generator=self.generator, drop_last=False)
+        self.model = LayeredGarmentNet(config.model).to(self.device)
+        self.optimiser = torch.optim.Adam(self.model.parameters(), lr=config.train.lr)
+        self.schedule = _schedule(config.train)
+        self.total = sum(n for _, n in self.schedule)
+        self.step = 0
+        self.last = self.out / "checkpoints" / "last.pt"
+        self.metrics = self.out / "metrics.csv"
+
+    def resume(self, log):
+        """Restore the last checkpoint, if any, and drop metrics rows written after it."""
+        if self.last.exists():
+            state = torch.load(self.last, map_location=self.device, weights_only=False)
+            self.model.load_state_dict(state["model"])
+            self.optimiser.load_state_dict(state["optimizer"])
+            self.step = state["step"]
+            torch.set_rng_state(state["torch_rng"])
+            self.generator.set_state(state["loader_rng"])
+            self.dataset.epoch = state["epoch"]
+            log(f"resumed from {self.last} at step {self.step}")
+        rows = []
+        if self.metrics.exists():
+            rows = [r for r in csv.DictReader(open(self.metrics)) if int(r["step"]) <= self.step]
+        text = io.StringIO()
+        writer = csv.DictWriter(text, COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+        write_text(self.metrics, text.getvalue())
+
+    def batches(self):
+        """Batches forever, one epoch after another (the epoch reseeds the samples)."""
+        while True:
+            for batch in self.loader:
+                yield _to(batch, self.device)
+            self.dataset.epoch += 1
+
+    def train_step(self, batch, phase):
+        """One optimiser step of ``phase``; returns ``(loss, terms)``."""
+        start = time.perf_counter()
+        self.model.train()
+        terms = dict.fromkeys(COLUMNS[3:-1], torch.zeros((), device=self.device))
+        if phase == "masks":
+            terms["l_mask"], terms["l_normal"] = mask_losses(self.model, batch)
+            loss = terms["l_mask"] + terms["l_normal"]
+        else:
+            terms["l_sdf"], terms["l_gif"], terms["l_igr"], terms["l_cov"] = field_losses(
+                self.model, batch, with_cov=(phase == "cov"))
+            weights = self.config.train
+            loss = (terms["l_sdf"] + terms["l_gif"] + weights.igr_weight * terms["l_igr"]
+                    + weights.cov_weight * terms["l_cov"])
+        self.optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimiser.step()
+        self.step += 1
+        return loss, terms, time.perf_counter() - start
+
+    def checkpoint(self):
+        state = {"step": self.step, "model": self.model.state_dict(), "optimizer": self.optimiser.state_dict(),
+                 "config": self.config.net_dict(), "torch_rng": torch.get_rng_state(),
+                 "loader_rng": self.generator.get_state(), "epoch": self.dataset.epoch}
+        _save(self.out / "checkpoints" / f"step-{self.step:06d}.pt", state)
+        _save(self.last, state)
+
+
+def train(shards, config, out, device=None, log=print, max_steps=None):
+    """Run (or resume) the phases of the config; returns the path of the last checkpoint.
+
+    ``config``: a :class:`~lgnprep.config.Config` or the path of a config file.
+    """
+    if not isinstance(config, Config):
+        config = load_net_config(config)
+    run = Run(shards, config, out, device)
+    run.resume(log)
+    log(f"training on {run.device}: {len(run.dataset)} items ({len(run.dataset.index)} outfits), {run.total} steps "
+        + ", ".join(f"{name} {n}" for name, n in run.schedule))
+    stop = run.total if max_steps is None else min(run.total, max_steps)
+    every = config.train.checkpoint_every
+    batches = run.batches()
+    with open(run.metrics, "a", newline="") as handle:
         writer = csv.DictWriter(handle, COLUMNS)
-        while step < stop:
-            boundary = 0
-            for name, n in schedule:
-                boundary += n
-                if step < boundary:
-                    phase = name
-                    break
-            try:
-                batch = next(iterator)
-            except StopIteration:
-                dataset.epoch += 1
-                iterator = iter(loader)
-                batch = next(iterator)
-            batch = _to(batch, device)
-            start = time.perf_counter()
-            model.train()
-            terms = dict.fromkeys(COLUMNS[3:-1], torch.zeros((), device=device))
-            if phase == "masks":
-                terms["l_mask"], terms["l_normal"] = mask_losses(model, batch)
-                loss = terms["l_mask"] + terms["l_normal"]
-            else:
-                terms["l_sdf"], terms["l_gif"], terms["l_igr"], terms["l_cov"] = field_losses(
-                    model, batch, with_cov=(phase == "cov"))
-                loss = terms["l_sdf"] + terms["l_gif"] + igr_weight * terms["l_igr"] + cov_weight * terms["l_cov"]
-            optimiser.zero_grad(set_to_none=True)
-            loss.backward()
-            optimiser.step()
-            step += 1
-            row = {"step": step, "phase": phase, "loss": f"{loss.item():.6g}",
-                   **{k: f"{v.item():.6g}" for k, v in terms.items()},
-                   "seconds": f"{time.perf_counter() - start:.4f}"}
-            writer.writerow(row)
+        while run.step < stop:
+            phase = _phase_at(run.schedule, run.step)
+            loss, terms, seconds = run.train_step(next(batches), phase)
+            writer.writerow({"step": run.step, "phase": phase, "loss": f"{loss.item():.6g}",
+                             **{k: f"{v.item():.6g}" for k, v in terms.items()}, "seconds": f"{seconds:.4f}"})
             handle.flush()
-            if step % every == 0 or step == stop:
-                state = {"step": step, "model": model.state_dict(), "optimizer": optimiser.state_dict(),
-                         "config": config, "torch_rng": torch.get_rng_state(), "loader_rng": generator.get_state(),
-                         "epoch": dataset.epoch}
-                _save(out / "checkpoints" / f"step-{step:06d}.pt", state)
-                _save(last, state)
-                log(f"step {step}/{total} {phase}: loss {loss.item():.4g} "
+            if run.step % every == 0 or run.step == stop:
+                run.checkpoint()
+                log(f"step {run.step}/{run.total} {phase}: loss {loss.item():.4g} "
                     f"(sdf {terms['l_sdf'].item():.4g}, gif {terms['l_gif'].item():.4g}, "
                     f"igr {terms['l_igr'].item():.4g}, cov {terms['l_cov'].item():.4g}, "
                     f"mask {terms['l_mask'].item():.4g}, normal {terms['l_normal'].item():.4g})")
-    loss_figure(metrics_path, out / "loss.png")
-    return last
+    loss_figure(run.metrics, run.out / "loss.png")
+    return run.last

@@ -9,36 +9,44 @@ outfit folder, or a rejection record with its reason. See ``docs/outfits.md``.
 """
 
 import json
-import sys
 import time
 from concurrent.futures import as_completed
 from pathlib import Path
 
+import igl
 import numpy as np
+import yaml
 
 from lgnprep import __version__, conventions
+from lgnprep.body.anny_body import PHENOTYPE_LABELS, check_phenotype, make_body, sample_phenotype
+from lgnprep.body.poses import pose_names
+from lgnprep.categories import BODY, preview_rgb, variant_of
+from lgnprep.config import CombineConfig
 from lgnprep.errors import LgnprepError
+from lgnprep.garments import makehuman
+from lgnprep.garments.library import list_library, load_garment
+from lgnprep.garments.skinning import pose_garment
+from lgnprep.geometry.triangles import barycentric, self_intersecting_faces
+from lgnprep.geometry.winding import winding_number
+from lgnprep.io.atomic import atomic_folder, write_text
+from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration
+from lgnprep.outfits.folder import mesh_name, write_outfit
+from lgnprep.outfits.rules import load_rules, sample_outfits
+from lgnprep.run.executors import make_executor
+from lgnprep.run.progress import Progress
+from lgnprep.run.seeds import derive_seed
 
 #: Default clearance between a layer and each layer it covers, metres.
-CLEARANCE = 0.003
-#: Preview colours (RGB 0-1), from the official LGN segmentation colours (given there as BGR).
-CATEGORY_RGB = {
-    "body": (0.85, 0.72, 0.62),
-    "shirt": (145 / 255, 65 / 255, 0.0),
-    "pant": (65 / 255, 0.0, 65 / 255),
-    "coat": (0.0, 145 / 255, 65 / 255),
-    "skirt": (145 / 255, 0.0, 65 / 255),
-    "dress": (65 / 255, 65 / 255, 145 / 255),
-}
+CLEARANCE = CombineConfig.clearance
 REJECTED = "rejected"
+#: The resolved config, written beside the outfits.
+CONFIG_FILE = "combine_stage_config.yaml"
 
 
 # ----------------------------------------------------------------------------------- planning
 
 def parse_body_params(text):
     """``None``/``"default"`` (anny's defaults), ``"random"`` or ``"gender=0.3,weight=0.6"``."""
-    from lgnprep.body.anny_body import PHENOTYPE_LABELS, check_phenotype
-
     if text in (None, "", "default"):
         return "default"
     if text == "random":
@@ -64,8 +72,6 @@ class BodyCache:
         self._bodies = {}
 
     def get(self, phenotype, pose):
-        from lgnprep.body.anny_body import check_phenotype, make_body
-
         phenotype = check_phenotype(phenotype)
         key = (tuple(sorted(phenotype.items())), pose)
         if key not in self._bodies:
@@ -82,9 +88,6 @@ def dress_garment(garment, phenotype, pose, bodies):
       phenotype differs, each vertex follows the body's shape change at its closest body point
       (barycentric blend of the per-vertex body displacement, same pose), then it is posed.
     """
-    from lgnprep.garments import makehuman
-    from lgnprep.garments.skinning import barycentric, pose_garment
-
     target = bodies.get(phenotype, pose)
     if garment.mhclo:
         rest = bodies.get(phenotype, "rest")
@@ -95,8 +98,6 @@ def dress_garment(garment, phenotype, pose, bodies):
     target_bound = bodies.get(phenotype, spec["pose"])
     vertices = garment.vertices
     if not np.array_equal(bound.vertices, target_bound.vertices):
-        import igl
-
         _, face, closest = igl.point_mesh_squared_distance(vertices, bound.vertices, bound.faces)
         tri = bound.faces[face]
         bary = barycentric(closest, bound.vertices[tri])
@@ -107,12 +108,6 @@ def dress_garment(garment, phenotype, pose, bodies):
 
 def plan(library, poses, count, seed, body_params="default", rules_path=None, log=print):
     """Every outfit job: combinations drawn from the library, each in each of ``poses``."""
-    from lgnprep.body.anny_body import sample_phenotype
-    from lgnprep.body.poses import pose_names
-    from lgnprep.garments.build import derive_seed
-    from lgnprep.garments.library import list_library, load_garment
-    from lgnprep.outfits.rules import load_rules, sample_outfits
-
     rules = load_rules(rules_path)
     available = pose_names()
     if isinstance(poses, int):
@@ -140,14 +135,14 @@ def plan(library, poses, count, seed, body_params="default", rules_path=None, lo
         for pose in poses:
             body = bodies.get(phenotype, pose)
             layers = [{
-                "category": "body", "name": "body", "source": "anny", "sha256": None,
+                "category": BODY, "name": BODY, "source": "anny", "sha256": None,
                 "vertices": body.vertices, "faces": body.faces,
             }]
             for meta in chosen:
                 garment = garments[meta["id"]]
                 layers.append({
                     "category": garment.category, "name": garment.id,
-                    "variant": garment.meta.get("sleeve") or garment.meta.get("length"),
+                    "variant": variant_of(garment.meta),
                     "source": f"{garment.id} ({garment.meta['source']})",
                     "licence": garment.meta.get("licence"),
                     "library_path": str(garment.path), "sha256": garment.meta["sha256"],
@@ -168,8 +163,6 @@ def plan(library, poses, count, seed, body_params="default", rules_path=None, lo
 
 def _orientation_problem(layer, body):
     """A garment whose winding number is -1 around the body is oriented inwards."""
-    from lgnprep.geometry.winding import winding_number
-
     w = winding_number(layer["vertices"], layer["faces"], body["vertices"])
     if (w < -0.5).sum() > (w > 0.5).sum():
         return (f"{layer['library_path']}: faces are oriented inwards (winding number about -1 "
@@ -183,9 +176,6 @@ def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_
     Returns ``(vertices per layer, record)``; ``record["status"]`` is ``"ok"`` or
     ``"rejected"`` with ``record["reason"]``.
     """
-    from lgnprep.garments.synth import self_intersecting_faces
-    from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration
-
     layers = job["layers"]
     for layer in layers[1:]:
         problem = _orientation_problem(layer, layers[0])
@@ -235,10 +225,11 @@ def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_
     return [s.vertices for s in surfaces], record
 
 
-def _outfit_json(job, record, clearance, mesh_names):
+def _outfit_json(job, record, clearance):
     layers = []
-    for k, (layer, mesh) in enumerate(zip(job["layers"], mesh_names)):
-        entry = {"index": k, "category": layer["category"], "name": layer["name"], "mesh": mesh,
+    for k, layer in enumerate(job["layers"]):
+        entry = {"index": k, "category": layer["category"], "name": layer["name"],
+                 "mesh": mesh_name(k, layer["category"]),
                  "source": layer["source"], "sha256": layer["sha256"]}
         for key in ("variant", "licence", "library_path"):
             if layer.get(key) is not None:
@@ -266,23 +257,15 @@ def _outfit_json(job, record, clearance, mesh_names):
 def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=True,
             reject_self_intersections=False):
     """Worker: correct, verify and write one outfit (folder, or a rejection record)."""
-    from lgnprep.io.atomic import atomic_folder, atomic_path
-    from lgnprep.io.mesh import write_ply
-
     start = time.perf_counter()
     out = Path(out)
     vertices, record = correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections)
     if record["status"] != "ok":
-        (out / REJECTED).mkdir(parents=True, exist_ok=True)
-        with atomic_path(out / REJECTED / f"{job['id']}.json") as tmp:
-            Path(tmp).write_text(json.dumps(record, indent=1))
+        write_text(out / REJECTED / f"{job['id']}.json", json.dumps(record, indent=1))
         return dict(record, seconds=time.perf_counter() - start)
     with atomic_folder(out / job["id"]) as tmp:
-        names = [f"layer_{k:02d}_{layer['category']}.ply" for k, layer in enumerate(job["layers"])]
-        for name, v, layer in zip(names, vertices, job["layers"]):
-            write_ply(tmp / name, v, layer["faces"])
-        meta = _outfit_json(job, record, clearance, names)
-        (tmp / "outfit.json").write_text(json.dumps(meta, indent=1))
+        meta = _outfit_json(job, record, clearance)
+        write_outfit(tmp, meta, vertices, [layer["faces"] for layer in job["layers"]])
         if preview:
             write_preview(tmp / "preview.png", job, vertices)
         (tmp / "combine_record.json").write_text(json.dumps(record, indent=1))
@@ -293,7 +276,7 @@ def write_preview(path, job, vertices):
     """Front and side view of the outfit, layers in their category colours."""
     from lgnprep.viz.meshes import contact_sheet
 
-    meshes = [(v, layer["faces"], CATEGORY_RGB[layer["category"]]) for v, layer in zip(vertices, job["layers"])]
+    meshes = [(v, layer["faces"], preview_rgb(layer["category"])) for v, layer in zip(vertices, job["layers"])]
     title = f"{job['id']}: {' < '.join(layer['category'] for layer in job['layers'])}"
     contact_sheet(path, [(title, meshes)], views=("front", "side"), panel=3.0)
 
@@ -310,57 +293,58 @@ def existing_record(out, outfit_id):
     return None
 
 
-def combine(library, out, poses=7, count=10, seed=0, body_params="default", clearance=CLEARANCE,
-            rules_path=None, workers=1, max_iterations=60, rings=6, preview=True,
-            reject_self_intersections=False, log=print):
-    """Plan, run (skipping finished outfits) and summarise; returns the list of records."""
+def combine(library, out, config=None, seed=0, workers=1, log=print, **options):
+    """Plan, run (skipping finished outfits) and summarise; returns the list of records.
+
+    ``config``: a :class:`~lgnprep.config.CombineConfig` (default: its defaults); ``options``
+    override any of its keys (``rules_path`` is accepted for ``rules``). The resolved config is
+    written to ``OUT/combine_stage_config.yaml``.
+    """
+    if "rules_path" in options:
+        rules = options.pop("rules_path")
+        options["rules"] = None if rules is None else str(rules)
+    base = (config or CombineConfig()).as_dict()
+    config = CombineConfig.from_dict({**base, **options}, "combine")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    if clearance <= 0 or clearance > 0.05:
-        raise LgnprepError(f"--clearance {clearance}: expected a few millimetres (0 < clearance <= 0.05 m)")
-    jobs = plan(library, poses, count, seed, parse_body_params(body_params)
-                if isinstance(body_params, (str, type(None))) else body_params, rules_path, log)
-    records, todo = {}, []
+    jobs = plan(library, config.poses, config.count, seed, parse_body_params(config.body_params), config.rules, log)
+    write_text(out / CONFIG_FILE, yaml.safe_dump({"combine": config.as_dict(), "seed": seed,
+                                                 "garments": str(library)}, sort_keys=False))
+    records = {}
     for job in jobs:
         done = existing_record(out, job["id"])
         if done is not None:
             records[job["id"]] = done
-        else:
-            todo.append(job)
+    todo = [job for job in jobs if job["id"] not in records]
     if records:
         log(f"{len(records)} outfits already finished in {out}: skipped")
-    options = dict(clearance=clearance, max_iterations=max_iterations, rings=rings, preview=preview,
-                   reject_self_intersections=reject_self_intersections)
-    finished = 0
-
-    def report(record):
-        nonlocal finished
-        finished += 1
-        worst = max((p["before"]["penetration_m"] for p in record["pairs"]), default=0.0)
-        after = max((p["after"]["penetration_m"] for p in record["pairs"]), default=0.0)
-        log(f"  [{finished}/{len(todo)}] {record['id']} {record['status']}: penetration "
-            f"{worst * 1000:.1f} -> {after * 1000:.3f} mm, {record['seconds']:.1f} s"
-            + (f" ({record['reason']})" if record["reason"] else ""))
-
-    from lgnprep.run.executors import make_executor
-
+    options = dict(clearance=config.clearance, max_iterations=config.max_iterations, rings=config.rings,
+                   preview=config.preview, reject_self_intersections=config.reject_self_intersections)
+    progress = Progress(len(todo), "outfits")
     with make_executor(workers) as executor:
         futures = [executor.submit(run_job, job, out, **options) for job in todo]
         for future in as_completed(futures):
             record = future.result()
             records[record["id"]] = record
-            report(record)
+            log(_record_line(record, progress.done + 1, len(todo)))
+            progress.advance()
+    progress.close()
     ordered = [records[job["id"]] for job in jobs]
     summary = summarise(ordered)
-    from lgnprep.io.atomic import atomic_path
-
-    with atomic_path(out / "combine_summary.json") as tmp:
-        Path(tmp).write_text(json.dumps(summary, indent=1))
+    write_text(out / "combine_summary.json", json.dumps(summary, indent=1))
     log(format_table(summary))
     timed = [r["seconds"] for r in ordered if "seconds" in r]
     if timed:
         log(f"{len(timed)} outfits corrected in {sum(timed):.1f} s of work ({np.mean(timed):.1f} s per outfit)")
     return ordered
+
+
+def _record_line(record, number, total):
+    worst = max((p["before"]["penetration_m"] for p in record["pairs"]), default=0.0)
+    after = max((p["after"]["penetration_m"] for p in record["pairs"]), default=0.0)
+    return (f"  [{number}/{total}] {record['id']} {record['status']}: penetration "
+            f"{worst * 1000:.1f} -> {after * 1000:.3f} mm, {record['seconds']:.1f} s"
+            + (f" ({record['reason']})" if record["reason"] else ""))
 
 
 def summarise(records):
@@ -413,12 +397,3 @@ def format_table(summary):
         lines.append(f"{key:<18} {row['pairs']:>5} {row['before_max_m'] * 1000:>14.2f} "
                      f"{row['after_max_m'] * 1000:>13.3f} {row['crossings_before']:>17} {row['crossings_after']:>6}")
     return "\n".join(lines)
-
-
-def main(args):
-    combine(args.garments, args.out, poses=args.poses, count=args.count, seed=args.seed,
-            body_params=args.body_params, clearance=args.clearance, rules_path=args.rules,
-            workers=args.workers, max_iterations=args.max_iterations, preview=not args.no_preview,
-            reject_self_intersections=args.reject_self_intersections,
-            log=lambda message: print(message, file=sys.stdout, flush=True))
-    return 0

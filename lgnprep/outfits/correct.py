@@ -18,7 +18,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
-from lgnprep.garments.skinning import barycentric
+from lgnprep.geometry.triangles import barycentric
 from lgnprep.geometry.topology import edge_incidence
 
 #: A crossing or penetration below this is "zero" (SPEC: generated outfits must reach 1e-4 m).

@@ -4,11 +4,10 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
 import yaml
 
 from lgnprep.errors import LgnprepError
-from lgnprep.garments.library import CATEGORIES, SLEEVE_ORDER
+from lgnprep.categories import CATEGORIES, SLEEVE_ORDER
 
 SLEEVE_RULES = ("inner_not_shorter", "none")
 

@@ -1,17 +1,31 @@
-"""``lgnprep render-views``: outfits -> HDF5 view shards (same planning, resume and executors as
-``sample-fields``), optionally PNG files too."""
+"""``lgnprep render-views``: outfits -> HDF5 view shards (the shard runner of
+:mod:`lgnprep.run.stage`), optionally PNG files too. This module declares the stage."""
 
 from pathlib import Path
 
 import numpy as np
 
+from lgnprep.categories import LABEL_RGB
+from lgnprep.config import RenderViewsConfig
+from lgnprep.io.atomic import atomic_path, write_png
+from lgnprep.io.shards import outfit_ids, read_outfit
+from lgnprep.outfits.folder import list_outfits
+from lgnprep.render.views import DATASETS, render_outfit
+from lgnprep.run.stage import RunnerOptions, ShardStage, run_stage
+
+VIEWS = ShardStage(name="views", config_class=RenderViewsConfig, work=render_outfit, datasets=DATASETS,
+                   prefix="views/")
+
 
 def render_views(outfits, out, seed=0, config=None, workers=1, scheduler=None, local_cluster=False,
                  shard=None, outfits_per_shard=16, png=None, log=print):
-    from lgnprep.fields.stage import run_stage
-
-    reports = run_stage("views", outfits, out, seed, config, workers, scheduler, local_cluster, shard,
-                        outfits_per_shard, log)
+    """Render every outfit folder under ``outfits`` into view shards under ``out`` (and PNGs
+    under ``png``); returns the task reports. ``config``: a mapping or a
+    :class:`~lgnprep.config.RenderViewsConfig`."""
+    if not isinstance(config, RenderViewsConfig):
+        config = RenderViewsConfig.from_dict(config or {})
+    runner = RunnerOptions(workers, scheduler, local_cluster, shard, outfits_per_shard)
+    reports = run_stage(VIEWS, list_outfits(outfits), out, seed, config.as_dict(), runner, source=outfits, log=log)
     if png:
         for path in sorted(Path(out).glob("views-*.h5")):
             export_png(path, png)
@@ -19,10 +33,13 @@ def render_views(outfits, out, seed=0, config=None, workers=1, scheduler=None, l
     return reports
 
 
-def label_image(segmentation):
-    """Segmentation labels -> RGB (LGN category colours for garments)."""
-    from lgnprep.render.views import LABEL_RGB
+def read_views(shard, outfit_id):
+    """Every view dataset of one outfit of a view shard."""
+    return read_outfit(shard, outfit_id, DATASETS, VIEWS.prefix)
 
+
+def label_image(segmentation):
+    """Segmentation labels -> RGB (the official LGN colours for garments)."""
     palette = np.zeros((256, 3), np.uint8)
     for label, rgb in LABEL_RGB.items():
         palette[label] = rgb
@@ -32,26 +49,23 @@ def label_image(segmentation):
 def export_png(shard, folder):
     """Per outfit and view: ``<id>/<view>.png`` (RGB), ``.pgn.png`` (segmentation),
     ``_normal_front.png``, ``_normal_back.png`` and ``_<layer>_{complete,visible,ind}.png``."""
-    from PIL import Image
-
-    from lgnprep.fields.shards import outfit_ids, read_outfit
-    from lgnprep.render.views import DATASETS
-
     for outfit_id in outfit_ids(shard):
-        data = read_outfit(shard, outfit_id, DATASETS, "views/")
+        data = read_views(shard, outfit_id)
         target = Path(folder) / outfit_id
-        target.mkdir(parents=True, exist_ok=True)
+
+        def save(array, name):
+            write_png(target / name, array)
+
         for v in range(len(data["rgb"])):
             name = f"{v:02d}"
-            Image.fromarray(data["rgb"][v]).save(target / f"{name}.png")
-            Image.fromarray(label_image(data["segmentation"][v])).save(target / f"{name}.pgn.png")
-            Image.fromarray(data["normal_front"][v]).save(target / f"{name}_normal_front.png")
-            Image.fromarray(data["normal_back"][v]).save(target / f"{name}_normal_back.png")
+            save(data["rgb"][v], f"{name}.png")
+            save(label_image(data["segmentation"][v]), f"{name}.pgn.png")
+            save(data["normal_front"][v], f"{name}_normal_front.png")
+            save(data["normal_back"][v], f"{name}_normal_back.png")
             for k, category in enumerate(data["layer_categories"]):
                 for key, suffix in (("mask_complete", "complete"), ("mask_visible", "visible"),
                                     ("mask_indicator", "ind")):
-                    Image.fromarray(data[key][v, k].astype(np.uint8) * 255).save(
-                        target / f"{name}_{k}_{category}_{suffix}.png")
+                    save(data[key][v, k].astype(np.uint8) * 255, f"{name}_{k}_{category}_{suffix}.png")
 
 
 def contact_sheet(shard, outfit_id, path):
@@ -61,11 +75,7 @@ def contact_sheet(shard, outfit_id, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from lgnprep.fields.shards import read_outfit
-    from lgnprep.io.atomic import atomic_path
-    from lgnprep.render.views import DATASETS
-
-    data = read_outfit(shard, outfit_id, DATASETS, "views/")
+    data = read_views(shard, outfit_id)
     n_views = len(data["rgb"])
     rows = [("rgb", data["rgb"]), ("segmentation", label_image(data["segmentation"])),
             ("normal front", data["normal_front"]), ("normal back", data["normal_back"])]
@@ -84,40 +94,3 @@ def contact_sheet(shard, outfit_id, path):
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=80, format="png")
     plt.close(fig)
-
-
-def main(args):
-    from lgnprep.fields.stage import parse_shard
-
-    config = {}
-    if args.config:
-        import yaml
-
-        data = yaml.safe_load(Path(args.config).read_text()) or {}
-        config = data.get("render_views", data)
-    if args.views is not None:
-        config["views"] = args.views
-    if args.size is not None:
-        config["size"] = args.size
-    reports = render_views(args.outfits, args.out, seed=args.seed, config=config, workers=args.workers,
-                           scheduler=args.scheduler, local_cluster=args.local_cluster,
-                           shard=parse_shard(args.shard) if args.shard else None,
-                           outfits_per_shard=args.outfits_per_shard, png=args.png,
-                           log=lambda message: print(message, flush=True))
-    return 1 if any(r["failed"] for r in reports) else 0
-
-
-def add_arguments(parser):
-    parser.add_argument("outfits", type=Path, help="outfits folder (lgnprep combine)")
-    parser.add_argument("--out", required=True, type=Path, help="shards folder (views-*.h5 beside fields-*.h5)")
-    parser.add_argument("--views", type=int, help="views around the vertical axis (default 8)")
-    parser.add_argument("--size", type=int, help="image size in pixels (default 512)")
-    parser.add_argument("--png", type=Path, help="also write every image as PNG under this folder")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--config", type=Path, help="YAML with render_views: {views: ..., size: ...}")
-    parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--scheduler", help="Dask scheduler address")
-    parser.add_argument("--local-cluster", action="store_true")
-    parser.add_argument("--shard", help="i/n: only shards with index = i mod n")
-    parser.add_argument("--outfits-per-shard", type=int, default=16)
-    parser.set_defaults(run=main)

@@ -28,41 +28,21 @@ Passes, per view (see ``docs/shards.md``):
   (the head: the top eighth of the body's height); ``rgb``: lit, seeded colours and light.
 """
 
-from dataclasses import asdict, dataclass
+import time
 
 import numpy as np
 
-from lgnprep.errors import LgnprepError
+from lgnprep.categories import LABEL_RGB, LABELS, preview_rgb
+from lgnprep.config import RenderViewsConfig
+from lgnprep.geometry.garment import GarmentField
+from lgnprep.outfits.folder import load_outfit
 
-#: Segmentation labels (PGN-style, one per garment category plus body regions).
-LABELS = {"background": 0, "skin": 1, "face": 2, "shirt": 3, "pant": 4, "coat": 5, "skirt": 6, "dress": 7}
-#: PNG colours (RGB) of the labels; garment colours are the official LGN ones (given there as BGR).
-LABEL_RGB = {
-    0: (0, 0, 0), 1: (220, 180, 150), 2: (255, 220, 190),
-    3: (145, 65, 0), 4: (65, 0, 65), 5: (0, 145, 65), 6: (145, 0, 65), 7: (65, 65, 145),
-}
+#: The render-views section of the config (``lgnprep.config.RenderViewsConfig``).
+RenderConfig = RenderViewsConfig
 DATASETS = ("rgb", "normal_front", "normal_back", "segmentation", "mask_complete", "mask_visible",
             "mask_indicator", "depth", "calib", "azimuth_deg")
 HEAD_FRACTION = 0.125
-
-
-@dataclass(frozen=True)
-class RenderConfig:
-    views: int = 8
-    size: int = 512
-    margin: float = 0.05  # fraction of the half-extent left around the outfit
-    colour_jitter: float = 0.15
-    light_jitter_deg: float = 25.0
-
-    def as_dict(self):
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data):
-        unknown = set(data) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise LgnprepError(f"render config: unknown keys {', '.join(sorted(unknown))}")
-        return cls(**data)
+__all__ = ["DATASETS", "LABELS", "LABEL_RGB", "RenderConfig", "cameras", "decode_normals", "render_outfit"]
 
 
 def cameras(center, half, views):
@@ -104,60 +84,143 @@ def _jitter(rgb, rng, amount):
     return np.array(colorsys.hsv_to_rgb(h, s, v))
 
 
-def render_outfit(folder, config=RenderConfig(), seed=0, timings=None):
-    """Every view of one outfit as a dict of arrays (``DATASETS``)."""
-    import time
+class _Timer:
+    """Seconds per pass, summed into a shared ``timings`` dict."""
 
-    import trimesh
+    def __init__(self, timings):
+        self.timings = timings
 
-    from lgnprep.fields.sample import load_outfit
-    from lgnprep.geometry.garment import GarmentField as Field
-    from lgnprep.outfits.combine import CATEGORY_RGB
-    from lgnprep.render.gl import offscreen_renderer, pyrender_module
+    def __call__(self, key, start):
+        self.timings[key] = self.timings.get(key, 0.0) + time.perf_counter() - start
 
-    timings = {} if timings is None else timings
-    start = time.perf_counter()
-    meta, layers = load_outfit(folder)
-    pyrender = pyrender_module()
-    rng = np.random.default_rng(seed)
-    everything = np.concatenate([l.vertices for l in layers])
-    low, high = everything.min(axis=0), everything.max(axis=0)
-    center = (low + high) / 2
-    radius_xz = np.linalg.norm((everything - center)[:, [0, 2]], axis=1).max()
-    half = max((high[1] - low[1]) / 2, radius_xz) * (1 + config.margin)
-    views, distance = cameras(center, half, config.views)
-    near, far = distance - 2 * half, distance + 2 * half
-    size = config.size
 
-    scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.0, 0.0, 0.0])
-    lit, normal_nodes, depth_nodes = [], [], []
-    body_top, body_bottom = layers[0].vertices[:, 1].max(), layers[0].vertices[:, 1].min()
-    head_from = body_top - HEAD_FRACTION * (body_top - body_bottom)  # world height of the chin
-    for index, layer in enumerate(layers):
-        mesh = trimesh.Trimesh(layer.vertices, layer.faces, process=False)
-        normals = np.asarray(mesh.vertex_normals)
-        base = (0.86, 0.68, 0.55) if index == 0 else CATEGORY_RGB[layer.category]
-        colour = _jitter(np.asarray(base, dtype=float), rng, config.colour_jitter)
-        material = pyrender.MetallicRoughnessMaterial(baseColorFactor=[*colour, 1.0], metallicFactor=0.0,
-                                                      roughnessFactor=0.8, doubleSided=True)
-        lit.append(scene.add(pyrender.Mesh.from_trimesh(mesh, material=material, smooth=True)))
-        encoded = np.concatenate([(normals + 1) / 2, np.ones((len(normals), 1))], axis=1).astype(np.float32)
-        flat = pyrender.Primitive(positions=layer.vertices.astype(np.float32), normals=normals.astype(np.float32),
-                                  color_0=encoded, indices=layer.faces.astype(np.uint32),
-                                  material=pyrender.MetallicRoughnessMaterial(doubleSided=True))
-        normal_nodes.append(scene.add(pyrender.Mesh([flat])))
-        depth_nodes.append(normal_nodes[-1])
-    camera = pyrender.OrthographicCamera(xmag=half, ymag=half, znear=near, zfar=far)
-    camera_node = scene.add(camera)
-    light = pyrender.DirectionalLight(color=np.ones(3), intensity=3.0)
-    light_node = scene.add(light)
-    renderer = offscreen_renderer(size, size)
-    flags = pyrender.RenderFlags
-    fields = [None] + [Field(l.vertices, l.faces) for l in layers[1:]]
-    timings["setup"] = timings.get("setup", 0.0) + time.perf_counter() - start
+class OutfitScene:
+    """One outfit in a pyrender scene: per layer a lit mesh and a flat normal-coloured mesh,
+    an orthographic camera, a directional light, an offscreen renderer of ``size`` pixels."""
 
-    n_layers, n_views = len(layers), len(views)
-    out = {
+    def __init__(self, layers, config, rng):
+        import trimesh
+
+        from lgnprep.render.gl import offscreen_renderer, pyrender_module
+
+        self.pyrender = pyrender = pyrender_module()
+        self.layers, self.size = layers, config.size
+        everything = np.concatenate([l.vertices for l in layers])
+        low, high = everything.min(axis=0), everything.max(axis=0)
+        self.center = (low + high) / 2
+        radius_xz = np.linalg.norm((everything - self.center)[:, [0, 2]], axis=1).max()
+        self.half = max((high[1] - low[1]) / 2, radius_xz) * (1 + config.margin)
+        self.views, self.distance = cameras(self.center, self.half, config.views)
+        self.near, self.far = self.distance - 2 * self.half, self.distance + 2 * self.half
+        self.scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.0, 0.0, 0.0])
+        self.lit, self.flat = [], []
+        for layer in layers:
+            mesh = trimesh.Trimesh(layer.vertices, layer.faces, process=False)
+            normals = np.asarray(mesh.vertex_normals)
+            colour = _jitter(np.asarray(preview_rgb(layer.category), dtype=float), rng, config.colour_jitter)
+            material = pyrender.MetallicRoughnessMaterial(baseColorFactor=[*colour, 1.0], metallicFactor=0.0,
+                                                          roughnessFactor=0.8, doubleSided=True)
+            self.lit.append(self.scene.add(pyrender.Mesh.from_trimesh(mesh, material=material, smooth=True)))
+            encoded = np.concatenate([(normals + 1) / 2, np.ones((len(normals), 1))], axis=1).astype(np.float32)
+            flat = pyrender.Primitive(positions=layer.vertices.astype(np.float32), normals=normals.astype(np.float32),
+                                      color_0=encoded, indices=layer.faces.astype(np.uint32),
+                                      material=pyrender.MetallicRoughnessMaterial(doubleSided=True))
+            self.flat.append(self.scene.add(pyrender.Mesh([flat])))
+        camera = pyrender.OrthographicCamera(xmag=self.half, ymag=self.half, znear=self.near, zfar=self.far)
+        self.camera = self.scene.add(camera)
+        self.light = self.scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=3.0))
+        self.renderer = offscreen_renderer(self.size, self.size)
+        pixel = (np.arange(self.size) + 0.5) / self.size * 2 - 1  # pixel centres in [-1, 1]
+        self.x_cam = pixel * self.half  # (W,) camera x of each column
+        self.y_cam = -pixel * self.half  # (H,) camera y of each row
+
+    def show(self, nodes):
+        for node in self.lit + self.flat:
+            node.mesh.is_visible = node in nodes
+
+    def render(self, pose, flags=None):
+        self.scene.set_pose(self.camera, pose)
+        if flags is None:
+            return self.renderer.render(self.scene)
+        return self.renderer.render(self.scene, flags=flags)
+
+    def back_pose(self, pose):
+        """The opposite camera: it sees the far side; its images are mirrored left-right."""
+        back = pose.copy()
+        back[:3, 0], back[:3, 2] = -pose[:3, 0], -pose[:3, 2]
+        back[:3, 3] = self.center - self.distance * pose[:3, 2]
+        return back
+
+    def close(self):
+        self.renderer.delete()
+
+    # ---------------------------------------------------------------- passes of one view
+
+    def depth_pass(self, pose):
+        """Per layer alone, front and back depth (distance from this camera, ``(L, H, W)``)."""
+        flags = self.pyrender.RenderFlags.DEPTH_ONLY
+        back_pose = self.back_pose(pose)
+        front, back = [], []
+        for node in self.flat:
+            self.show([node])
+            front.append(_linear_depth(self.render(pose, flags), self.near, self.far))
+            mirrored = _linear_depth(self.render(back_pose, flags), self.near, self.far)[:, ::-1]
+            back.append(2 * self.distance - mirrored)
+        return np.stack(front), np.stack(back)
+
+    def indicator_pass(self, pose, front, back, complete, fields):
+        """Each garment's GIF at the midpoint of its front and back surface on every pixel's ray."""
+        right, up, back_axis, eye = pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3]
+        indicator = np.zeros_like(complete)
+        indicator[0] = complete[0]
+        for index in range(1, len(self.layers)):
+            inside = complete[index] & np.isfinite(back[index])
+            if not inside.any():
+                continue
+            rows, cols = np.nonzero(inside)
+            middle = (front[index][rows, cols] + back[index][rows, cols]) / 2
+            points = (eye[None] + self.x_cam[cols, None] * right + self.y_cam[rows, None] * up
+                      - middle[:, None] * back_axis)
+            indicator[index][rows, cols] = fields[index].gif(points) == 1
+        return indicator
+
+    def normal_pass(self, pose, silhouette):
+        """Front and back camera-space normal maps, uint8 encoded."""
+        flags = self.pyrender.RenderFlags.FLAT
+        rotation = np.stack([pose[:3, 0], pose[:3, 1], pose[:3, 2]])  # world -> camera
+        self.show(self.flat)
+        colour, _ = self.render(pose, flags)
+        colour_back, _ = self.render(self.back_pose(pose), flags)
+        return (_camera_normals(colour, rotation, silhouette),
+                _camera_normals(colour_back[:, ::-1], rotation, silhouette))
+
+    def segmentation(self, nearest, silhouette, visible):
+        """The visible layer's label; the body split into skin and face (its top eighth)."""
+        body = self.layers[0].vertices[:, 1]
+        head_from = body.max() - HEAD_FRACTION * (body.max() - body.min())  # world height of the chin
+        labels = np.array([LABELS[l.category] if i else LABELS["skin"] for i, l in enumerate(self.layers)],
+                          np.uint8)
+        segmentation = np.where(silhouette, labels[nearest], 0).astype(np.uint8)
+        head = (self.center[1] + self.y_cam > head_from)[:, None]  # orthographic: row = height
+        segmentation[visible[0] & head] = LABELS["face"]
+        return segmentation
+
+    def rgb_pass(self, pose, silhouette, rng, light_jitter_deg):
+        """Lit render with a seeded light direction and ambient level."""
+        self.show(self.lit)
+        t = rng.uniform(-1.0, 1.0, 2) * np.radians(light_jitter_deg)
+        tilt = np.array([[1, 0, 0], [0, np.cos(t[0]), -np.sin(t[0])], [0, np.sin(t[0]), np.cos(t[0])]])
+        turn = np.array([[np.cos(t[1]), 0, np.sin(t[1])], [0, 1, 0], [-np.sin(t[1]), 0, np.cos(t[1])]])
+        light_pose = pose.copy()
+        light_pose[:3, :3] = pose[:3, :3] @ turn @ tilt
+        self.scene.set_pose(self.light, light_pose)
+        self.scene.ambient_light = np.full(3, rng.uniform(0.15, 0.35))
+        rgb, _ = self.render(pose)
+        return np.where(silhouette[..., None], rgb[..., :3], 0)
+
+
+def _empty_views(n_views, n_layers, size):
+    return {
         "rgb": np.zeros((n_views, size, size, 3), np.uint8),
         "normal_front": np.zeros((n_views, size, size, 3), np.uint8),
         "normal_back": np.zeros((n_views, size, size, 3), np.uint8),
@@ -169,86 +232,42 @@ def render_outfit(folder, config=RenderConfig(), seed=0, timings=None):
         "calib": np.zeros((n_views, 4, 4), np.float32),
         "azimuth_deg": np.zeros(n_views, np.float32),
     }
-    pixel = (np.arange(size) + 0.5) / size * 2 - 1  # pixel centres in [-1, 1]
-    x_cam = pixel[None, :] * half
-    y_cam = -pixel[:, None] * half
 
-    def show(nodes):
-        for node in lit + normal_nodes:
-            node.mesh.is_visible = node in nodes
 
+def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None):
+    """Every view of one outfit as a dict of arrays (``DATASETS``)."""
+    tick = _Timer({} if timings is None else timings)
+    start = time.perf_counter()
+    meta, layers = load_outfit(folder)
+    rng = np.random.default_rng(seed)
+    scene = OutfitScene(layers, config, rng)
+    fields = [None] + [GarmentField(l.vertices, l.faces) for l in layers[1:]]
+    out = _empty_views(len(scene.views), len(layers), config.size)
+    tick("setup", start)
     try:
-        for v, (angle, pose, calib) in enumerate(views):
+        for v, (angle, pose, calib) in enumerate(scene.views):
             out["calib"][v], out["azimuth_deg"][v] = calib, angle
-            back_pose = pose.copy()
-            back_pose[:3, 0], back_pose[:3, 2] = -pose[:3, 0], -pose[:3, 2]
-            back_pose[:3, 3] = center - distance * pose[:3, 2]
-            front_depths, back_depths = [], []
             start = time.perf_counter()
-            for node in depth_nodes:
-                show([node])
-                scene.set_pose(camera_node, pose)
-                front_depths.append(_linear_depth(renderer.render(scene, flags=flags.DEPTH_ONLY), near, far))
-                scene.set_pose(camera_node, back_pose)
-                back = _linear_depth(renderer.render(scene, flags=flags.DEPTH_ONLY), near, far)[:, ::-1]
-                back_depths.append(2 * distance - back)  # distance from the front camera
-            front = np.stack(front_depths)  # (L, H, W)
+            front, back = scene.depth_pass(pose)
             complete = np.isfinite(front)
             nearest = np.argmin(np.where(complete, front, np.inf), axis=0)
             silhouette = complete.any(axis=0)
-            visible = complete & (np.arange(n_layers)[:, None, None] == nearest[None]) & silhouette[None]
+            visible = complete & (np.arange(len(layers))[:, None, None] == nearest[None]) & silhouette[None]
             out["mask_complete"][v], out["mask_visible"][v] = complete, visible
-            depth = np.where(silhouette, front.min(axis=0) - distance, np.inf)
-            out["depth"][v] = depth
-            timings["depth"] = timings.get("depth", 0.0) + time.perf_counter() - start
-
+            out["depth"][v] = np.where(silhouette, front.min(axis=0) - scene.distance, np.inf)
+            tick("depth", start)
             start = time.perf_counter()
-            right, up, back_axis = pose[:3, 0], pose[:3, 1], pose[:3, 2]
-            eye = pose[:3, 3]
-            out["mask_indicator"][v, 0] = complete[0]
-            for index in range(1, n_layers):
-                inside = complete[index] & np.isfinite(back_depths[index])
-                if not inside.any():
-                    continue
-                rows, cols = np.nonzero(inside)
-                middle = (front[index][rows, cols] + back_depths[index][rows, cols]) / 2
-                points = (eye[None] + x_cam[0, cols, None] * right + y_cam[rows, 0, None] * up
-                          - middle[:, None] * back_axis)
-                out["mask_indicator"][v, index][rows, cols] = fields[index].gif(points) == 1
-            timings["indicator"] = timings.get("indicator", 0.0) + time.perf_counter() - start
-
+            out["mask_indicator"][v] = scene.indicator_pass(pose, front, back, complete, fields)
+            tick("indicator", start)
             start = time.perf_counter()
-            rotation = np.stack([right, up, back_axis])  # world -> camera
-            show(normal_nodes)
-            scene.set_pose(camera_node, pose)
-            colour, _ = renderer.render(scene, flags=flags.FLAT)
-            out["normal_front"][v] = _camera_normals(colour, rotation, silhouette)
-            scene.set_pose(camera_node, back_pose)
-            colour_back, _ = renderer.render(scene, flags=flags.FLAT)
-            out["normal_back"][v] = _camera_normals(colour_back[:, ::-1], rotation, silhouette)
-            timings["normals"] = timings.get("normals", 0.0) + time.perf_counter() - start
-
-            labels = np.array([LABELS[l.category] if i else LABELS["skin"] for i, l in enumerate(layers)], np.uint8)
-            segmentation = np.where(silhouette, labels[nearest], 0).astype(np.uint8)
-            head = (center[1] + y_cam[:, 0] > head_from)[:, None]  # orthographic: row = height
-            segmentation[visible[0] & head] = LABELS["face"]
-            out["segmentation"][v] = segmentation
-
+            out["normal_front"][v], out["normal_back"][v] = scene.normal_pass(pose, silhouette)
+            tick("normals", start)
+            out["segmentation"][v] = scene.segmentation(nearest, silhouette, visible)
             start = time.perf_counter()
-            show(lit)
-            t = rng.uniform(-1.0, 1.0, 2) * np.radians(config.light_jitter_deg)
-            tilt = np.array([[1, 0, 0], [0, np.cos(t[0]), -np.sin(t[0])], [0, np.sin(t[0]), np.cos(t[0])]])
-            turn = np.array([[np.cos(t[1]), 0, np.sin(t[1])], [0, 1, 0], [-np.sin(t[1]), 0, np.cos(t[1])]])
-            light_pose = pose.copy()
-            light_pose[:3, :3] = pose[:3, :3] @ turn @ tilt
-            scene.set_pose(light_node, light_pose)
-            scene.ambient_light = np.full(3, rng.uniform(0.15, 0.35))
-            scene.set_pose(camera_node, pose)
-            rgb, _ = renderer.render(scene)
-            out["rgb"][v] = np.where(silhouette[..., None], rgb[..., :3], 0)
-            timings["rgb"] = timings.get("rgb", 0.0) + time.perf_counter() - start
+            out["rgb"][v] = scene.rgb_pass(pose, silhouette, rng, config.light_jitter_deg)
+            tick("rgb", start)
     finally:
-        renderer.delete()
+        scene.close()
     return {"meta": meta, "layer_names": [l.name for l in layers],
             "layer_categories": [l.category for l in layers], **out}
 

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from lgnprep.conventions import GIF_DELTA, W_H
-from lgnprep.fields.sample import SampleConfig
-from lgnprep.fields.shards import outfit_ids, read_outfit
+from lgnprep.io.shards import outfit_ids, read_outfit
 from lgnprep.fields.stage import sample_fields
 from lgnprep.geometry.gif import gif
 from lgnprep.geometry.shapes import open_tube, sphere

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from lgnprep.garments.synth import EXPECTED_LOOPS, VARIANTS, self_intersecting_faces
+from lgnprep.categories import EXPECTED_LOOPS, VARIANTS
+from lgnprep.geometry.triangles import self_intersecting_faces
 from lgnprep.geometry import mesh_topology, signed_distance
 
 

@@ -65,7 +65,7 @@ def test_overfitting_drops_the_sdf_error(trained):
 
 
 def test_inference_on_its_own_view_gives_separated_layers(trained, shards, tmp_path):
-    from lgnprep.fields.shards import read_outfit
+    from lgnprep.io.shards import read_outfit
     from lgnprep.net.evaluate import evaluate
     from lgnprep.net.infer import infer, load_model, write_meshes
     from lgnprep.outfits.correct import Surface, penetration
@@ -89,7 +89,7 @@ def test_inference_on_its_own_view_gives_separated_layers(trained, shards, tmp_p
 
 
 def test_cli_infer_and_eval(trained, shards, tmp_path, capsys):
-    from lgnprep.net.cli import main
+    from lgnprep.cli.lgn import main
 
     run, _ = trained
     view = f"{shards / 'shards' / 'views-00000-of-00001.h5'}:o0000_rest:1"

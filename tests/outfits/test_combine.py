@@ -8,7 +8,9 @@ import pytest
 import trimesh
 
 from lgnprep.errors import LgnprepError
-from lgnprep.garments.library import SLEEVE_ORDER, load_garment, save_garment, sha256_file
+from lgnprep.categories import SLEEVE_ORDER
+from lgnprep.garments.library import load_garment, save_garment
+from lgnprep.io.checksum import sha256_file
 
 RULES = """
 sleeve_rule: inner_not_shorter
@@ -50,7 +52,7 @@ def _files(folder):
 
 def _inter_layer_faces(a, b):
     """Faces of two meshes that intersect each other: pymeshlab (vcglib), independent of ours."""
-    from lgnprep.garments.synth import self_intersecting_faces
+    from lgnprep.geometry.triangles import self_intersecting_faces
 
     merged_v = np.concatenate([a.vertices, b.vertices])
     merged_f = np.concatenate([a.faces, b.faces + len(a.vertices)])

@@ -3,7 +3,7 @@ import pytest
 import yaml
 
 from lgnprep.errors import LgnprepError
-from lgnprep.garments.library import SLEEVE_ORDER
+from lgnprep.categories import SLEEVE_ORDER
 from lgnprep.outfits.rules import load_rules, sample_outfits, sleeves_allowed
 
 

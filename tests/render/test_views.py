@@ -106,7 +106,8 @@ def test_indicator_masks_follow_the_gif(layered_views):
 
 
 def test_surface_points_project_into_their_masks_at_the_stored_depth(layered, layered_views):
-    from lgnprep.fields.sample import area_sample, load_outfit
+    from lgnprep.geometry.sampling import area_sample
+    from lgnprep.outfits.folder import load_outfit
 
     views = layered_views
     _, layers = load_outfit(layered / "o0000_rest")
@@ -149,7 +150,7 @@ def test_same_seed_same_views(layered):
 
 
 def test_view_shards_resume_and_workers_agree(layered, tmp_path):
-    from lgnprep.fields.shards import read_outfit
+    from lgnprep.io.shards import read_outfit
     from lgnprep.render.stage import render_views
     from lgnprep.render.views import DATASETS
 

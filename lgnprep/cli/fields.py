@@ -6,13 +6,20 @@ from pathlib import Path
 
 import trimesh
 
+from lgnprep.cli.common import log
+from lgnprep.errors import LgnprepError
 from lgnprep.geometry import GarmentField, mesh_topology
 from lgnprep.geometry.shapes import BUILTIN
-from lgnprep.io.atomic import atomic_path
+from lgnprep.io.atomic import write_text
 from lgnprep.io.mesh import clean_mesh, load_mesh, write_ply
 
 
-def add_arguments(parser):
+def register(commands):
+    parser = commands.add_parser(
+        "fields", help="watertight remesh and field cross-sections of one open garment",
+        description="Winding number, winding occupancy, watertight remesh, SDF and GIF of one "
+        "open garment mesh: writes the watertight PLY, a PNG of field cross-sections and a summary.",
+    )
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("mesh", nargs="?", help="garment mesh (OBJ, PLY, GLB, OFF)")
     source.add_argument("--builtin", choices=sorted(BUILTIN), help="a built-in procedural garment")
@@ -20,6 +27,7 @@ def add_arguments(parser):
     parser.add_argument("--out", required=True, type=Path, help="output folder")
     parser.add_argument("--resolution", type=int, default=256, help="remesh grid (default 256)")
     parser.add_argument("--exact", action="store_true", help="exact winding numbers (slower)")
+    parser.set_defaults(run=run)
 
 
 def _load(args):
@@ -36,35 +44,10 @@ def _load(args):
     return Path(args.mesh).stem, loaded.vertices, loaded.faces, loaded.summary().splitlines()
 
 
-def run(args):
-    timings = {}
-    start = time.perf_counter()
-    name, vertices, faces, header = _load(args)
-    timings["load"] = time.perf_counter() - start
-    print("\n".join(header))
-    field = GarmentField(vertices, faces, resolution=args.resolution, exact=args.exact)
-
-    start = time.perf_counter()
-    closed_v, closed_f = field.watertight_mesh
-    timings["watertight"] = time.perf_counter() - start
-    info = field.watertight_info
-
-    out = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    mesh_path = out / f"{name}_watertight.ply"
-    with atomic_path(mesh_path) as tmp:
-        write_ply(tmp, closed_v, closed_f)
-
-    start = time.perf_counter()
-    from lgnprep.viz.fields import fields_figure
-
-    figure_path = out / f"{name}_fields.png"
-    fields_figure(field, figure_path)
-    timings["figure"] = time.perf_counter() - start
-
+def _summary(name, vertices, faces, closed_v, closed_f, info, timings, outputs):
     cloth = mesh_topology(faces, len(vertices))
     closed = mesh_topology(closed_f, len(closed_v))
-    summary = {
+    return {
         "garment": name,
         "vertices": cloth.vertices,
         "faces": cloth.faces,
@@ -81,20 +64,43 @@ def run(args):
         "dense_grid_evaluations": info.dense_evaluations,
         "dropped_components_m3": info.dropped_components,
         "seconds": {k: round(v, 3) for k, v in timings.items()},
-        "outputs": [mesh_path.name, figure_path.name],
+        "outputs": outputs,
     }
-    with atomic_path(out / f"{name}_summary.json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=2) + "\n")
-    print(
-        f"watertight: {closed.vertices} vertices, {closed.faces} faces, "
-        f"{closed.components} component(s), genus {closed.genus}, "
-        f"volume {summary['watertight_volume_m3'] * 1e3:.2f} L"
-    )
-    print(
-        f"  grid {'x'.join(map(str, info.grid.shape))} at {info.grid.spacing * 1e3:.2f} mm: "
+
+
+def run(args):
+    from lgnprep.viz.fields import fields_figure
+
+    timings = {}
+    start = time.perf_counter()
+    name, vertices, faces, header = _load(args)
+    timings["load"] = time.perf_counter() - start
+    log("\n".join(header))
+    source = f"builtin:{args.builtin}" if args.builtin else str(args.mesh)
+    start = time.perf_counter()
+    try:
+        field = GarmentField(vertices, faces, resolution=args.resolution, exact=args.exact)
+        closed_v, closed_f = field.watertight_mesh
+    except LgnprepError as error:  # geometry knows no file names: say which one
+        raise type(error)(f"{source}: {error}") from error
+    timings["watertight"] = time.perf_counter() - start
+    info = field.watertight_info
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    mesh_path = out / f"{name}_watertight.ply"
+    write_ply(mesh_path, closed_v, closed_f)
+    start = time.perf_counter()
+    figure_path = out / f"{name}_fields.png"
+    fields_figure(field, figure_path)
+    timings["figure"] = time.perf_counter() - start
+    summary = _summary(name, vertices, faces, closed_v, closed_f, info, timings, [mesh_path.name, figure_path.name])
+    write_text(out / f"{name}_summary.json", json.dumps(summary, indent=2) + "\n")
+    log(f"watertight: {summary['watertight_vertices']} vertices, {summary['watertight_faces']} faces, "
+        f"{summary['watertight_components']} component(s), genus {summary['watertight_genus']}, "
+        f"volume {summary['watertight_volume_m3'] * 1e3:.2f} L")
+    log(f"  grid {'x'.join(map(str, info.grid.shape))} at {info.grid.spacing * 1e3:.2f} mm: "
         f"{info.evaluations:,} winding numbers instead of {info.dense_evaluations:,} "
-        f"({info.dense_evaluations / max(info.evaluations, 1):.1f}x fewer)"
-    )
-    print("seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
-    print(f"wrote {mesh_path}, {figure_path}, {out / f'{name}_summary.json'}")
+        f"({info.dense_evaluations / max(info.evaluations, 1):.1f}x fewer)")
+    log("seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in timings.items()))
+    log(f"wrote {mesh_path}, {figure_path}, {out / f'{name}_summary.json'}")
     return 0

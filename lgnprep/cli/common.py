@@ -1,0 +1,84 @@
+"""What every command shares: the error wrapper, the runner flags, config resolution and the
+"read / wrote / config" lines each command ends with."""
+
+import argparse
+import sys
+from pathlib import Path
+
+from lgnprep.config import DATASET_CONFIG, OUTFITS_DIR, SHARDS_DIR, dataset_config
+from lgnprep.errors import LgnprepError
+from lgnprep.run.stage import RunnerOptions, parse_shard
+
+
+def run_command(parser, argv, prog):
+    """Parse ``argv`` and run the chosen command; a user error is one line on stderr, exit 2."""
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args) or 0
+    except LgnprepError as error:
+        message = " ".join(str(error).split())  # one line, whatever the message holds
+        print(f"{prog} {args.command}: error: {message}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{prog} {args.command}: interrupted; finished items are kept and a rerun resumes",
+              file=sys.stderr)
+        return 130
+
+
+def log(message):
+    print(message, flush=True)
+
+
+def add_config_flag(parser):
+    parser.add_argument("--config", type=Path,
+                        help=f"config file (default: ./{DATASET_CONFIG} when present, else the built-in defaults)")
+
+
+def add_outfits_to_shards(parser, shards_help):
+    """``[OUTFITS]`` (default outfits/) and ``--out`` (default shards/) of a shard stage."""
+    parser.add_argument("outfits", type=Path, nargs="?", default=Path(OUTFITS_DIR),
+                        help=f"outfits folder (lgnprep combine; default {OUTFITS_DIR}/)")
+    parser.add_argument("--out", type=Path, default=Path(SHARDS_DIR), help=f"{shards_help} (default {SHARDS_DIR}/)")
+
+
+def add_runner_flags(parser, seed=True):
+    """The flags of every stage that runs items on an executor (defined once, here)."""
+    if seed:
+        parser.add_argument("--seed", type=int, help="global seed (default: the config's, 0)")
+    parser.add_argument("--workers", type=int, help="local worker processes (default: the config's, 1)")
+    parser.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
+    parser.add_argument("--local-cluster", action="store_true", help="start a local Dask cluster")
+    parser.add_argument("--shard", type=_shard_flag, help="i/n: only shards with index = i mod n (static partitioning)")
+    parser.add_argument("--outfits-per-shard", type=int, default=16, help="outfits per shard file (default 16)")
+    add_config_flag(parser)
+
+
+def _shard_flag(text):
+    try:
+        return parse_shard(text)
+    except LgnprepError as error:
+        raise argparse.ArgumentTypeError(str(error))
+
+
+def resolve(args):
+    """``(config, seed, workers)``: the config file's, with the flags applied."""
+    config = dataset_config(getattr(args, "config", None))
+    seed = config.seed if getattr(args, "seed", None) is None else args.seed
+    workers = config.workers if getattr(args, "workers", None) is None else args.workers
+    return config, seed, workers
+
+
+def runner_options(args, workers):
+    return RunnerOptions(workers=workers, scheduler=args.scheduler, local_cluster=args.local_cluster,
+                         shard=args.shard, outfits_per_shard=args.outfits_per_shard)
+
+
+def config_line(config):
+    return f"config: {config.source}" + ("" if config.source != "defaults" else " (no lgnprep.yaml here)")
+
+
+def report(read, wrote, resolved):
+    """The three lines every stage command ends with."""
+    log(f"read: {read}")
+    log(f"wrote: {wrote}")
+    log(f"resolved config: {resolved}")

@@ -1,0 +1,101 @@
+"""``lgnprep garments ...``: make, import and look at garment libraries."""
+
+from pathlib import Path
+
+from lgnprep.categories import CATEGORIES, LENGTHS, SLEEVES, VARIANTS
+from lgnprep.cli.common import add_config_flag, config_line, log, report, resolve
+from lgnprep.config import GARMENTS_DIR, GarmentsConfig, override
+from lgnprep.errors import ConfigError
+from lgnprep.garments.build import CONFIG_FILE
+
+
+def register(commands):
+    parser = commands.add_parser("garments", help="garment libraries: synth, import, import-makehuman, show")
+    sub = parser.add_subparsers(dest="garments_command", required=True)
+
+    synth = sub.add_parser("synth", help="procedural garments of every category on the anny body")
+    synth.add_argument("--out", type=Path, default=Path(GARMENTS_DIR), help=f"library folder (default {GARMENTS_DIR}/)")
+    synth.add_argument("--seed", type=int, help="default: the config's, 0")
+    synth.add_argument("--count", type=int, help=f"garments per variant ({len(VARIANTS)} variants; "
+                                                 f"default {GarmentsConfig.count})")
+    synth.add_argument("--spacing", type=float, help=f"grid spacing in metres, about the edge length "
+                                                     f"(default {GarmentsConfig.spacing})")
+    add_config_flag(synth)
+    synth.set_defaults(run=_synth)
+
+    imp = sub.add_parser("import", help="clean a real garment mesh and bind it to the body")
+    imp.add_argument("mesh", type=Path)
+    imp.add_argument("--category", required=True, choices=CATEGORIES)
+    imp.add_argument("--sleeve", choices=SLEEVES)
+    imp.add_argument("--length", choices=LENGTHS)
+    imp.add_argument("--units", choices=["m", "dm", "cm", "mm"])
+    imp.add_argument("--body", default="anny", help="anny[:pose=P,gender=G,...] (default: anny)")
+    imp.add_argument("--offset", default="0,0,0", help="dx,dy,dz metres added after unit conversion")
+    imp.add_argument("--floor", action="store_true", help="the file's y = 0 is the floor the body stands on")
+    imp.add_argument("--expect-loops", type=int, help="boundary loops if not the category's usual count")
+    imp.add_argument("--licence", default="unknown")
+    imp.add_argument("--out", type=Path, default=Path(GARMENTS_DIR), help=f"library folder (default {GARMENTS_DIR}/)")
+    imp.set_defaults(run=_import)
+
+    mh = sub.add_parser("import-makehuman", help="MakeHuman clothes (.mhclo + .obj) fitted to anny")
+    mh.add_argument("sources", nargs="+", type=Path, help=".mhclo files or folders holding them")
+    mh.add_argument("--mapping", type=Path, help="YAML: {clothes name: {piece: {category, sleeve|length}}}")
+    mh.add_argument("--out", type=Path, default=Path(GARMENTS_DIR), help=f"library folder (default {GARMENTS_DIR}/)")
+    mh.set_defaults(run=_import_makehuman)
+
+    show = sub.add_parser("show", help="contact-sheet PNG of a library (front and side)")
+    show.add_argument("library", type=Path, nargs="?", default=Path(GARMENTS_DIR))
+    show.add_argument("--out", type=Path, help="PNG path (default LIBRARY/library.png)")
+    show.set_defaults(run=_show)
+
+
+def _synth(args):
+    from lgnprep.garments.build import synth_library
+
+    config, seed, _ = resolve(args)
+    section = override(config.garments, count=args.count, spacing=args.spacing)
+    log(f"synthesizing {section.count} garment(s) of each of {len(VARIANTS)} variants into {args.out}")
+    folders = synth_library(args.out, seed, section.count, section.spacing)
+    report(f"the anny body; {config_line(config)}", f"{args.out}/ ({len(folders)} garments)",
+           args.out / CONFIG_FILE)
+    return 0
+
+
+def parse_offset(text):
+    parts = text.split(",")
+    try:
+        offset = [float(x) for x in parts]
+    except ValueError:
+        offset = []
+    if len(offset) != 3:
+        raise ConfigError(f"--offset {text!r}: expected dx,dy,dz (three numbers, metres)")
+    return offset
+
+
+def _import(args):
+    from lgnprep.garments.build import import_garment
+
+    folder = import_garment(
+        args.mesh, args.category, args.out, sleeve=args.sleeve, length=args.length,
+        units=args.units, body=args.body, offset=parse_offset(args.offset), floor=args.floor,
+        expect_loops=args.expect_loops, licence=args.licence,
+    )
+    log(f"wrote {folder}")
+    return 0
+
+
+def _import_makehuman(args):
+    from lgnprep.garments.build import import_makehuman
+
+    folders = import_makehuman(args.sources, args.out, mapping=args.mapping)
+    log(f"{len(folders)} garments in {args.out}")
+    return 0
+
+
+def _show(args):
+    from lgnprep.garments.show import library_sheet
+
+    out = args.out or args.library / "library.png"
+    count = library_sheet(args.library, out)
+    log(f"wrote {out} ({count} garments)")
+    return 0

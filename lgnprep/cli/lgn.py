@@ -1,0 +1,185 @@
+"""``lgn``: the trainer's command line (``info``, ``train``, ``infer``, ``eval``).
+
+``lgn train SHARDS`` without ``--config`` picks a packaged preset by device: ``paper`` (the
+paper-sized network) where CUDA is available, ``tiny`` on a CPU; the network sections of
+``./lgnprep.yaml``, when present, override the preset key by key. The run goes to
+``runs/<preset or config name>/`` and resumes there.
+"""
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from lgnprep import __version__
+from lgnprep.categories import BODY, LABEL_RGB
+from lgnprep.cli.common import log, run_command
+from lgnprep.config import (DATASET_CONFIG, NET_SECTIONS, RUNS_DIR, Config, dataset_config, load_config,
+                            merged, preset_path)
+from lgnprep.errors import ConfigError, LgnprepError
+
+
+def _info(_args):
+    """Report what the trainer would run on."""
+    if importlib.util.find_spec("torch") is None:
+        log("torch: not installed (pip install 'lgnprep[net]', which pins torch==2.13.0)")
+        return 1
+    import torch
+
+    log(f"torch {torch.__version__}")
+    log(f"cuda available: {torch.cuda.is_available()}")
+    if torch.cuda.is_available():
+        log(f"device: {torch.cuda.get_device_name(0)}")
+    log(f"cpu threads: {torch.get_num_threads()}")
+    return 0
+
+
+def net_config(config_arg, device=None, folder="."):
+    """``(Config, name, description)`` of ``lgn train``'s network (module docstring)."""
+    if config_arg is not None:
+        path = preset_path(str(config_arg)) if str(config_arg) in ("tiny", "paper") else Path(config_arg)
+        return load_config(path), Path(path).stem, str(path)
+    import torch
+
+    cuda = (device or ("cuda" if torch.cuda.is_available() else "cpu")).startswith("cuda")
+    name = "paper" if cuda else "tiny"
+    config = load_config(preset_path(name))
+    description = f"{preset_path(name)} (preset {name!r}: {'CUDA' if cuda else 'no CUDA'} here)"
+    dataset = dataset_config(folder=folder)
+    if dataset.source != "defaults":
+        config = merged(config, dataset, NET_SECTIONS)
+        description += f", overridden by ./{DATASET_CONFIG}"
+    return config, name, description
+
+
+def _train(args):
+    import yaml
+
+    from lgnprep.net.train import train
+
+    config, name, description = net_config(args.config, args.device)
+    out = args.out or Path(RUNS_DIR) / name
+    previous = out / "config.yaml"
+    if previous.exists() and (out / "checkpoints" / "last.pt").exists():
+        if yaml.safe_load(previous.read_text()) != json.loads(json.dumps(config.net_dict())):
+            raise ConfigError(f"{out}: holds a run with another config ({previous}); pass --out for a new run")
+    log(f"config: {description}")
+    last = train(args.shards, config, out, device=args.device, max_steps=args.max_steps, log=log)
+    log(f"read: {args.shards}/ (fields-*.h5, views-*.h5)")
+    log(f"wrote: {last}; metrics {out / 'metrics.csv'}; loss curve {out / 'loss.png'}")
+    log(f"resolved config: {out / 'config.yaml'}")
+    return 0
+
+
+def _read_image(path, mode):
+    from PIL import Image
+
+    if not Path(path).exists():
+        raise LgnprepError(f"{path}: no such image")
+    return np.asarray(Image.open(path).convert(mode))
+
+
+def labels_from_png(segmentation):
+    """A label image (mode L) as is; an RGB one in the LGN colours back to labels."""
+    if segmentation.ndim == 2:
+        return segmentation.astype(np.uint8)
+    labels = np.full(segmentation.shape[:2], 255, np.uint8)
+    for label, rgb in LABEL_RGB.items():
+        labels[(segmentation == rgb).all(axis=-1)] = label
+    if (labels == 255).any():
+        raise LgnprepError("--seg: colours that are no segmentation label (expected the .pgn.png colours)")
+    return labels
+
+
+def _view_inputs(args):
+    """``(rgb, segmentation, calib)`` from ``--view SHARD:ID:K`` or from IMAGE and --seg."""
+    if args.view:
+        from lgnprep.render.stage import read_views
+
+        try:
+            shard, outfit_id, view = args.view.rsplit(":", 2)
+            view = int(view)
+        except ValueError:
+            raise ConfigError(f"--view {args.view!r}: expected SHARD:OUTFIT_ID:VIEW")
+        data = read_views(shard, outfit_id)
+        return data["rgb"][view], data["segmentation"][view], data["calib"][view]
+    if not args.image or not args.seg:
+        raise ConfigError("give IMAGE and --seg SEG, or --view SHARD:OUTFIT_ID:VIEW")
+    rgb = _read_image(args.image, "RGB")
+    raw = _read_image(args.seg, "RGB")
+    segmentation = labels_from_png(raw if not (raw[..., 0] == raw[..., 1]).all() else raw[..., 0])
+    calib = np.load(args.calib) if args.calib else np.diag([1.0, -1.0, -1.0, 1.0])
+    return rgb, segmentation, calib
+
+
+def _infer(args):
+    from lgnprep.net.infer import infer, load_model, parse_covers, write_meshes
+
+    model, config = load_model(args.checkpoint, args.device or "cpu")
+    infer_config = Config.from_dict(config, f"{args.checkpoint}").infer
+    categories = [BODY] + [c for c in args.layers.split(",") if c]
+    rgb, segmentation, calib = _view_inputs(args)
+    covers = parse_covers(args.covers, categories)
+    meshes, _ = infer(model, rgb, segmentation, np.asarray(calib, np.float64), categories, covers,
+                      args.resolution or infer_config.resolution, infer_config.epsilon, args.device or "cpu")
+    for path in write_meshes(args.out, meshes, categories):
+        log(f"wrote {path}")
+    return 0
+
+
+def _eval(args):
+    from lgnprep.io.atomic import write_text
+    from lgnprep.net.evaluate import evaluate, format_report
+
+    result = evaluate(args.pred, args.gt)
+    log(format_report(result))
+    out = Path(args.json) if args.json else Path(args.pred) / "eval.json"
+    write_text(out, json.dumps(result, indent=1))
+    log(f"wrote {out}")
+    return 0
+
+
+def build_parser():
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="lgn", description="Layered-Garment Net trainer.")
+    parser.add_argument("--version", action="version", version=f"lgn {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True)
+    commands.add_parser("info", help="torch version and the device training would use").set_defaults(run=_info)
+    train = commands.add_parser("train", help="train on field + view shards")
+    train.add_argument("shards", type=Path)
+    train.add_argument("--config", help="tiny, paper, or a config file (default: paper on CUDA, tiny on a "
+                                        f"CPU, with ./{DATASET_CONFIG}'s network sections over it)")
+    train.add_argument("--out", type=Path, help=f"run folder, resumed if it has a checkpoint "
+                                                f"(default {RUNS_DIR}/<config name>)")
+    train.add_argument("--device", help="cpu or cuda (default: cuda when available)")
+    train.add_argument("--max-steps", type=int, help="stop after this many steps (resume later)")
+    train.set_defaults(run=_train)
+    infer = commands.add_parser("infer", help="layered meshes from one image")
+    infer.add_argument("image", nargs="?", type=Path)
+    infer.add_argument("--seg", type=Path, help="segmentation PNG (labels, or the .pgn.png colours)")
+    infer.add_argument("--view", help="SHARD:OUTFIT_ID:VIEW instead of IMAGE and --seg")
+    infer.add_argument("--calib", type=Path, help=".npy 4x4 camera for IMAGE (default: front, 1 m half-extent)")
+    infer.add_argument("--layers", required=True, help="garment categories inside out, e.g. pant,shirt,coat")
+    infer.add_argument("--covers", default="", help='e.g. "pant>shirt,coat>shirt" (the body is always covered)')
+    infer.add_argument("--checkpoint", required=True, type=Path)
+    infer.add_argument("--out", required=True, type=Path)
+    infer.add_argument("--resolution", type=int)
+    infer.add_argument("--device")
+    infer.set_defaults(run=_infer)
+    evaluation = commands.add_parser("eval", help="P2S, Chamfer and penetration of predicted layers")
+    evaluation.add_argument("pred", type=Path)
+    evaluation.add_argument("gt", type=Path, help="the ground-truth outfit folder")
+    evaluation.add_argument("--json", type=Path)
+    evaluation.set_defaults(run=_eval)
+    return parser
+
+
+def main(argv=None):
+    return run_command(build_parser(), argv, "lgn")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

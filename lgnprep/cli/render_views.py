@@ -1,0 +1,37 @@
+"""``lgnprep render-views [OUTFITS]``: the training views of every outfit into HDF5 shards."""
+
+from pathlib import Path
+
+from lgnprep.cli.common import (add_outfits_to_shards, add_runner_flags, config_line, log, report, resolve,
+                                runner_options)
+from lgnprep.config import RenderViewsConfig, override
+
+
+def register(commands):
+    parser = commands.add_parser(
+        "render-views", help="the training views of every outfit (pyrender, headless) into HDF5 shards",
+        description="Per outfit and view: RGB, front/back normals, segmentation, complete/visible/"
+        "indicator masks per layer, depth and the camera; see docs/shards.md.",
+    )
+    add_outfits_to_shards(parser, "shards folder, views-*.h5 beside fields-*.h5")
+    parser.add_argument("--views", type=int, help=f"views around the vertical axis (default {RenderViewsConfig.views})")
+    parser.add_argument("--size", type=int, help=f"image size in pixels (default {RenderViewsConfig.size})")
+    parser.add_argument("--png", type=Path, help="also write every image as PNG under this folder")
+    add_runner_flags(parser)
+    parser.set_defaults(run=run)
+
+
+def run(args):
+    from lgnprep.render.stage import VIEWS, render_views
+
+    config, seed, workers = resolve(args)
+    section = override(config.render_views, views=args.views, size=args.size)
+    runner = runner_options(args, workers)
+    reports = render_views(args.outfits, args.out, seed=seed, config=section, workers=runner.workers,
+                           scheduler=runner.scheduler, local_cluster=runner.local_cluster, shard=runner.shard,
+                           outfits_per_shard=runner.outfits_per_shard, png=args.png, log=log)
+    report(f"{args.outfits}/; {config_line(config)}",
+           f"{args.out}/{VIEWS.name}-*.h5 ({len(reports)} shards written this run)"
+           + (f", PNGs under {args.png}" if args.png else ""),
+           args.out / f"{VIEWS.name}_config.json")
+    return 1 if any(r["failed"] for r in reports) else 0

@@ -1,0 +1,377 @@
+"""One typed config: a dataclass per section, loaded and checked in one place.
+
+A config file (``pipelines/demo.yaml``, a dataset's ``lgnprep.yaml``, a network preset) is a
+YAML mapping of sections::
+
+    seed: 0
+    workers: 2
+    garments: {count: 1, spacing: 0.015}
+    combine: {poses: 7, count: 10}
+    sample_fields: {...}    render_views: {...}
+    model: {...}   data: {...}   train: {...}   infer: {...}
+
+Every section is optional (its dataclass gives the defaults, the paper's values); an unknown
+section or key, or a value of the wrong type, is refused with one line naming the file, the
+section and the key. The stage commands, ``lgnprep run`` and ``lgn`` all take their defaults
+from these dataclasses; a command's flags override the file, which overrides the defaults.
+
+In a dataset folder (the current directory) ``lgnprep.yaml``, when present, is the config
+every command reads (:data:`DATASET_CONFIG`); ``--config FILE`` names another.
+"""
+
+import dataclasses
+import types
+import typing
+from dataclasses import asdict, dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+
+import yaml
+
+from lgnprep.conventions import GIF_DELTA, W_H
+from lgnprep.errors import ConfigError
+
+#: The dataset-level config a command reads from the current directory, when present.
+DATASET_CONFIG = "lgnprep.yaml"
+#: Conventional folders of a dataset folder.
+GARMENTS_DIR, OUTFITS_DIR, SHARDS_DIR, RUNS_DIR = "garments", "outfits", "shards", "runs"
+#: Packaged network presets (``lgnprep/presets/<name>.yaml``).
+PRESETS = ("tiny", "paper")
+
+
+class _Section:
+    """Mixin of the section dataclasses: typed construction from a mapping."""
+
+    @classmethod
+    def from_dict(cls, data, where=None):
+        """Build from a mapping, checking every key and type; ``where`` prefixes errors."""
+        return _build(cls, data, where or cls.SECTION)
+
+    def as_dict(self):
+        return asdict(self)
+
+
+def _type_name(kind):
+    if kind is type(None):
+        return "null"
+    if isinstance(kind, type):
+        return kind.__name__
+    return str(kind).replace("typing.", "")
+
+
+def _coerce(value, kind, where):
+    """``value`` checked against the annotation ``kind``; ints are accepted for floats."""
+    origin = typing.get_origin(kind)
+    if origin in (typing.Union, types.UnionType):
+        errors = []
+        for option in typing.get_args(kind):
+            try:
+                return _coerce(value, option, where)
+            except ConfigError as error:
+                errors.append(error)
+        raise ConfigError(f"{where}: expected {_type_name(kind)}, got {value!r} ({type(value).__name__})")
+    if origin in (list, tuple):
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{where}: expected a list, got {value!r} ({type(value).__name__})")
+        (item,) = typing.get_args(kind)[:1] or (typing.Any,)
+        items = [_coerce(v, item, f"{where}[{k}]") for k, v in enumerate(value)]
+        return items if origin is list else tuple(items)
+    if kind is typing.Any:
+        return value
+    if dataclasses.is_dataclass(kind):
+        return _build(kind, value, where)
+    if kind is type(None):
+        if value is None:
+            return None
+    elif kind is bool:
+        if isinstance(value, bool):
+            return value
+    elif kind is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+    elif kind is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+    elif isinstance(value, kind):
+        return value
+    raise ConfigError(f"{where}: expected {_type_name(kind)}, got {value!r} ({type(value).__name__})")
+
+
+def _build(cls, data, where):
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a mapping of keys, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    known = [f.name for f in fields(cls)]
+    unknown = [k for k in data if k not in known]
+    if unknown:
+        raise ConfigError(f"{where}: unknown keys {', '.join(map(str, unknown))} (known: {', '.join(known)})")
+    values = {key: _coerce(value, hints[key], f"{where}: key {key!r}") for key, value in data.items()}
+    instance = cls(**values)
+    check = getattr(instance, "check", None)
+    if check:
+        check(where)
+    return instance
+
+
+def _positive(where, **values):
+    for key, value in values.items():
+        if value is not None and value <= 0:
+            raise ConfigError(f"{where}: key {key!r}: must be positive, got {value!r}")
+
+
+@dataclass(frozen=True)
+class GarmentsConfig(_Section):
+    """``lgnprep garments synth``: procedural garments on the anny body."""
+
+    SECTION: typing.ClassVar[str] = "garments"
+    count: int = 1  # garments per variant (12 variants)
+    spacing: float = 0.01  # m, grid spacing of the offset surfaces (about the edge length)
+
+    def check(self, where):
+        _positive(where, count=self.count, spacing=self.spacing)
+
+
+@dataclass(frozen=True)
+class CombineConfig(_Section):
+    """``lgnprep combine``: layered, posed, corrected outfits."""
+
+    SECTION: typing.ClassVar[str] = "combine"
+    poses: typing.Union[int, list[str]] = 7  # the first N poses of the library, or names
+    count: int = 10  # garment combinations, each in every pose
+    body_params: str = "default"  # 'default', 'random' (per combination) or gender=G,age=A,...
+    clearance: float = 0.003  # m between a layer and each layer it covers
+    rules: typing.Optional[str] = None  # combination rules YAML (None: the shipped rules)
+    max_iterations: int = 60
+    rings: int = 6  # smoothing rings of the correction
+    preview: bool = True  # a PNG per outfit
+    reject_self_intersections: bool = False
+
+    def check(self, where):
+        _positive(where, count=self.count, max_iterations=self.max_iterations)
+        if not 0 < self.clearance <= 0.05:
+            raise ConfigError(f"{where}: key 'clearance': {self.clearance} m: expected a few millimetres "
+                              "(0 < clearance <= 0.05)")
+
+
+@dataclass(frozen=True)
+class SampleFieldsConfig(_Section):
+    """``lgnprep sample-fields``: counts and scales of the samples (the paper's values)."""
+
+    SECTION: typing.ClassVar[str] = "sample_fields"
+    surface_count: int = 20480  # per layer, on the surface
+    sigma: float = 0.05  # m, perturbation of surface and GIF level-set points
+    uniform_ratio: int = 16  # near-surface : uniform
+    gif_count: int = 20480  # per garment layer, on the GIF 0.5 level set
+    boundary_count: int = 2048  # per garment layer, along its boundary edges
+    boundary_sigma: float = 0.01  # m
+    bounds_padding: float = 0.1  # m around the outfit's box for uniform samples
+    remesh_resolution: int = 256  # watertight remesh grid
+    gif_resolution: int = 96  # grid for the GIF level set
+    gif_padding: float = 0.25  # m around a garment for its GIF level set (the GIF reaches 15-20 cm out)
+    w_h: float = W_H
+    delta: float = GIF_DELTA
+
+    def check(self, where):
+        _positive(where, surface_count=self.surface_count, uniform_ratio=self.uniform_ratio,
+                  gif_count=self.gif_count, remesh_resolution=self.remesh_resolution,
+                  gif_resolution=self.gif_resolution)
+        if not 0.5 < self.w_h < 1:
+            raise ConfigError(f"{where}: key 'w_h': must lie in (0.5, 1), got {self.w_h}")
+
+
+@dataclass(frozen=True)
+class RenderViewsConfig(_Section):
+    """``lgnprep render-views``: the training views."""
+
+    SECTION: typing.ClassVar[str] = "render_views"
+    views: int = 8
+    size: int = 512
+    margin: float = 0.05  # fraction of the half-extent left around the outfit
+    colour_jitter: float = 0.15
+    light_jitter_deg: float = 25.0
+
+    def check(self, where):
+        _positive(where, views=self.views, size=self.size)
+
+
+@dataclass(frozen=True)
+class ModelConfig(_Section):
+    """The network's sizes (``lgnprep/net/model.py``); defaults: the paper-sized network."""
+
+    SECTION: typing.ClassVar[str] = "model"
+    width: int = 256
+    stacks: int = 4
+    hourglass_depth: int = 4
+    gif_stacks: int = 2
+    unet_base: int = 64
+    unet_depth: int = 5
+    decoder_hidden: list[int] = field(default_factory=lambda: [1024, 512, 256, 128])
+
+
+@dataclass(frozen=True)
+class DataConfig(_Section):
+    """What the training loader draws per item (``lgnprep/net/data.py``)."""
+
+    SECTION: typing.ClassVar[str] = "data"
+    sdf_points: int = 8000
+    gif_points: int = 4000
+    surface_points: int = 4000
+    batch_size: int = 4
+    workers: int = 4
+    holdout_views: list[int] = field(default_factory=list)
+    outfits: typing.Optional[list[str]] = None  # train on these outfit ids only
+
+    def check(self, where):
+        _positive(where, sdf_points=self.sdf_points, gif_points=self.gif_points,
+                  surface_points=self.surface_points, batch_size=self.batch_size)
+
+
+@dataclass(frozen=True)
+class PhaseConfig:
+    name: str
+    steps: int
+
+
+@dataclass(frozen=True)
+class TrainConfig(_Section):
+    """The schedule (``lgnprep/net/train.py``)."""
+
+    SECTION: typing.ClassVar[str] = "train"
+    lr: float = 1e-4
+    seed: int = 0
+    checkpoint_every: int = 1000
+    igr_weight: float = 0.1
+    cov_weight: float = 1.0
+    device: typing.Optional[str] = None  # cpu or cuda (default: cuda when available)
+    phases: list[PhaseConfig] = field(default_factory=lambda: [
+        PhaseConfig("masks", 20000), PhaseConfig("fields", 100000), PhaseConfig("cov", 20000)])
+
+    def check(self, where):
+        _positive(where, lr=self.lr, checkpoint_every=self.checkpoint_every)
+        names = ("masks", "fields", "cov")
+        for k, phase in enumerate(self.phases):
+            if phase.name not in names:
+                raise ConfigError(f"{where}: key 'phases'[{k}]: name {phase.name!r} (expected one of "
+                                  f"{', '.join(names)})")
+
+
+@dataclass(frozen=True)
+class InferConfig(_Section):
+    """``lgn infer``: the grid and the covering post-processing."""
+
+    SECTION: typing.ClassVar[str] = "infer"
+    resolution: int = 256
+    epsilon: float = 1e-3
+
+
+SECTIONS = (GarmentsConfig, CombineConfig, SampleFieldsConfig, RenderViewsConfig, ModelConfig, DataConfig,
+            TrainConfig, InferConfig)
+NET_SECTIONS = ("model", "data", "train", "infer")
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole config file: the top-level keys and every section."""
+
+    seed: int = 0
+    workers: int = 1
+    garments: GarmentsConfig = field(default_factory=GarmentsConfig)
+    combine: CombineConfig = field(default_factory=CombineConfig)
+    sample_fields: SampleFieldsConfig = field(default_factory=SampleFieldsConfig)
+    render_views: RenderViewsConfig = field(default_factory=RenderViewsConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    infer: InferConfig = field(default_factory=InferConfig)
+    source: str = field(default="defaults", compare=False)
+
+    @classmethod
+    def from_dict(cls, data, source="config"):
+        data = dict(data or {})
+        if not isinstance(data, dict):
+            raise ConfigError(f"{source}: expected a mapping of sections")
+        known = [f.name for f in fields(cls) if f.name != "source"]
+        unknown = [k for k in data if k not in known]
+        if unknown:
+            raise ConfigError(f"{source}: unknown sections {', '.join(map(str, unknown))} "
+                              f"(known: {', '.join(known)})")
+        values = {}
+        for section in SECTIONS:
+            if section.SECTION in data:
+                values[section.SECTION] = section.from_dict(data[section.SECTION],
+                                                             f"{source}: section {section.SECTION!r}")
+        for key in ("seed", "workers"):
+            if key in data:
+                values[key] = _coerce(data[key], int, f"{source}: key {key!r}")
+        return cls(**values, source=str(source))
+
+    def as_dict(self):
+        return {k: v for k, v in asdict(self).items() if k != "source"}
+
+    def net_dict(self):
+        """The network's sections, as a plain mapping (saved beside a run and in checkpoints)."""
+        data = self.as_dict()
+        return {k: data[k] for k in NET_SECTIONS}
+
+    def replace(self, **sections):
+        return dataclasses.replace(self, **sections)
+
+
+def read_yaml(path):
+    """A YAML file as a mapping; one-line errors for a missing or invalid file."""
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{path}: no such config file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{path}: not valid YAML ({' '.join(str(error).split())})")
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of sections, got {type(data).__name__}")
+    return data
+
+
+def load_config(path):
+    """The :class:`Config` of a file, every section checked."""
+    return Config.from_dict(read_yaml(path), str(path))
+
+
+def dataset_config(path=None, folder="."):
+    """The config a command uses: ``path`` if given, else ``FOLDER/lgnprep.yaml`` if present,
+    else the defaults."""
+    if path is not None:
+        return load_config(path)
+    candidate = Path(folder) / DATASET_CONFIG
+    return load_config(candidate) if candidate.exists() else Config()
+
+
+def preset_path(name):
+    """Path of a packaged network preset (``tiny`` or ``paper``)."""
+    if name not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r} (known: {', '.join(PRESETS)})")
+    return Path(str(resources.files("lgnprep.presets").joinpath(f"{name}.yaml")))
+
+
+def override(section, **values):
+    """A section with the given keys replaced, skipping ``None`` (flags not given); checked."""
+    given = {k: v for k, v in values.items() if v is not None}
+    if not given:
+        return section
+    return type(section).from_dict({**section.as_dict(), **given}, f"flags of {section.SECTION}")
+
+
+def merged(base, overlay, sections):
+    """``base`` with the named sections taken from ``overlay`` where the overlay's file sets
+    them (key by key)."""
+    raw = read_yaml(overlay.source) if overlay.source not in ("defaults",) else {}
+    replaced = {}
+    for name in sections:
+        if name in raw:
+            current = getattr(base, name).as_dict()
+            replaced[name] = type(getattr(base, name)).from_dict({**current, **(raw[name] or {})},
+                                                                 f"{overlay.source}: section {name!r}")
+    return base.replace(**replaced)

@@ -1,0 +1,107 @@
+"""The layout of the package: no import cycle between its parts, no stage importing a sibling,
+export without torch. Imports are read from the source (function-local ones included)."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "lgnprep"
+#: Stages that must not know each other: each only declares what its shards hold.
+SIBLING_STAGES = ("fields", "render")
+
+
+def _unit(module):
+    """``lgnprep.fields.sample`` -> ``fields``; top-level modules are units of their own."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else parts[0]
+
+
+def import_graph():
+    """``{unit: {units it imports}}`` over every module of the package."""
+    graph = {}
+    for path in PACKAGE.rglob("*.py"):
+        relative = path.relative_to(PACKAGE.parent).with_suffix("")
+        module = ".".join(relative.parts[:-1] if relative.name == "__init__" else relative.parts)
+        unit = _unit(module)
+        targets = graph.setdefault(unit, set())
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names = [node.module] + [f"{node.module}.{alias.name}" for alias in node.names]
+            for name in names:
+                if name.startswith("lgnprep.") and _unit(name) != unit:
+                    if (PACKAGE / Path(*name.split(".")[1:])).with_suffix(".py").exists() or \
+                            (PACKAGE / Path(*name.split(".")[1:])).is_dir():
+                        targets.add(_unit(name))
+    return graph
+
+
+def _cycles(graph):
+    """Strongly connected components with more than one unit (Tarjan)."""
+    index, low, stack, on_stack, found = {}, {}, [], set(), []
+
+    def visit(node):
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        on_stack.add(node)
+        for target in graph.get(node, ()):
+            if target not in index:
+                visit(target)
+                low[node] = min(low[node], low[target])
+            elif target in on_stack:
+                low[node] = min(low[node], index[target])
+        if low[node] == index[node]:
+            component = set()
+            while True:
+                member = stack.pop()
+                on_stack.discard(member)
+                component.add(member)
+                if member == node:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for node in sorted(graph):
+        if node not in index:
+            visit(node)
+    return found
+
+
+def test_the_graph_is_read_from_the_source():
+    graph = import_graph()
+    assert {"geometry", "io", "run", "fields", "render", "outfits", "garments", "net", "cli"} <= set(graph)
+    assert "io" in graph["fields"] and "run" in graph["render"]  # the shard runner serves both
+
+
+def test_no_import_cycle_between_subpackages():
+    assert _cycles(import_graph()) == []
+
+
+def test_the_cycle_check_finds_a_cycle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_sibling_stages_do_not_import_each_other():
+    graph = import_graph()
+    for stage in SIBLING_STAGES:
+        others = set(SIBLING_STAGES) - {stage}
+        assert not graph[stage] & others, (stage, graph[stage])
+
+
+def test_the_core_knows_nothing_of_the_stages():
+    graph = import_graph()
+    for core in ("geometry", "io", "run", "conventions", "errors", "categories", "config"):
+        assert not graph[core] & {"garments", "outfits", "fields", "render", "net", "cli", "pipeline", "export"}, \
+            (core, graph[core])
+
+
+def test_export_and_the_cli_import_without_torch():
+    code = ("import sys; sys.modules['torch'] = None\n"
+            "import lgnprep.export, lgnprep.cli\n"
+            "try:\n    lgnprep.cli.main(['export', '--help'])\n"
+            "except SystemExit as done:\n    assert done.code == 0\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr

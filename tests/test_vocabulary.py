@@ -1,0 +1,72 @@
+"""One vocabulary (lgnprep/categories.py): the rules, the library, the renderer, the network and
+the export all agree with it."""
+
+import numpy as np
+import pytest
+
+from lgnprep import categories as vocab
+
+
+def test_the_tables_are_consistent():
+    assert set(vocab.EXPECTED_LOOPS) == set(vocab.CATEGORIES)
+    assert {c for c, _ in vocab.VARIANTS} == set(vocab.CATEGORIES)
+    assert vocab.NET_SLOTS[0] == vocab.BODY and sorted(vocab.NET_SLOTS[1:]) == sorted(vocab.CATEGORIES)
+    assert sorted(vocab.LGN_NAME_SLOTS) == sorted(vocab.CATEGORIES)
+    assert sorted(vocab.LGN_BGR) == sorted(vocab.CATEGORIES)
+    assert sorted(vocab.LABELS.values()) == list(range(vocab.N_LABELS))
+    assert set(vocab.CATEGORIES) <= set(vocab.LABELS)
+    assert sorted(vocab.LABEL_RGB) == list(range(vocab.N_LABELS))
+    for category, bgr in vocab.LGN_BGR.items():
+        assert vocab.LABEL_RGB[vocab.LABELS[category]] == bgr[::-1]
+        assert np.allclose(np.array(vocab.preview_rgb(category)) * 255, bgr[::-1])
+    assert len({tuple(rgb) for rgb in vocab.LABEL_RGB.values()}) == vocab.N_LABELS  # every label its colour
+
+
+def test_the_library_accepts_exactly_the_variants():
+    from lgnprep.garments.library import check_variant
+
+    for category, variant in vocab.VARIANTS:
+        sleeve = variant if category in vocab.SLEEVED else None
+        length = variant if category == "pant" else None
+        assert check_variant(category, sleeve, length) == (sleeve, length)
+
+
+def test_the_shipped_rules_use_the_vocabulary():
+    from lgnprep.outfits.rules import load_rules
+
+    rules = load_rules()
+    used = {c for combination in rules.combinations for c in combination.layers}
+    assert used == set(vocab.CATEGORIES)
+
+
+def test_the_renderer_labels_and_colours_are_the_vocabulary():
+    from lgnprep.render import views
+    from lgnprep.render.stage import label_image
+
+    assert views.LABELS is vocab.LABELS and views.LABEL_RGB is vocab.LABEL_RGB
+    labels = np.array([[vocab.LABELS[c] for c in vocab.CATEGORIES]], np.uint8)
+    assert label_image(labels)[0].tolist() == [list(vocab.LGN_BGR[c][::-1]) for c in vocab.CATEGORIES]
+
+
+def test_the_network_has_a_decoder_per_slot_and_reads_every_label():
+    pytest.importorskip("torch")
+    from lgnprep.net import data, model
+
+    assert model.SLOTS is vocab.NET_SLOTS and data.SLOTS is vocab.NET_SLOTS
+    net = model.LayeredGarmentNet({"width": 8, "stacks": 1, "hourglass_depth": 1, "gif_stacks": 1,
+                                   "unet_base": 8, "unet_depth": 1, "decoder_hidden": [8]})
+    assert len(net.sdf_decoders) == len(vocab.NET_SLOTS) and len(net.gif_decoders) == len(vocab.NET_SLOTS) - 1
+    assert net.mask_generator.down[0][0][0].in_channels == 3 + vocab.N_LABELS
+    assert net.gif_encoder.stem[0][0].in_channels == vocab.N_LABELS + 1
+
+
+def test_the_export_names_follow_the_official_slots():
+    from lgnprep import export
+
+    meta = {"pose": "knee_bent", "layers": [{"category": "body"}, {"category": "pant", "name": "pant_long_00"},
+                                            {"category": "shirt", "name": "s1"}]}
+    stem = export._stem(meta)
+    parts = stem.split("_")
+    assert len(parts) == 1 + len(vocab.LGN_NAME_SLOTS)
+    assert parts[1 + vocab.LGN_NAME_SLOTS.index("pant")] == "pant-long-00"
+    assert parts[1 + vocab.LGN_NAME_SLOTS.index("shirt")] == "s1"
