@@ -24,7 +24,7 @@ inputs:
     licence: CC0-1.0
   files:
   - path: lgnprep/outfits/rules.yaml
-    sha256: 052247b783076020efe7fb4778a36d21c9ded747aa95c3dbaebb028e4288a2b5
+    sha256: e4fd24f9ee293019936bdeab214c12ff1453a6ef9e6e513533ff5f32cfee7665
     licence: same as lgnprep
   - path: lgnprep/body/poses.yaml
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247

@@ -1,8 +1,5 @@
 """The demo pipeline at its smallest setting, the manifest, and the export to the LGN layout."""
 
-import pickle
-
-import numpy as np
 import pytest
 import yaml
 
@@ -75,33 +72,30 @@ def test_manifest_verifies_then_catches_a_changed_shard(demo):
         shard.write_bytes(original)
 
 
-def test_export_has_the_official_keys_shapes_and_colours(demo, tmp_path):
-    from PIL import Image
+def test_export_of_the_anny_outfit_reads_as_the_official_loader_reads(demo, tmp_path):
+    """The official contract (tests/export/contract.py) on a real anny outfit; the export needs
+    no torch (run in a process where importing torch fails)."""
+    import subprocess
+    import sys
 
-    from lgnprep.export import export_lgn
+    from tests.export.contract import pgn_mask, silhouette_share, walk
 
     out, _ = demo
-    assert export_lgn(out / "outfits", out / "shards", tmp_path, log=lambda m: None) == 1
-    renders = sorted((tmp_path / "RENDERS").rglob("*.pgn.png"))
-    assert len(renders) == 2  # two views
-    front = [p for p in renders if "_v" not in p.name][0]
-    stem = front.name[: -len(".pgn.png")]
-    parts = stem.split("_")
-    assert parts[0] == "t-pose" and len(parts) == 6  # pose and the 5 garment slots
-    bgr = np.asarray(Image.open(front).convert("RGB"))[..., ::-1]  # as cv2.imread reads it
-    official = {(0, 0, 0), (0, 65, 145), (65, 0, 65), (65, 145, 0), (65, 0, 145), (145, 65, 65),
-                (150, 180, 220), (190, 220, 255)}
-    assert {tuple(c) for c in bgr.reshape(-1, 3)} <= official
-    assert len({tuple(c) for c in bgr.reshape(-1, 3)}) >= 3
-    pickles = sorted((tmp_path / "GEO").rglob("*.pkl"))
-    assert {p.stem for p in pickles} >= {"body"}
-    for path in pickles:
-        data = pickle.load(open(path, "rb"))
-        assert data["surface_pts"].shape == data["nmls"].shape and data["surface_pts"].shape[1] == 3
-        assert data["P"].shape == (len(data["sdf"]), 3)
-        if path.stem != "body":
-            assert set(data) == {"surface_pts", "nmls", "P", "sdf", "ind_surface_pts", "ind_nmls", "ind_P",
-                                 "ind_sdf", "ind_edges"}
-            assert data["ind_P"].shape == (len(data["ind_sdf"]), 3) and data["ind_edges"].shape[1:] == (2, 3)
-            assert 0 < (data["ind_sdf"] < 0).mean() < 1
-            assert (front.parent / f"{stem}_{path.stem}_ind.png").exists()
+    config = tmp_path / "small.yaml"
+    config.write_text(yaml.safe_dump({"sample_fields": SMALLEST["sample_fields"], "render_views": {"views": 2}}))
+    code = ("import sys; sys.modules['torch'] = None\n"
+            "from lgnprep.cli import main\n"
+            f"sys.exit(main(['export', {str(out / 'outfits')!r}, '--out', {str(tmp_path / 'lgn')!r}, "
+            f"'--config', {str(config)!r}]))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "resolved config:" in result.stdout
+    items = walk(tmp_path / "lgn")
+    summary = yaml.safe_load((tmp_path / "lgn" / "export_summary.json").read_text())
+    assert len(items) == 2 * sum(row["outfits"] for row in summary["combos"].values())
+    assert len(items) + 2 * len(summary["unmapped"]) == 2  # one outfit, two views
+    for item in items:
+        assert min(silhouette_share(item).values()) >= 0.99, item["stem"]
+        garments = [g for g in item["labels"] if g != "body"]
+        coat = item["stem"].split("_")[3]
+        assert pgn_mask(item["pgn"], "coat" if coat else garments[-1]).any()

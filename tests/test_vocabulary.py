@@ -60,13 +60,15 @@ def test_the_network_has_a_decoder_per_slot_and_reads_every_label():
     assert net.gif_encoder.stem[0][0].in_channels == vocab.N_LABELS + 1
 
 
-def test_the_export_names_follow_the_official_slots():
-    from lgnprep import export
+def test_the_export_names_and_colours_follow_the_official_ones():
+    from lgnprep.export import PGN_RGB
+    from lgnprep.export.layout import stem
 
-    meta = {"pose": "knee_bent", "layers": [{"category": "body"}, {"category": "pant", "name": "pant_long_00"},
-                                            {"category": "shirt", "name": "s1"}]}
-    stem = export._stem(meta)
-    parts = stem.split("_")
+    parts = stem("knee-bent-v3", {"pant": "pant-long-00", "shirt": "s1"}).split("_")
     assert len(parts) == 1 + len(vocab.LGN_NAME_SLOTS)
     assert parts[1 + vocab.LGN_NAME_SLOTS.index("pant")] == "pant-long-00"
     assert parts[1 + vocab.LGN_NAME_SLOTS.index("shirt")] == "s1"
+    assert parts[1 + vocab.LGN_NAME_SLOTS.index("coat")] == ""
+    for category, bgr in vocab.LGN_BGR.items():
+        assert tuple(PGN_RGB[vocab.LABELS[category]][::-1]) == bgr  # as cv2.imread returns them
+    assert PGN_RGB[vocab.LABELS["skin"]].tolist() == PGN_RGB[vocab.LABELS["face"]].tolist() == [255, 255, 255]

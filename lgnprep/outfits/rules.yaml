@@ -14,8 +14,10 @@ combinations:
     layers: [shirt, pant, coat]
   - name: shirt_over_pant_coat
     layers: [pant, shirt, coat]
-  - name: shirt_skirt
+  - name: shirt_skirt                 # the skirt covers the tucked shirt at the waist
     layers: [shirt, skirt]
+  - name: shirt_over_skirt
+    layers: [skirt, shirt]
   - name: dress
     layers: [dress]
   - name: dress_coat

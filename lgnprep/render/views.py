@@ -94,22 +94,32 @@ class _Timer:
         self.timings[key] = self.timings.get(key, 0.0) + time.perf_counter() - start
 
 
+def fit_frame(layers, margin):
+    """``(center (3,), half)``: the outfit's bounding-box centre and the half-extent (metres) of
+    a square image that holds it from every azimuth, plus ``margin``."""
+    everything = np.concatenate([l.vertices for l in layers])
+    low, high = everything.min(axis=0), everything.max(axis=0)
+    center = (low + high) / 2
+    radius_xz = np.linalg.norm((everything - center)[:, [0, 2]], axis=1).max()
+    return center, max((high[1] - low[1]) / 2, radius_xz) * (1 + margin)
+
+
 class OutfitScene:
     """One outfit in a pyrender scene: per layer a lit mesh and a flat normal-coloured mesh,
-    an orthographic camera, a directional light, an offscreen renderer of ``size`` pixels."""
+    an orthographic camera, a directional light, an offscreen renderer of ``size`` pixels.
 
-    def __init__(self, layers, config, rng):
+    ``frame``: ``(center (3,), half)`` of the cameras; by default :func:`fit_frame`.
+    """
+
+    def __init__(self, layers, config, rng, frame=None):
         import trimesh
 
         from lgnprep.render.gl import offscreen_renderer, pyrender_module
 
         self.pyrender = pyrender = pyrender_module()
         self.layers, self.size = layers, config.size
-        everything = np.concatenate([l.vertices for l in layers])
-        low, high = everything.min(axis=0), everything.max(axis=0)
-        self.center = (low + high) / 2
-        radius_xz = np.linalg.norm((everything - self.center)[:, [0, 2]], axis=1).max()
-        self.half = max((high[1] - low[1]) / 2, radius_xz) * (1 + config.margin)
+        center, self.half = frame if frame is not None else fit_frame(layers, config.margin)
+        self.center = np.asarray(center, dtype=np.float64)
         self.views, self.distance = cameras(self.center, self.half, config.views)
         self.near, self.far = self.distance - 2 * self.half, self.distance + 2 * self.half
         self.scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.0, 0.0, 0.0])
@@ -234,13 +244,14 @@ def _empty_views(n_views, n_layers, size):
     }
 
 
-def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None):
-    """Every view of one outfit as a dict of arrays (``DATASETS``)."""
+def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None, frame=None):
+    """Every view of one outfit as a dict of arrays (``DATASETS``); ``frame``: see
+    :class:`OutfitScene`."""
     tick = _Timer({} if timings is None else timings)
     start = time.perf_counter()
     meta, layers = load_outfit(folder)
     rng = np.random.default_rng(seed)
-    scene = OutfitScene(layers, config, rng)
+    scene = OutfitScene(layers, config, rng, frame)
     fields = [None] + [GarmentField(l.vertices, l.faces) for l in layers[1:]]
     out = _empty_views(len(scene.views), len(layers), config.size)
     tick("setup", start)
