@@ -30,15 +30,15 @@ inputs:
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247
     licence: same as lgnprep
   - path: pipelines/demo.yaml
-    sha256: 5fe3eae202148662f87f6182877e92fa8dd75db5e85c6dbffb1203615eb18cd1
+    sha256: 0e42a5896d873527a8c62898b35c8b4a1aa6de7edc3e568747f449cefe11fec1
     licence: same as lgnprep
   - path: lgnprep/presets/tiny.yaml
-    sha256: e2329601eb2dda229710205f7d7eb130c35f7db974c0d86143f140f7be575dfb
+    sha256: fbc843edc3f892cae9e2a5c63710fed9fed25660e1eeecd0286bb028132786de
     licence: same as lgnprep
   - path: pipelines/paper.yaml
-    sha256: a5c41b58fb1bb177019912fd78f53ff7921438a1602d66493b3de9f76f3ca301
+    sha256: 9a2dbee5d5964bb72359ea1faaf5f490117b511b159ecb99d7707050ab46ac1c
     licence: same as lgnprep
   - path: lgnprep/presets/paper.yaml
-    sha256: 0f5d45ba515fef8f85b5cd6517ff07d9b4bec605f6efbbec6f03fd436995047d
+    sha256: 6fc9908f75234e59a795367fd94f4c49648ec97fe58bcb2a910d839f54fe955a
     licence: same as lgnprep
 outputs: {}

@@ -46,8 +46,8 @@ def measure(config_path, shards, device, steps):
     parameters = sum(p.numel() for p in model.parameters())
     results = {}
     for phase, loss_fn in (("masks", lambda: sum(mask_losses(model, batch))),
-                           ("fields", lambda: sum(field_losses(model, batch))),
-                           ("cov", lambda: sum(field_losses(model, batch, with_cov=True)))):
+                           ("fields", lambda: sum(field_losses(model, batch, config.train))),
+                           ("cov", lambda: sum(field_losses(model, batch, config.train, with_cov=True)))):
         for k in range(steps + 2):  # two warm-up steps
             if k == 2:
                 if device.type == "cuda":

@@ -198,16 +198,21 @@ class RenderViewsConfig(_Section):
 
 @dataclass(frozen=True)
 class ModelConfig(_Section):
-    """The network's sizes (``lgnprep/net/model.py``); defaults: the paper-sized network."""
+    """The network's sizes (``lgnprep/net/model.py``); defaults: the authors' network
+    (``alakhag/lgn``: ``apps/update.py``'s settings; docs/net.md)."""
 
     SECTION: typing.ClassVar[str] = "model"
-    width: int = 256
-    stacks: int = 4
-    hourglass_depth: int = 4
-    gif_stacks: int = 2
-    unet_base: int = 64
-    unet_depth: int = 5
-    decoder_hidden: list[int] = field(default_factory=lambda: [1024, 512, 256, 128])
+    width: int = 256  # hourglass width (theirs 256; the stem is width/4, width/2)
+    stacks: int = 4  # SDF encoder stacks (theirs num_stack 4)
+    gif_stacks: int = 4  # GIF encoder stacks (theirs: the same HGFilter)
+    hourglass_depth: int = 2  # levels per hourglass (theirs num_hourglass 2)
+    feature_dim: int = 256  # encoder output channels (theirs hourglass_dim 256)
+    norm_groups: int = 32  # GroupNorm groups (theirs 32)
+    decoder_hidden: list[int] = field(default_factory=lambda: [512, 256, 128])  # theirs mlp_dim 257-512-256-128-1
+    depth_scale: float = 51.2  # z feature = z * depth_scale (theirs DepthNormalizer: z * 256 / 5)
+    generator_base: int = 64  # Pix2PixHD global generators: ngf 64
+    generator_down: int = 4  # n_downsample_global 4
+    generator_blocks: int = 9  # n_blocks_global 9
 
 
 @dataclass(frozen=True)
@@ -220,12 +225,15 @@ class DataConfig(_Section):
     surface_points: int = 4000
     batch_size: int = 4
     workers: int = 4
-    holdout_views: list[int] = field(default_factory=list)
+    holdout_combinations: int = 0  # the last N garment combinations (every pose) are kept for evaluation
+    holdout_views: list[int] = field(default_factory=list)  # views never trained on (default: none)
     outfits: typing.Optional[list[str]] = None  # train on these outfit ids only
 
     def check(self, where):
         _positive(where, sdf_points=self.sdf_points, gif_points=self.gif_points,
                   surface_points=self.surface_points, batch_size=self.batch_size)
+        if self.holdout_combinations < 0:
+            raise ConfigError(f"{where}: key 'holdout_combinations': must be 0 or more")
 
 
 @dataclass(frozen=True)
@@ -236,20 +244,29 @@ class PhaseConfig:
 
 @dataclass(frozen=True)
 class TrainConfig(_Section):
-    """The schedule (``lgnprep/net/train.py``)."""
+    """The schedule and the losses (``lgnprep/net/train.py``, ``losses.py``); defaults: the
+    authors' (Adam 1e-4; IGR weights of their ``IGRLoss``; the paper's covering loss)."""
 
     SECTION: typing.ClassVar[str] = "train"
     lr: float = 1e-4
     seed: int = 0
     checkpoint_every: int = 1000
-    igr_weight: float = 0.1
-    cov_weight: float = 1.0
+    igr_weight: float = 1.0  # the IGR term beside L1 (theirs: its own optimiser step, weight 1)
+    igr_surface: float = 1.0  # |s| on the surface (theirs lamda_ls 1)
+    igr_normal: float = 1.0  # ||grad s - n|| on the surface (theirs lamda_nml 1)
+    igr_eikonal: float = 1.0  # (||grad s|| - 1)^2 per layer (theirs lamda_reg 1)
+    igr_zero: float = 0.1  # exp(-100 |s|) off the surface (theirs lamda_nz 0.1)
+    cov_weight: float = 1.0  # L_cov beside L_sdf in the cov phase (the paper's addition)
+    cov_lambda: float = 0.2  # lambda of L_cov (the paper)
+    gif_loss: str = "bce"  # "bce" (the authors' code) or "l1" (SPEC.md's |h - h^|)
     device: typing.Optional[str] = None  # cpu or cuda (default: cuda when available)
     phases: list[PhaseConfig] = field(default_factory=lambda: [
         PhaseConfig("masks", 20000), PhaseConfig("fields", 100000), PhaseConfig("cov", 20000)])
 
     def check(self, where):
         _positive(where, lr=self.lr, checkpoint_every=self.checkpoint_every)
+        if self.gif_loss not in ("bce", "l1"):
+            raise ConfigError(f"{where}: key 'gif_loss': {self.gif_loss!r} (expected bce or l1)")
         names = ("masks", "fields", "cov")
         for k, phase in enumerate(self.phases):
             if phase.name not in names:
@@ -262,8 +279,8 @@ class InferConfig(_Section):
     """``lgn infer``: the grid and the covering post-processing."""
 
     SECTION: typing.ClassVar[str] = "infer"
-    resolution: int = 256
-    epsilon: float = 1e-3
+    resolution: int = 256  # grid over the camera's box (theirs 256^3)
+    epsilon: float = 1e-3  # s_j = s_i - epsilon where both GIFs are 1 (the paper 1e-3; their code 5e-3)
 
 
 SECTIONS = (GarmentsConfig, CombineConfig, SampleFieldsConfig, RenderViewsConfig, ModelConfig, DataConfig,

@@ -1,7 +1,8 @@
 """``lgnprep run PIPELINE.yaml --out DIR``: the whole chain, one config, one report.
 
 Stages in order — garments (synthesize a library), combine, sample-fields, render-views, train
-(the views in ``data.holdout_views`` held out), infer (on the first outfit's held-out view),
+(the outfits of the last ``data.holdout_combinations`` combinations held out), infer (on the
+front view of the first held-out outfit),
 eval — each reading its own section of the config (:mod:`lgnprep.config`, the same sections
 the stage commands read). Every stage records its resolved config beside its outputs and its
 files in ``DIR/data_manifest.yaml``; ``DIR/report.html`` shows every stage with its pictures
@@ -124,16 +125,18 @@ def stage_train(ctx):
 
 
 def stage_infer(ctx):
-    from lgnprep.io.shards import outfit_ids
+    from lgnprep.io.shards import index_shards
+    from lgnprep.net.data import split_outfits
     from lgnprep.net.infer import infer, load_model, write_meshes
     from lgnprep.outfits.folder import categories, covers, read_meta
     from lgnprep.render.stage import read_views
     from lgnprep.viz.meshes import contact_sheet
 
+    index = index_shards(ctx.shards)
+    held = split_outfits(sorted(index), ctx.config.data.holdout_combinations)[1]
+    outfit_id = held[0] if held else sorted(index)[0]
     holdout = (ctx.config.data.holdout_views or [0])[0]
-    path = sorted(ctx.shards.glob("views-*.h5"))[0]
-    outfit_id = outfit_ids(path)[0]
-    data = read_views(path, outfit_id)
+    data = read_views(index[outfit_id][1], outfit_id)
     meta = read_meta(ctx.outfits / outfit_id)
     layers = categories(meta)
     model, _ = load_model(ctx.run / "checkpoints" / "last.pt")
@@ -142,7 +145,8 @@ def stage_infer(ctx):
                       ctx.config.infer.resolution, ctx.config.infer.epsilon)
     files = write_meshes(ctx.pred, meshes, layers)
     shown = [(v, f, preview_rgb(layers[k])) for k, (v, f) in meshes.items() if len(f)]
-    contact_sheet(ctx.pred / "reconstruction.png", [(f"{outfit_id} view {holdout} (held out)", shown)])
+    seen = "held-out outfit" if held else "an outfit trained on"
+    contact_sheet(ctx.pred / "reconstruction.png", [(f"{outfit_id} view {holdout} ({seen})", shown)])
     return {"files": files, "pictures": [ctx.pred / "reconstruction.png"],
             "summary": f"{outfit_id}, view {holdout}: {len(files)} layers", "outfit": outfit_id}
 

@@ -21,24 +21,25 @@ render_views:
 model:
   width: 16
   stacks: 1
-  hourglass_depth: 2
   gif_stacks: 1
-  unet_base: 8
-  unet_depth: 2
-  decoder_hidden: [64, 64]
+  hourglass_depth: 1
+  feature_dim: 16
+  norm_groups: 8
+  decoder_hidden: [32, 16, 8]
+  generator_base: 8
+  generator_down: 2
+  generator_blocks: 1
 data:
   sdf_points: 1024
   gif_points: 512
   surface_points: 512
   batch_size: 2
   workers: 0
-  holdout_views: [0]
+  holdout_combinations: 1   # the last combination (both poses) is never trained on: infer runs on it
 train:
   lr: 0.001
   seed: 0
   checkpoint_every: 100
-  igr_weight: 0.1
-  cov_weight: 1.0
   phases:
     - {name: masks, steps: 200}
     - {name: fields, steps: 200}

@@ -20,7 +20,10 @@ sample_fields:
 render_views:
   views: 8
   size: 512
-# The network (model, data, train, infer): the paper-sized defaults of lgnprep/config.py, the
-# packaged preset `paper` (docs/net.md lists every knob). Only what differs is stated here.
+# The network (model, data, train, infer): the authors' network, losses and schedule, which are
+# the defaults of lgnprep/config.py and the packaged preset `paper` (docs/net.md lists every
+# knob beside the authors' value). Only what differs is stated here.
 data:
-  holdout_views: [0]
+  holdout_combinations: 100   # about 5% of the 1,715 combinations, in all their poses, for evaluation
+infer:
+  epsilon: 0.005              # the authors' apps/update.py (the paper: 1e-3)

@@ -12,7 +12,7 @@ SMALLEST = {
                       "gif_resolution": 24},
     "render_views": {"views": 2, "size": 32},
     "data": {"sdf_points": 256, "gif_points": 128, "surface_points": 128, "batch_size": 1, "workers": 0,
-             "holdout_views": [0]},
+             "holdout_combinations": 0},  # one combination: train on it, infer on its front view
     "train": {"checkpoint_every": 10, "phases": [{"name": "masks", "steps": 5}, {"name": "fields", "steps": 10},
                                                  {"name": "cov", "steps": 5}]},
     "infer": {"resolution": 24},

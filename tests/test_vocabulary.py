@@ -48,16 +48,18 @@ def test_the_renderer_labels_and_colours_are_the_vocabulary():
     assert label_image(labels)[0].tolist() == [list(vocab.LGN_BGR[c][::-1]) for c in vocab.CATEGORIES]
 
 
-def test_the_network_has_a_decoder_per_slot_and_reads_every_label():
+def test_the_network_has_a_decoder_per_slot_and_tells_every_label_apart():
     pytest.importorskip("torch")
     from lgnprep.net import data, model
 
     assert model.SLOTS is vocab.NET_SLOTS and data.SLOTS is vocab.NET_SLOTS
-    net = model.LayeredGarmentNet({"width": 8, "stacks": 1, "hourglass_depth": 1, "gif_stacks": 1,
-                                   "unet_base": 8, "unet_depth": 1, "decoder_hidden": [8]})
+    net = model.LayeredGarmentNet({"width": 8, "stacks": 1, "gif_stacks": 1, "hourglass_depth": 1, "feature_dim": 8,
+                                   "norm_groups": 4, "decoder_hidden": [8], "generator_base": 4,
+                                   "generator_down": 1, "generator_blocks": 1})
     assert len(net.sdf_decoders) == len(vocab.NET_SLOTS) and len(net.gif_decoders) == len(vocab.NET_SLOTS) - 1
-    assert net.mask_generator.down[0][0][0].in_channels == 3 + vocab.N_LABELS
-    assert net.gif_encoder.stem[0][0].in_channels == vocab.N_LABELS + 1
+    assert set(net.mask_generators) == set(net.indicator_generators) == set(vocab.CATEGORIES)
+    colours = {tuple(data.PGN_COLOURS[label]) for label in vocab.LABELS.values()}
+    assert len(colours) == vocab.N_LABELS  # the PGN image the generators read separates every label
 
 
 def test_the_export_names_and_colours_follow_the_official_ones():

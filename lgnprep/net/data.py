@@ -1,8 +1,17 @@
 """A PyTorch Dataset over field and view shards: one item per (outfit, view).
 
 Shards are opened lazily, once per DataLoader worker process. Every item carries the view's
-network inputs (image, segmentation, normals, masks, camera) and a seeded random subset of the
-outfit's samples with per-slot targets (``lgnprep.net.model.SLOTS``).
+network inputs and image targets, and a seeded random subset of the outfit's samples with
+per-slot targets (slots: :data:`lgnprep.categories.NET_SLOTS`). Images are in [-1, 1] as the
+authors' loader normalises them; masks in {0, 1}.
+
+Item keys (``K`` slots, ``H x W`` pixels): ``image (3, H, W)``, ``pgn (3, H, W)`` (the
+segmentation in its colours), ``visible``, ``complete``, ``indicator`` ``(K, H, W)``
+(slot 0, the body: the clothed silhouette for ``visible`` and ``complete``, as the authors'
+body mask), ``normal_front``, ``normal_back`` ``(3, H, W)`` (camera space, 0 outside the
+silhouette), ``calib (4, 4)``, ``present (K,)``, ``sdf_points (P, 3)``, ``sdf_values (P, K)``,
+``sdf_gif (P, K)``, ``gif_points (G, 3)``, ``gif_values (G, K)``, ``surface_points (S, 3)``,
+``surface_normals (S, 3)``, ``surface_slot (S,)``, ``covers`` (slot pairs), ``id``.
 """
 
 import json
@@ -10,8 +19,22 @@ import json
 import numpy as np
 import torch
 
-from lgnprep.categories import N_LABELS, NET_SLOTS as SLOTS
+from lgnprep.categories import LABEL_RGB, NET_SLOTS as SLOTS
 from lgnprep.io.shards import index_shards
+
+#: Segmentation label -> colour in [-1, 1], as the PGN image the mask generators read.
+PGN_COLOURS = np.zeros((256, 3), np.float32)
+for _label, _rgb in LABEL_RGB.items():
+    PGN_COLOURS[_label] = np.asarray(_rgb, np.float32) / 127.5 - 1.0
+
+
+def split_outfits(outfit_ids, holdout_combinations):
+    """``(training ids, held-out ids)``: the last ``holdout_combinations`` garment combinations
+    (the ``o<NNNN>`` prefix of an id, in every pose) are held out."""
+    combinations = sorted({outfit_id.split("_", 1)[0] for outfit_id in outfit_ids})
+    held = set(combinations[len(combinations) - holdout_combinations:]) if holdout_combinations else set()
+    train = [o for o in outfit_ids if o.split("_", 1)[0] not in held]
+    return train, [o for o in outfit_ids if o.split("_", 1)[0] in held]
 
 
 class LayeredDataset(torch.utils.data.Dataset):
@@ -41,15 +64,8 @@ class LayeredDataset(torch.utils.data.Dataset):
         state["_files"] = {}
         return state
 
-    def __getitem__(self, item):
-        outfit_id, view = self.items[item]
-        fields_path, views_path, _ = self.index[outfit_id]
-        fields = self._file(fields_path)["outfits"][outfit_id]
-        views = self._file(views_path)["outfits"][outfit_id]["views"]
-        categories = json.loads(fields.attrs["layer_categories"])
-        slot = np.array([SLOTS.index(c) for c in categories])
+    def _samples(self, fields, slot, rng):
         k = len(SLOTS)
-        rng = np.random.default_rng([self.seed, item, self.epoch])
         n_sdf, n_gif, n_surface = self.counts
 
         def pick(n_rows, count):
@@ -64,31 +80,7 @@ class LayeredDataset(torch.utils.data.Dataset):
         gif_values = np.zeros((len(gif_rows), k), np.float32)
         gif_values[:, slot] = fields["gif/values"][gif_rows]
         surface_rows = pick(fields["surface/points"].shape[0], n_surface)
-        present = np.zeros(k, np.float32)
-        present[slot] = 1
-
-        def by_slot(masks):
-            out = np.zeros((k,) + masks.shape[1:], np.float32)
-            out[slot] = masks
-            return out
-
-        segmentation = views["segmentation"][view]
-        onehot = np.eye(N_LABELS, dtype=np.float32)[segmentation].transpose(2, 0, 1)
-        normals = [views[key][view].astype(np.float32) / 127.5 - 1.0 for key in ("normal_front", "normal_back")]
-        silhouette = views["mask_complete"][view].any(axis=0).astype(np.float32)
-        normals = [(n * silhouette[..., None]).transpose(2, 0, 1) for n in normals]
-        covers = [(int(slot[j]), int(slot[i])) for j, i in json.loads(fields.attrs["covers"])]
         return {
-            "id": f"{outfit_id}/{view}",
-            "rgb": torch.from_numpy(views["rgb"][view].astype(np.float32).transpose(2, 0, 1) / 255.0),
-            "segmentation": torch.from_numpy(onehot),
-            "normal_front": torch.from_numpy(np.ascontiguousarray(normals[0])),
-            "normal_back": torch.from_numpy(np.ascontiguousarray(normals[1])),
-            "silhouette": torch.from_numpy(silhouette),
-            "complete": torch.from_numpy(by_slot(views["mask_complete"][view])),
-            "indicator": torch.from_numpy(by_slot(views["mask_indicator"][view])),
-            "calib": torch.from_numpy(views["calib"][view].astype(np.float32)),
-            "present": torch.from_numpy(present),
             "sdf_points": torch.from_numpy(fields["sdf/points"][rows]),
             "sdf_values": torch.from_numpy(sdf_values),
             "sdf_gif": torch.from_numpy(sdf_gif),
@@ -97,7 +89,49 @@ class LayeredDataset(torch.utils.data.Dataset):
             "surface_points": torch.from_numpy(fields["surface/points"][surface_rows]),
             "surface_normals": torch.from_numpy(fields["surface/normals"][surface_rows]),
             "surface_slot": torch.from_numpy(slot[fields["surface/layer"][surface_rows]].astype(np.int64)),
-            "covers": covers,
+        }
+
+    def _images(self, views, view, slot):
+        k = len(SLOTS)
+        segmentation = views["segmentation"][view]
+        complete_layers = views["mask_complete"][view]
+        silhouette = complete_layers.any(axis=0)
+
+        def by_slot(masks, body):
+            out = np.zeros((k,) + masks.shape[1:], np.float32)
+            out[slot] = masks
+            out[0] = body
+            return out
+
+        normals = [np.where(silhouette[..., None], views[key][view].astype(np.float32) / 127.5 - 1.0, 0.0)
+                   for key in ("normal_front", "normal_back")]
+        image = views["rgb"][view].astype(np.float32) / 127.5 - 1.0
+        return {
+            "image": torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))),
+            "pgn": torch.from_numpy(np.ascontiguousarray(PGN_COLOURS[segmentation].transpose(2, 0, 1))),
+            "visible": torch.from_numpy(by_slot(views["mask_visible"][view], silhouette)),
+            "complete": torch.from_numpy(by_slot(complete_layers, silhouette)),
+            "indicator": torch.from_numpy(by_slot(views["mask_indicator"][view], silhouette)),
+            "normal_front": torch.from_numpy(np.ascontiguousarray(normals[0].transpose(2, 0, 1))),
+            "normal_back": torch.from_numpy(np.ascontiguousarray(normals[1].transpose(2, 0, 1))),
+            "calib": torch.from_numpy(views["calib"][view].astype(np.float32)),
+        }
+
+    def __getitem__(self, item):
+        outfit_id, view = self.items[item]
+        fields_path, views_path, _ = self.index[outfit_id]
+        fields = self._file(fields_path)["outfits"][outfit_id]
+        views = self._file(views_path)["outfits"][outfit_id]["views"]
+        slot = np.array([SLOTS.index(c) for c in json.loads(fields.attrs["layer_categories"])])
+        present = np.zeros(len(SLOTS), np.float32)
+        present[slot] = 1
+        rng = np.random.default_rng([self.seed, item, self.epoch])
+        return {
+            "id": f"{outfit_id}/{view}",
+            **self._images(views, view, slot),
+            "present": torch.from_numpy(present),
+            **self._samples(fields, slot, rng),
+            "covers": [(int(slot[j]), int(slot[i])) for j, i in json.loads(fields.attrs["covers"])],
         }
 
 

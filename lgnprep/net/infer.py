@@ -11,9 +11,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lgnprep.categories import N_LABELS, NET_SLOTS as SLOTS
+from lgnprep.categories import LABELS, NET_SLOTS as SLOTS
 from lgnprep.errors import LgnprepError
 from lgnprep.io.mesh import write_ply
+from lgnprep.net.data import PGN_COLOURS
 from lgnprep.net.model import LayeredGarmentNet
 
 EPSILON = 1e-3
@@ -85,10 +86,10 @@ def trim(vertices, faces, g):
 
 
 def load_model(checkpoint, device="cpu"):
-    checkpoint = Path(checkpoint)
-    if not checkpoint.exists():
-        raise LgnprepError(f"{checkpoint}: no such checkpoint")
-    state = torch.load(checkpoint, map_location=device, weights_only=False)
+    """``(model, config dict)`` of a checkpoint, read with ``weights_only=True``."""
+    from lgnprep.net.train import load_checkpoint
+
+    state = load_checkpoint(checkpoint, device)
     model = LayeredGarmentNet(state["config"]["model"]).to(device)
     model.load_state_dict(state["model"])
     model.eval()
@@ -105,15 +106,37 @@ def _grid(calib, resolution):
 
 
 @torch.no_grad()
-def _query(model, features, calib, points, kind, device, chunk=65536):
+def _query(query, features, calib, points, slots, device, chunk=65536):
+    """``(points, rows)`` of a query over chunks of the grid."""
     out = []
+    n = len(slots)
     for start in range(0, len(points), chunk):
-        block = torch.as_tensor(points[start:start + chunk], dtype=torch.float32, device=device)[None]
-        if kind == "sdf":
-            out.append(model.query_sdf(features, calib, block)[0].cpu().numpy())
-        else:
-            out.append(model.query_gif(features, calib, block)[0].cpu().numpy())
+        block = torch.as_tensor(points[start:start + chunk], dtype=torch.float32, device=device)
+        out.append(query(features, calib.expand(n, -1, -1), block[None].expand(n, -1, -1), slots).T.cpu().numpy())
     return np.concatenate(out).astype(np.float64)
+
+
+@torch.no_grad()
+def encode_view(model, rgb, segmentation, categories, device="cpu"):
+    """The subsystems' features of one view: ``(sdf_features, gif_features)`` per layer / garment."""
+    slots = [SLOTS.index(c) for c in categories]
+    image = torch.as_tensor(rgb, dtype=torch.float32, device=device).permute(2, 0, 1)[None] / 127.5 - 1.0
+    pgn = torch.as_tensor(PGN_COLOURS[segmentation], device=device).permute(2, 0, 1)[None]
+    silhouette = torch.as_tensor(segmentation != 0, dtype=torch.float32, device=device)[None, None]
+    visible = [silhouette] + [torch.as_tensor(segmentation == LABELS[c], dtype=torch.float32,
+                                              device=device)[None, None] for c in categories[1:]]
+    visible = torch.cat(visible)  # (L, 1, H, W)
+    masks = visible.clone()
+    indicator = torch.zeros_like(visible[1:])
+    if len(categories) > 1:
+        complete, ind = model.masks(pgn.expand(len(slots) - 1, -1, -1, -1), visible[1:], slots[1:])
+        masks[1:], indicator = complete.clamp(0, 1), ind.clamp(0, 1)
+    front, back = model.normals(image)
+    n = len(slots)
+    sdf_features = model.encode_sdf(image.expand(n, -1, -1, -1), front.expand(n, -1, -1, -1),
+                                    back.expand(n, -1, -1, -1), masks)
+    gif_features = model.encode_gif(visible[1:], indicator) if n > 1 else None
+    return sdf_features, gif_features
 
 
 def infer(model, rgb, segmentation, calib, categories, covers, resolution=64, epsilon=EPSILON, device="cpu"):
@@ -132,28 +155,21 @@ def infer(model, rgb, segmentation, calib, categories, covers, resolution=64, ep
     import igl
 
     slots = [SLOTS.index(c) for c in categories]
-    rgb_t = torch.as_tensor(rgb, dtype=torch.float32, device=device).permute(2, 0, 1)[None] / 255.0
-    seg_t = torch.as_tensor(np.eye(N_LABELS, dtype=np.float32)[segmentation], device=device).permute(2, 0, 1)[None]
+    sdf_features, gif_features = encode_view(model, rgb, segmentation, categories, device)
     calib_t = torch.as_tensor(calib, dtype=torch.float32, device=device)[None]
-    with torch.no_grad():
-        complete_logits, indicator_logits = model.masks(rgb_t, seg_t)
-        complete = (torch.sigmoid(complete_logits) > 0.5).float()
-        indicator = (torch.sigmoid(indicator_logits) > 0.5).float()
-        silhouette = (complete[:, slots].amax(dim=1) > 0).float()
-        front, back = model.normals(rgb_t, silhouette)
-        sdf_features = model.encode_sdf(rgb_t, front, back, complete)
-        gif_features = model.encode_gif(seg_t, indicator)
     points = _grid(np.asarray(calib, dtype=np.float64), resolution)
-    s = _query(model, sdf_features, calib_t, points, "sdf", device)[:, slots]
-    h = _query(model, gif_features, calib_t, points, "gif", device)[:, slots]
+    s = _query(model.query_sdf, sdf_features, calib_t, points, slots, device)
+    h = np.ones_like(s)
+    if len(slots) > 1:
+        h[:, 1:] = _query(model.query_gif, gif_features, calib_t, points, slots[1:], device)
     s = postprocess(s, h, covers, epsilon, grid_shape=(resolution,) * 3)
     meshes = {}
-    for index, slot in enumerate(slots):
+    for index in range(len(slots)):
         vertices, faces = igl.marching_cubes(s[:, index], points, resolution, resolution, resolution, 0.0)[:2]
         vertices, faces = np.asarray(vertices), np.asarray(faces, dtype=np.int64)
         if len(faces) and index > 0:
-            g = _query(model, gif_features, calib_t, vertices, "gif", device)[:, slot] - 0.5
-            vertices, faces = trim(vertices, faces, g)
+            g = _query(model.query_gif, gif_features[index - 1:index], calib_t, vertices, [slots[index]], device)
+            vertices, faces = trim(vertices, faces, g[:, 0] - 0.5)
         meshes[index] = (vertices, faces)
     return meshes, s
 

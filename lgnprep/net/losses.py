@@ -1,42 +1,55 @@
-"""The losses of SPEC.md, on tensors. Shapes: ``B`` items, ``P`` points, ``K`` layer slots.
-
-``present (B, K)`` marks which layer slots an item has (slot 0, the body, always); sums run over
-present slots only and are averaged over points and items.
+"""The losses of SPEC.md and of the authors' code, on tensors. ``N`` layer rows (one per present
+(item, slot)), ``P`` points. Means run over points, then over rows.
 """
 
 import torch
+from torch.nn import functional as F
 
 #: λ of the covering loss (SPEC.md, the paper's value).
 COV_LAMBDA = 0.2
-#: λ of the eikonal term of the IGR loss (the IGR paper's 0.1; SPEC gives no value).
-IGR_LAMBDA = 0.1
 
 
-def sdf_loss(predicted, target, present):
-    """``L_sdf = Σ_i |s_i - ŝ_i|``: predicted, target ``(B, P, K)``."""
-    per_slot = (predicted - target).abs().mean(dim=1)  # (B, K)
-    return (per_slot * present).sum(dim=1).mean()
+def sdf_loss(predicted, target):
+    """``L_sdf``: mean ``|s_i - ŝ_i|`` per layer row, averaged over rows; ``(N, P)`` each."""
+    return (predicted - target).abs().mean()
 
 
-def gif_loss(predicted, target, present):
-    """``L_gif = Σ_{i>=1} |h_i - ĥ_i|`` over garment slots (slot 0, the body, excluded)."""
-    per_slot = (predicted - target).abs().mean(dim=1)
-    return (per_slot[:, 1:] * present[:, 1:]).sum(dim=1).mean()
+def gif_loss(predicted, target, kind="bce"):
+    """``L_gif`` over garment rows ``(N, P)``: binary cross-entropy (the authors' code) or
+    ``|h_i - ĥ_i|`` (SPEC.md, ``kind="l1"``)."""
+    if kind == "l1":
+        return (predicted - target).abs().mean()
+    return F.binary_cross_entropy(predicted.clamp(1e-6, 1 - 1e-6), target)
 
 
-def igr_loss(s_surface, grad_surface, normals, grad_all, on_surface_mask, lam=IGR_LAMBDA):
-    """``L_igr = τ(p)(|s| + ||∇s - n||) + λ(||∇s|| - 1)^2``.
+def layer_sdf_and_gradient(sdf, points):
+    """Each layer's SDF and *its own* gradient: ``sdf((N, P, 3)) -> (N, P)`` evaluated on one copy
+    of the points per layer row, so row ``n``'s gradient ``(N, P, 3)`` is that of layer ``n``
+    alone (an average over layers would not be a distance field: the eikonal term must act per
+    layer)."""
+    points = points.clone().requires_grad_(True)
+    values = sdf(points)
+    (gradient,) = torch.autograd.grad(values.sum(), points, create_graph=True)
+    return values, gradient
 
-    ``s_surface (M,)`` and ``grad_surface (M, 3)``: the layer's prediction at its own surface
-    points (τ = 1) with ground-truth normals ``normals (M, 3)``; ``grad_all (Q, 3)``: gradients at
-    every point the eikonal term covers. ``on_surface_mask`` selects valid surface rows.
+
+def igr_loss(s_surface, grad_surface, normals, s_points, grad_points, weights):
+    """IGR of each layer's own SDF (Gropp et al. 2020, as the authors weigh it):
+
+    ``w_s |s(x)| + w_n ||∇s(x) - n(x)||`` on the layer's surface samples ``x``, plus
+    ``w_e (||∇s(p)|| - 1)^2 + w_z exp(-100 |s(p)|)`` at its SDF samples ``p``.
+
+    ``s_surface (M,)``, ``grad_surface (M, 3)``, ``normals (M, 3)``: the layers' predictions at
+    their own surface points; ``s_points (Q,)``, ``grad_points (Q, 3)``: every layer's prediction
+    and its gradient *with respect to that layer's own SDF* at the SDF samples.
+    ``weights``: ``(w_s, w_n, w_e, w_z)``.
     """
-    if on_surface_mask.any():
-        surface = (s_surface.abs() + (grad_surface - normals).norm(dim=-1))[on_surface_mask].mean()
-    else:
-        surface = s_surface.sum() * 0
-    eikonal = ((grad_all.norm(dim=-1) - 1) ** 2).mean() if len(grad_all) else grad_all.sum() * 0
-    return surface + lam * eikonal
+    w_s, w_n, w_e, w_z = weights
+    zero = s_points.sum() * 0
+    surface = (w_s * s_surface.abs().mean() + w_n * (grad_surface - normals).norm(dim=-1).mean()
+               if len(s_surface) else zero)
+    eikonal = w_e * ((grad_points.norm(dim=-1) - 1) ** 2).mean() + w_z * torch.exp(-100 * s_points.abs()).mean()
+    return surface + eikonal
 
 
 def covering_loss(s, h, covers, lam=COV_LAMBDA):

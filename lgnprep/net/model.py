@@ -1,97 +1,172 @@
-"""The network of SPEC.md, thin: sizes come from the config's ``model`` section
-(:class:`lgnprep.config.ModelConfig`; presets ``tiny`` and ``paper``).
+"""The LGN network (SPEC.md; the paper's Sec. 4 and its authors' code, github ``alakhag/lgn``,
+re-implemented here: that code carries no licence). Sizes come from the config's ``model``
+section (:class:`lgnprep.config.ModelConfig`); its defaults are the authors' network, the
+``tiny`` preset the same structure at small widths. ``docs/net.md`` has the module table.
 
-Layer slots: one per kind of layer, so one decoder per layer kind (``SLOTS``,
-:data:`lgnprep.categories.NET_SLOTS`): slot 0 is the body, then each garment category. An
-outfit uses the slots of its categories.
+* **Garment Mask generators** (one per garment category) and **Indicator Mask generators** (one
+  per garment category): Pix2PixHD global generators, PGN colour image (3) + the layer's visible
+  mask (1) -> its complete mask ``g'`` / its indicator mask ``ind`` (tanh);
+* **Normal networks**, front and back: Pix2PixHD global generators, image (3) -> normals (3);
+* **SDF subsystem**: per layer the image and both normal maps masked by the layer's mask
+  (9 channels; the body's mask is the clothed silhouette) -> a stacked-hourglass encoder
+  (PIFu's HGFilter) shared by all layers -> the last stack's features sampled at each point's
+  projection, plus its depth -> one decoder per layer slot; SDF = ``1 - 2 sigmoid`` (bounded,
+  metres) inside the image, 1 outside;
+* **GIF subsystem**: per garment its visible mask and indicator mask (2 channels) -> its own
+  hourglass encoder -> one decoder per garment slot on feature + depth + xyz; GIF = sigmoid
+  inside the image, 0 outside.
+
+Layer slots (``SLOTS`` = :data:`lgnprep.categories.NET_SLOTS`): slot 0 the body, then each
+garment category; an outfit uses the slots of its layers.
 """
+
+import math
 
 import torch
 from torch import nn
 from torch.nn import functional as F
 
-from lgnprep.categories import N_LABELS, NET_SLOTS as SLOTS
+from lgnprep.categories import NET_SLOTS as SLOTS
 from lgnprep.config import ModelConfig
 
-
-def _block(cin, cout, stride=1):
-    groups = 8 if cout % 8 == 0 else 1
-    return nn.Sequential(nn.Conv2d(cin, cout, 3, stride, 1), nn.GroupNorm(groups, cout), nn.ReLU(inplace=True))
+GARMENT_SLOTS = SLOTS[1:]
 
 
-class UNet(nn.Module):
-    """Image-to-image network (mask generators, normal networks): a small U-Net."""
+def _groups(channels, groups):
+    return math.gcd(channels, groups)
 
-    def __init__(self, cin, cout, base=16, depth=3):
+
+class ConvBlock(nn.Module):
+    """PIFu's residual block: three 3x3 convolutions (out/2, out/4, out/4 channels, each after
+    GroupNorm and ReLU) concatenated, plus the input (through a 1x1 convolution if the width changes)."""
+
+    def __init__(self, cin, cout, groups):
         super().__init__()
-        self.down = nn.ModuleList()
-        channels, c = [], cin
-        for level in range(depth):
-            width = base * 2 ** level
-            self.down.append(nn.Sequential(_block(c, width, 1 if level == 0 else 2), _block(width, width)))
-            channels.append(width)
-            c = width
-        self.up = nn.ModuleList()
-        for level in reversed(range(depth - 1)):
-            self.up.append(nn.Sequential(_block(c + channels[level], channels[level]), _block(channels[level], channels[level])))
-            c = channels[level]
-        self.head = nn.Conv2d(c, cout, 1)
+        half, quarter = cout // 2, cout // 4
+        self.conv1 = nn.Conv2d(cin, half, 3, padding=1, bias=False)
+        self.conv2 = nn.Conv2d(half, quarter, 3, padding=1, bias=False)
+        self.conv3 = nn.Conv2d(quarter, quarter, 3, padding=1, bias=False)
+        self.norm1 = nn.GroupNorm(_groups(cin, groups), cin)
+        self.norm2 = nn.GroupNorm(_groups(half, groups), half)
+        self.norm3 = nn.GroupNorm(_groups(quarter, groups), quarter)
+        self.skip = None if cin == cout else nn.Sequential(
+            nn.GroupNorm(_groups(cin, groups), cin), nn.ReLU(True), nn.Conv2d(cin, cout, 1, bias=False))
 
     def forward(self, x):
-        skips = []
-        for stage in self.down:
-            x = stage(x)
-            skips.append(x)
-        for stage, skip in zip(self.up, reversed(skips[:-1])):
-            x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
-            x = stage(torch.cat([x, skip], dim=1))
-        return self.head(x)
+        a = self.conv1(F.relu(self.norm1(x)))
+        b = self.conv2(F.relu(self.norm2(a)))
+        c = self.conv3(F.relu(self.norm3(b)))
+        return torch.cat([a, b, c], dim=1) + (x if self.skip is None else self.skip(x))
 
 
-class Hourglass(nn.Module):
-    def __init__(self, width, depth):
+class HourGlass(nn.Module):
+    """One hourglass of ``depth`` levels: average-pool down, nearest-neighbour up."""
+
+    def __init__(self, depth, width, groups):
         super().__init__()
-        self.skip = _block(width, width)
-        self.down = _block(width, width, 2)
-        self.inner = Hourglass(width, depth - 1) if depth > 1 else _block(width, width)
-        self.up = _block(width, width)
+        self.depth = depth
+        self.upper = nn.ModuleList([ConvBlock(width, width, groups) for _ in range(depth)])
+        self.lower_in = nn.ModuleList([ConvBlock(width, width, groups) for _ in range(depth)])
+        self.lower_out = nn.ModuleList([ConvBlock(width, width, groups) for _ in range(depth)])
+        self.bottom = ConvBlock(width, width, groups)
+
+    def _level(self, level, x):
+        upper = self.upper[level](x)
+        lower = self.lower_in[level](F.avg_pool2d(x, 2, stride=2))
+        lower = self._level(level - 1, lower) if level > 0 else self.bottom(lower)
+        lower = self.lower_out[level](lower)
+        return upper + F.interpolate(lower, scale_factor=2, mode="nearest")
 
     def forward(self, x):
-        skip = self.skip(x)
-        y = self.up(self.inner(self.down(x)))
-        return skip + F.interpolate(y, size=skip.shape[-2:], mode="bilinear", align_corners=False)
+        return self._level(self.depth - 1, x)
 
 
-class StackedHourglass(nn.Module):
-    """Stacked-hourglass image encoder (PIFu): features at 1/2 resolution, the last stack's."""
+class HGFilter(nn.Module):
+    """The stacked-hourglass image encoder: a 7x7 stride-2 convolution, ConvBlocks with an
+    average pool (features at 1/4 of the input size), then ``stacks`` hourglasses with
+    intermediate merges. Returns the last stack's ``(B, out, H/4, W/4)`` features."""
 
-    def __init__(self, cin, width=32, stacks=4, depth=3):
+    def __init__(self, cin, width, stacks, depth, out, groups):
         super().__init__()
-        self.stem = nn.Sequential(_block(cin, width, 2), _block(width, width))
-        self.stacks = nn.ModuleList([Hourglass(width, depth) for _ in range(stacks)])
-        self.merge = nn.ModuleList([nn.Conv2d(width, width, 1) for _ in range(stacks)])
+        quarter, half = width // 4, width // 2
+        self.conv1 = nn.Conv2d(cin, quarter, 7, stride=2, padding=3)
+        self.norm1 = nn.GroupNorm(_groups(quarter, groups), quarter)
+        self.conv2 = ConvBlock(quarter, half, groups)
+        self.conv3 = ConvBlock(half, half, groups)
+        self.conv4 = ConvBlock(half, width, groups)
+        self.hourglasses = nn.ModuleList([HourGlass(depth, width, groups) for _ in range(stacks)])
+        self.tops = nn.ModuleList([ConvBlock(width, width, groups) for _ in range(stacks)])
+        self.lasts = nn.ModuleList([nn.Conv2d(width, width, 1) for _ in range(stacks)])
+        self.norms = nn.ModuleList([nn.GroupNorm(_groups(width, groups), width) for _ in range(stacks)])
+        self.heads = nn.ModuleList([nn.Conv2d(width, out, 1) for _ in range(stacks)])
+        self.back = nn.ModuleList([nn.Conv2d(width, width, 1) for _ in range(stacks - 1)])
+        self.back_heads = nn.ModuleList([nn.Conv2d(out, width, 1) for _ in range(stacks - 1)])
 
     def forward(self, x):
-        x = self.stem(x)
-        for hourglass, merge in zip(self.stacks, self.merge):
-            x = x + merge(hourglass(x))
-        return x
+        x = F.relu(self.norm1(self.conv1(x)))
+        x = F.avg_pool2d(self.conv2(x), 2, stride=2)
+        previous = self.conv4(self.conv3(x))
+        for k, hourglass in enumerate(self.hourglasses):
+            y = F.relu(self.norms[k](self.lasts[k](self.tops[k](hourglass(previous)))))
+            head = self.heads[k](y)
+            if k < len(self.hourglasses) - 1:
+                previous = previous + self.back[k](y) + self.back_heads[k](head)
+        return head
 
 
-class Decoder(nn.Module):
-    """Per-layer MLP: pixel-aligned feature + depth -> one value."""
+class SurfaceDecoder(nn.Module):
+    """PIFu's MLP (1x1 convolutions): the input re-concatenated before every layer after the
+    first, LeakyReLU between layers; returns the last layer's logit ``(B, P)``."""
 
-    def __init__(self, cin, hidden=(128, 128, 64)):
+    def __init__(self, cin, hidden):
         super().__init__()
-        layers, c = [], cin
-        for width in hidden:
-            layers += [nn.Linear(c, width), nn.Softplus(beta=100)]
-            c = width
-        layers.append(nn.Linear(c, 1))
+        widths = [cin, *hidden, 1]
+        self.layers = nn.ModuleList([nn.Linear(widths[k] + (cin if k else 0), widths[k + 1])
+                                     for k in range(len(widths) - 1)])
+
+    def forward(self, x):  # x (B, P, cin)
+        y = x
+        for k, layer in enumerate(self.layers):
+            y = layer(y if k == 0 else torch.cat([y, x], dim=-1))
+            if k < len(self.layers) - 1:
+                y = F.leaky_relu(y)
+        return y[..., 0]
+
+
+class ResnetBlock(nn.Module):
+    def __init__(self, width):
+        super().__init__()
+        self.block = nn.Sequential(
+            nn.ReflectionPad2d(1), nn.Conv2d(width, width, 3), nn.InstanceNorm2d(width), nn.ReLU(True),
+            nn.ReflectionPad2d(1), nn.Conv2d(width, width, 3), nn.InstanceNorm2d(width))
+
+    def forward(self, x):
+        return x + self.block(x)
+
+
+class GlobalGenerator(nn.Module):
+    """Pix2PixHD's global generator: 7x7 convolution, ``down`` stride-2 convolutions doubling the
+    width, ``blocks`` residual blocks, as many transposed convolutions back, 7x7 convolution, tanh;
+    instance norm without affine parameters. The input size must divide by ``2**down``."""
+
+    def __init__(self, cin, cout, base, down, blocks):
+        super().__init__()
+        layers = [nn.ReflectionPad2d(3), nn.Conv2d(cin, base, 7), nn.InstanceNorm2d(base), nn.ReLU(True)]
+        width = base
+        for _ in range(down):
+            layers += [nn.Conv2d(width, 2 * width, 3, stride=2, padding=1), nn.InstanceNorm2d(2 * width),
+                       nn.ReLU(True)]
+            width *= 2
+        layers += [ResnetBlock(width) for _ in range(blocks)]
+        for _ in range(down):
+            layers += [nn.ConvTranspose2d(width, width // 2, 3, stride=2, padding=1, output_padding=1),
+                       nn.InstanceNorm2d(width // 2), nn.ReLU(True)]
+            width //= 2
+        layers += [nn.ReflectionPad2d(3), nn.Conv2d(width, cout, 7), nn.Tanh()]
         self.net = nn.Sequential(*layers)
 
     def forward(self, x):
-        return self.net(x).squeeze(-1)
+        return self.net(x)
 
 
 def project(points, calib):
@@ -106,67 +181,90 @@ def sample_features(features, xy):
 
 
 class LayeredGarmentNet(nn.Module):
-    """The whole network. ``config``: a :class:`~lgnprep.config.ModelConfig` (or its mapping)."""
+    """The whole network; ``config``: a :class:`~lgnprep.config.ModelConfig` (or its mapping)."""
 
     def __init__(self, config):
         super().__init__()
         if not isinstance(config, ModelConfig):
             config = ModelConfig.from_dict(config)
-        k = len(SLOTS)
-        width = config.width
-        self.mask_generator = UNet(3 + N_LABELS, 2 * k, config.unet_base, config.unet_depth)
-        self.normal_net = UNet(3, 6, config.unet_base, config.unet_depth)
-        self.sdf_encoder = StackedHourglass(9, width, config.stacks, config.hourglass_depth)
-        self.gif_encoder = StackedHourglass(N_LABELS + 1, width, config.gif_stacks, config.hourglass_depth)
-        hidden = tuple(config.decoder_hidden)
-        self.sdf_decoders = nn.ModuleList([Decoder(width + 1, hidden) for _ in range(k)])
-        self.gif_decoders = nn.ModuleList([Decoder(width + 1, hidden) for _ in range(k - 1)])
+        self.config = c = config
+
+        def generator(cin, cout):
+            return GlobalGenerator(cin, cout, c.generator_base, c.generator_down, c.generator_blocks)
+
+        self.mask_generators = nn.ModuleDict({g: generator(4, 1) for g in GARMENT_SLOTS})
+        self.indicator_generators = nn.ModuleDict({g: generator(4, 1) for g in GARMENT_SLOTS})
+        self.normal_front = generator(3, 3)
+        self.normal_back = generator(3, 3)
+        self.sdf_encoder = HGFilter(9, c.width, c.stacks, c.hourglass_depth, c.feature_dim, c.norm_groups)
+        self.gif_encoder = HGFilter(2, c.width, c.gif_stacks, c.hourglass_depth, c.feature_dim, c.norm_groups)
+        hidden = tuple(c.decoder_hidden)
+        self.sdf_decoders = nn.ModuleList([SurfaceDecoder(c.feature_dim + 1, hidden) for _ in SLOTS])
+        self.gif_decoders = nn.ModuleList([SurfaceDecoder(c.feature_dim + 1 + 3, hidden) for _ in GARMENT_SLOTS])
 
     # image-to-image networks
-    def masks(self, rgb, segmentation_onehot):
-        """Logits of the complete masks ``(B, K, H, W)`` and indicator masks ``(B, K, H, W)``."""
-        out = self.mask_generator(torch.cat([rgb, segmentation_onehot], dim=1))
-        return out[:, : len(SLOTS)], out[:, len(SLOTS):]
+    def masks(self, pgn, visible, slots):
+        """Complete and indicator masks ``(N, 1, H, W)`` each, tanh outputs, of ``N`` garments:
+        ``pgn (N, 3, H, W)``, ``visible (N, 1, H, W)``, ``slots``: each one's slot (>= 1)."""
+        inputs = torch.cat([pgn, visible], dim=1)
+        complete = torch.empty_like(visible)
+        indicator = torch.empty_like(visible)
+        for slot in sorted(set(slots)):
+            rows = [n for n, s in enumerate(slots) if s == slot]
+            name = SLOTS[slot]
+            complete[rows] = self.mask_generators[name](inputs[rows])
+            indicator[rows] = self.indicator_generators[name](inputs[rows])
+        return complete, indicator
 
-    def normals(self, rgb, silhouette):
-        """Front and back camera-space normals ``(B, 3, H, W)`` each, unit length."""
-        out = self.normal_net(rgb * silhouette[:, None])
-        front, back = F.normalize(out[:, :3], dim=1), F.normalize(out[:, 3:], dim=1)
-        return front * silhouette[:, None], back * silhouette[:, None]
+    def normals(self, image):
+        """Front and back normal maps ``(B, 3, H, W)`` (tanh outputs) of ``image (B, 3, H, W)`` in [-1, 1]."""
+        return self.normal_front(image), self.normal_back(image)
 
     # SDF subsystem
-    def encode_sdf(self, rgb, normal_front, normal_back, complete):
-        """Per-slot feature maps ``(B, K, C, h, w)`` from the masked image and normals."""
-        b, k = complete.shape[:2]
-        mask = complete[:, :, None]  # (B, K, 1, H, W): every slot in one encoder batch
-        inputs = torch.cat([rgb[:, None] * mask, normal_front[:, None] * mask, normal_back[:, None] * mask], dim=2)
-        features = self.sdf_encoder(inputs.flatten(0, 1))
-        return features.unflatten(0, (b, k))
+    def encode_sdf(self, image, normal_front, normal_back, mask):
+        """Features ``(N, C, h, w)`` of ``N`` layers: each layer's image and normals masked by
+        its mask ``(N, 1, H, W)`` (all ``(N, ., H, W)``)."""
+        return self.sdf_encoder(torch.cat([image * mask, normal_front * mask, normal_back * mask], dim=1))
 
-    def query_sdf(self, features, calib, points):
-        """``s (B, P, K)`` in metres at world ``points (B, P, 3)``."""
+    def _point_inputs(self, features, calib, points):
         xyz = project(points, calib)
-        half = 1.0 / calib[:, 0, :3].norm(dim=-1)  # metres per image unit
-        depth = (xyz[..., 2:] / half[:, None, None])
-        values = []
-        for k, decoder in enumerate(self.sdf_decoders):
-            feature = sample_features(features[:, k], xyz[..., :2])
-            values.append(decoder(torch.cat([feature, depth], dim=-1)) * half[:, None])
-        return torch.stack(values, dim=-1)
+        inside = (xyz[..., 0].abs() < 1) & (xyz[..., 1].abs() < 1)
+        depth = xyz[..., 2:] * self.config.depth_scale
+        return sample_features(features, xyz[..., :2]), depth, inside
+
+    def query_sdf(self, features, calib, points, slots):
+        """SDF ``(N, P)`` (metres, bounded by 1) of ``N`` layers at world ``points (N, P, 3)``;
+        ``features`` from :meth:`encode_sdf`, ``calib (N, 4, 4)``, ``slots``: each layer's slot."""
+        feature, depth, inside = self._point_inputs(features, calib, points)
+        x = torch.cat([feature, depth], dim=-1)
+        logits = torch.stack([self.sdf_decoders[s](x[n]) for n, s in enumerate(slots)])
+        return torch.where(inside, 1 - 2 * torch.sigmoid(logits), torch.ones_like(logits))
 
     # GIF subsystem
-    def encode_gif(self, segmentation_onehot, indicator):
-        b, k = indicator.shape[0], indicator.shape[1] - 1
-        inputs = torch.cat([segmentation_onehot[:, None].expand(-1, k, -1, -1, -1), indicator[:, 1:, None]], dim=2)
-        return self.gif_encoder(inputs.flatten(0, 1)).unflatten(0, (b, k))  # (B, K-1, C, h, w)
+    def encode_gif(self, visible, indicator):
+        """Features ``(N, C, h, w)`` of ``N`` garments from their visible and indicator masks."""
+        return self.gif_encoder(torch.cat([visible, indicator], dim=1))
 
-    def query_gif(self, features, calib, points):
-        """``h (B, P, K)`` in (0, 1); the body's slot is 1."""
-        xyz = project(points, calib)
-        half = 1.0 / calib[:, 0, :3].norm(dim=-1)
-        depth = xyz[..., 2:] / half[:, None, None]
-        values = [torch.ones(points.shape[:2], device=points.device)]
-        for k, decoder in enumerate(self.gif_decoders):
-            feature = sample_features(features[:, k], xyz[..., :2])
-            values.append(torch.sigmoid(decoder(torch.cat([feature, depth], dim=-1))))
-        return torch.stack(values, dim=-1)
+    def query_gif(self, features, calib, points, slots):
+        """GIF ``(N, P)`` in (0, 1) of ``N`` garments (slots >= 1) at world ``points (N, P, 3)``."""
+        feature, depth, inside = self._point_inputs(features, calib, points)
+        x = torch.cat([feature, depth, points], dim=-1)
+        logits = torch.stack([self.gif_decoders[s - 1](x[n]) for n, s in enumerate(slots)])
+        return torch.sigmoid(logits) * inside
+
+
+def parameter_counts(model):
+    """Parameters per module group, as ``docs/net.md`` tabulates them."""
+    def count(module):
+        return sum(p.numel() for p in module.parameters())
+
+    return {
+        "mask_generator": count(model.mask_generators[GARMENT_SLOTS[0]]),
+        "indicator_generator": count(model.indicator_generators[GARMENT_SLOTS[0]]),
+        "normal_net": count(model.normal_front),
+        "sdf_encoder": count(model.sdf_encoder),
+        "gif_encoder": count(model.gif_encoder),
+        "sdf_decoder": count(model.sdf_decoders[0]),
+        "gif_decoder": count(model.gif_decoders[0]),
+        "total": count(model),
+    }

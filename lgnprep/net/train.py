@@ -1,33 +1,40 @@
-"""``lgn train SHARDS --config C --out RUN``: phases, checkpoints, resume, metrics, loss curve.
+"""``lgn train SHARDS``: phases, checkpoints, resume, metrics, loss curve.
 
-Phases (SPEC.md): ``masks`` pre-trains the mask generators and normal networks; ``fields``
-trains the SDF and GIF subsystems (``L_sdf + L_gif + w_igr L_igr``) on ground-truth masks and
-normals; ``cov`` fine-tunes with the covering loss added (``+ w_cov L_cov``).
+The schedule of the paper and of the authors' code (SPEC.md, ``docs/net.md``):
+
+* ``masks``: the Garment Mask and Indicator Mask generators (PGN image + visible mask -> complete
+  / indicator mask, L1 as the authors train them) and the front/back normal networks (L1 on the
+  ground-truth normal maps);
+* ``fields``: the SDF subsystem (``L_sdf`` + IGR per layer) and the GIF subsystem (BCE) on the
+  *predicted* masks and normals of the frozen generators;
+* ``cov``: the same, plus the covering loss ``L_cov`` (λ = 0.2) on the SDFs, with the predicted
+  GIFs detached (so it moves the SDFs, not the GIFs).
+
+Batches follow a seeded order per epoch, and a checkpoint records the epoch and the position in
+it: a run resumed from a checkpoint continues exactly as the uninterrupted one. Checkpoints hold
+tensors and plain data only and are read with ``torch.load(weights_only=True)``.
 """
 
 import csv
 import io
+import pickle
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 import yaml
-from torch.nn import functional as F
 
+from lgnprep.categories import NET_SLOTS as SLOTS
 from lgnprep.config import Config, load_config
+from lgnprep.errors import LgnprepError
 from lgnprep.io.atomic import atomic_path, write_text
 from lgnprep.net import losses
-from lgnprep.net.data import LayeredDataset, collate
+from lgnprep.net.data import LayeredDataset, collate, split_outfits
 from lgnprep.net.model import LayeredGarmentNet
 
 COLUMNS = ("step", "phase", "loss", "l_mask", "l_normal", "l_sdf", "l_gif", "l_igr", "l_cov", "seconds")
 PHASES = ("masks", "fields", "cov")
-
-
-def load_net_config(path):
-    """The network's sections of a config file (a preset, or any pipeline config), typed."""
-    return load_config(path)
 
 
 def pick_device(name=None):
@@ -40,47 +47,110 @@ def _to(batch, device):
     return {k: (v.to(device) if torch.is_tensor(v) else v) for k, v in batch.items()}
 
 
+def layer_rows(present, garments_only=False):
+    """``(items, slots)`` of every present layer, item-major: the rows the subsystems run on."""
+    items, slots = torch.nonzero(present > 0, as_tuple=True)
+    if garments_only:
+        keep = slots > 0
+        items, slots = items[keep], slots[keep]
+    return items, slots.tolist()
+
+
 def mask_losses(model, batch):
-    complete_logits, indicator_logits = model.masks(batch["rgb"], batch["segmentation"])
-    present = batch["present"][:, :, None, None]
-    bce = F.binary_cross_entropy_with_logits
-    l_mask = ((bce(complete_logits, batch["complete"], reduction="none") * present).mean()
-              + (bce(indicator_logits, batch["indicator"], reduction="none") * present).mean())
-    front, back = model.normals(batch["rgb"], batch["silhouette"])
+    """``(l_mask, l_normal)``: the generators against the ground-truth masks and normals."""
+    items, slots = layer_rows(batch["present"], garments_only=True)
+    rows = torch.arange(len(items), device=items.device)
+    index = torch.as_tensor(slots, device=items.device)
+    visible = batch["visible"][items, index][:, None]
+    complete, indicator = model.masks(batch["pgn"][items], visible, slots)
+    l_mask = ((complete - batch["complete"][items, index][:, None]).abs().mean()
+              + (indicator - batch["indicator"][items, index][:, None]).abs().mean()) if len(rows) else 0
+    front, back = model.normals(batch["image"])
     l_normal = (front - batch["normal_front"]).abs().mean() + (back - batch["normal_back"]).abs().mean()
     return l_mask, l_normal
 
 
-def field_losses(model, batch, igr_lambda=losses.IGR_LAMBDA, with_cov=False, cov_lambda=losses.COV_LAMBDA):
-    """SDF, GIF, IGR (and covering) losses with ground-truth masks and normals as inputs."""
-    calib, present = batch["calib"], batch["present"]
-    sdf_features = model.encode_sdf(batch["rgb"], batch["normal_front"], batch["normal_back"], batch["complete"])
-    gif_features = model.encode_gif(batch["segmentation"], batch["indicator"])
-    points = batch["sdf_points"].clone().requires_grad_(True)
-    s = model.query_sdf(sdf_features, calib, points)
-    l_sdf = losses.sdf_loss(s, batch["sdf_values"], present)
-    h_gif = model.query_gif(gif_features, calib, batch["gif_points"])
-    l_gif = losses.gif_loss(h_gif, batch["gif_values"], present)
-    # IGR: each surface point on its own layer, eikonal on the SDF samples of present layers
-    surface = batch["surface_points"].clone().requires_grad_(True)
-    s_surface_all = model.query_sdf(sdf_features, calib, surface)
-    s_surface = s_surface_all.gather(2, batch["surface_slot"][..., None])[..., 0]
-    (grad_surface,) = torch.autograd.grad(s_surface.sum(), surface, create_graph=True)
-    weights = present / present.sum(dim=1, keepdim=True)
-    (grad_all,) = torch.autograd.grad((s * weights[:, None, :]).sum(), points, create_graph=True)
-    l_igr = losses.igr_loss(s_surface.reshape(-1), grad_surface.reshape(-1, 3),
-                            batch["surface_normals"].reshape(-1, 3), grad_all.reshape(-1, 3),
-                            torch.ones(s_surface.numel(), dtype=torch.bool, device=s.device), igr_lambda)
-    l_cov = s.new_zeros(())
-    if with_cov:
-        h = model.query_gif(gif_features, calib, batch["sdf_points"])
-        l_cov = losses.covering_loss(s, h, batch["covers"], cov_lambda)
+@torch.no_grad()
+def predicted_inputs(model, batch):
+    """What the frozen generators give the subsystems: per layer row its mask (garments: the
+    predicted complete mask; the body: the clothed silhouette), per garment row its predicted
+    indicator mask, per item the predicted normals. Masks are clamped to [0, 1]."""
+    items, slots = layer_rows(batch["present"])
+    index = torch.as_tensor(slots, device=items.device)
+    masks = batch["visible"][items, index][:, None].clone()
+    garment = index > 0
+    indicator = torch.zeros_like(masks)
+    if garment.any():
+        g_slots = [s for s in slots if s > 0]
+        complete, ind = model.masks(batch["pgn"][items[garment]], masks[garment], g_slots)
+        masks[garment] = complete.clamp(0, 1)
+        indicator[garment] = ind.clamp(0, 1)
+    front, back = model.normals(batch["image"])
+    return items, slots, masks, indicator, front, back
+
+
+def _per_row(values, items, index):
+    """``values (B, X, K)`` -> the rows' columns ``(N, X)``."""
+    return values[items, :, index]
+
+
+def field_losses(model, batch, train_config, with_cov=False):
+    """``(l_sdf, l_gif, l_igr, l_cov)`` on the predicted inputs of the frozen generators."""
+    items, slots, masks, indicator, front, back = predicted_inputs(model, batch)
+    index = torch.as_tensor(slots, device=items.device)
+    calib = batch["calib"][items]
+    features = model.encode_sdf(batch["image"][items], front[items], back[items], masks)
+    def sdf(points):
+        return model.query_sdf(features, calib, points, slots)
+
+    s, grad_points = losses.layer_sdf_and_gradient(sdf, batch["sdf_points"][items])
+    l_sdf = losses.sdf_loss(s, _per_row(batch["sdf_values"], items, index))
+    s_surface, grad_surface = losses.layer_sdf_and_gradient(sdf, batch["surface_points"][items])
+    own = batch["surface_slot"][items] == index[:, None]  # (N, S): a row's own surface samples
+    weights = (train_config.igr_surface, train_config.igr_normal, train_config.igr_eikonal, train_config.igr_zero)
+    l_igr = losses.igr_loss(s_surface[own], grad_surface[own], batch["surface_normals"][items][own],
+                            s.reshape(-1), grad_points.reshape(-1, 3), weights)
+    garment = index > 0
+    g_items, g_slots = items[garment], [k for k in slots if k > 0]
+    l_gif = l_cov = s.new_zeros(())
+    if g_slots:
+        visible = batch["visible"][g_items, index[garment]][:, None]
+        gif_features = model.encode_gif(visible, indicator[garment])
+        h = model.query_gif(gif_features, calib[garment], batch["gif_points"][g_items], g_slots)
+        l_gif = losses.gif_loss(h, _per_row(batch["gif_values"], g_items, index[garment]), train_config.gif_loss)
+        if with_cov:
+            with torch.no_grad():
+                h_sdf = model.query_gif(gif_features, calib[garment], batch["sdf_points"][g_items], g_slots)
+            b, p, k = batch["sdf_values"].shape
+            s_all = _scatter(s, items, index, (b, p, k))
+            h_all = _scatter(h_sdf, g_items, index[garment], (b, p, k), fill=1.0)
+            l_cov = losses.covering_loss(s_all, h_all, batch["covers"], train_config.cov_lambda)
     return l_sdf, l_gif, l_igr, l_cov
+
+
+def _scatter(rows, items, index, shape, fill=0.0):
+    """Rows ``(N, P)`` back into ``(B, P, K)`` (other slots ``fill``)."""
+    out = rows.new_full(shape, fill)
+    out = out.permute(0, 2, 1).index_put((items, index), rows).permute(0, 2, 1)
+    return out
 
 
 def _save(path, state):
     with atomic_path(path) as tmp:
         torch.save(state, tmp)
+
+
+def load_checkpoint(path, device="cpu"):
+    """A checkpoint read with ``weights_only=True``: tensors and plain data only; anything else
+    is refused with a one-line error."""
+    path = Path(path)
+    if not path.exists():
+        raise LgnprepError(f"{path}: no such checkpoint")
+    try:
+        return torch.load(path, map_location=device, weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError, AttributeError, ValueError) as error:
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise LgnprepError(f"{path}: refused: not a checkpoint of plain tensors and data ({first})")
 
 
 def loss_figure(metrics_path, png_path):
@@ -102,7 +172,7 @@ def loss_figure(metrics_path, png_path):
         first = [int(r["step"]) for r in rows if r["phase"] == phase]
         if first:
             ax.axvline(first[0], color="gray", linewidth=0.5)
-            ax.text(first[0], ax.get_ylim()[1] if ax.get_yscale() == "linear" else 1, phase, fontsize=7)
+            ax.text(first[0], 1, phase, fontsize=7)
     ax.set_yscale("log")
     ax.set_xlabel("step")
     ax.legend(fontsize=7)
@@ -125,6 +195,14 @@ def _phase_at(schedule, step):
     return schedule[-1][0]
 
 
+def training_outfits(shards, data_config):
+    """Outfit ids the run trains on (all but the held-out combinations; ``data.outfits`` if set)."""
+    from lgnprep.io.shards import index_shards
+
+    ids = data_config.outfits if data_config.outfits is not None else sorted(index_shards(shards))
+    return split_outfits(ids, data_config.holdout_combinations)[0]
+
+
 class Run:
     """A training run in a folder: model, optimiser, loader, and the state a resume restores."""
 
@@ -137,29 +215,26 @@ class Run:
         torch.manual_seed(self.seed)
         data = config.data
         self.dataset = LayeredDataset(shards, data.sdf_points, data.gif_points, data.surface_points, self.seed,
-                                      data.outfits, exclude_views=tuple(data.holdout_views))
-        self.generator = torch.Generator().manual_seed(self.seed)
-        self.loader = torch.utils.data.DataLoader(self.dataset, batch_size=data.batch_size, shuffle=True,
-                                                  num_workers=data.workers, collate_fn=collate,
-                                                  generator=self.generator, drop_last=False)
+                                      training_outfits(shards, data), exclude_views=tuple(data.holdout_views))
+        if not len(self.dataset):
+            raise LgnprepError(f"{shards}: no item to train on (check data.outfits, holdout_combinations and "
+                               "holdout_views)")
         self.model = LayeredGarmentNet(config.model).to(self.device)
         self.optimiser = torch.optim.Adam(self.model.parameters(), lr=config.train.lr)
         self.schedule = _schedule(config.train)
         self.total = sum(n for _, n in self.schedule)
-        self.step = 0
+        self.step = self.epoch = self.position = 0
         self.last = self.out / "checkpoints" / "last.pt"
         self.metrics = self.out / "metrics.csv"
 
     def resume(self, log):
         """Restore the last checkpoint, if any, and drop metrics rows written after it."""
         if self.last.exists():
-            state = torch.load(self.last, map_location=self.device, weights_only=False)
+            state = load_checkpoint(self.last, self.device)
             self.model.load_state_dict(state["model"])
             self.optimiser.load_state_dict(state["optimizer"])
-            self.step = state["step"]
+            self.step, self.epoch, self.position = state["step"], state["epoch"], state["position"]
             torch.set_rng_state(state["torch_rng"])
-            self.generator.set_state(state["loader_rng"])
-            self.dataset.epoch = state["epoch"]
             log(f"resumed from {self.last} at step {self.step}")
         rows = []
         if self.metrics.exists():
@@ -170,37 +245,49 @@ class Run:
         writer.writerows(rows)
         write_text(self.metrics, text.getvalue())
 
+    def epoch_order(self, epoch):
+        """The batches of one epoch: a seeded permutation of the items, in batch-size chunks."""
+        order = np.random.default_rng([self.seed, epoch]).permutation(len(self.dataset))
+        size = self.config.data.batch_size
+        return [order[k:k + size].tolist() for k in range(0, len(order), size)]
+
     def batches(self):
-        """Batches forever, one epoch after another (the epoch reseeds the samples)."""
+        """Batches forever from (epoch, position); the epoch also reseeds each item's samples."""
         while True:
-            for batch in self.loader:
+            self.dataset.epoch = self.epoch
+            remaining = self.epoch_order(self.epoch)[self.position:]
+            loader = torch.utils.data.DataLoader(self.dataset, batch_sampler=remaining, collate_fn=collate,
+                                                 num_workers=self.config.data.workers)
+            for batch in loader:
+                self.position += 1
                 yield _to(batch, self.device)
-            self.dataset.epoch += 1
+            self.epoch, self.position = self.epoch + 1, 0
 
     def train_step(self, batch, phase):
-        """One optimiser step of ``phase``; returns ``(loss, terms)``."""
+        """One optimiser step of ``phase``; returns ``(loss, terms, seconds)``."""
         start = time.perf_counter()
         self.model.train()
-        terms = dict.fromkeys(COLUMNS[3:-1], torch.zeros((), device=self.device))
+        zero = torch.zeros((), device=self.device)
+        terms = dict.fromkeys(COLUMNS[3:-1], zero)
+        weights = self.config.train
         if phase == "masks":
             terms["l_mask"], terms["l_normal"] = mask_losses(self.model, batch)
             loss = terms["l_mask"] + terms["l_normal"]
         else:
             terms["l_sdf"], terms["l_gif"], terms["l_igr"], terms["l_cov"] = field_losses(
-                self.model, batch, with_cov=(phase == "cov"))
-            weights = self.config.train
+                self.model, batch, weights, with_cov=(phase == "cov"))
             loss = (terms["l_sdf"] + terms["l_gif"] + weights.igr_weight * terms["l_igr"]
                     + weights.cov_weight * terms["l_cov"])
         self.optimiser.zero_grad(set_to_none=True)
         loss.backward()
         self.optimiser.step()
         self.step += 1
-        return loss, terms, time.perf_counter() - start
+        return loss, {k: torch.as_tensor(v).detach() for k, v in terms.items()}, time.perf_counter() - start
 
     def checkpoint(self):
-        state = {"step": self.step, "model": self.model.state_dict(), "optimizer": self.optimiser.state_dict(),
-                 "config": self.config.net_dict(), "torch_rng": torch.get_rng_state(),
-                 "loader_rng": self.generator.get_state(), "epoch": self.dataset.epoch}
+        state = {"step": self.step, "epoch": self.epoch, "position": self.position,
+                 "model": self.model.state_dict(), "optimizer": self.optimiser.state_dict(),
+                 "config": self.config.net_dict(), "torch_rng": torch.get_rng_state(), "slots": list(SLOTS)}
         _save(self.out / "checkpoints" / f"step-{self.step:06d}.pt", state)
         _save(self.last, state)
 
@@ -211,7 +298,7 @@ def train(shards, config, out, device=None, log=print, max_steps=None):
     ``config``: a :class:`~lgnprep.config.Config` or the path of a config file.
     """
     if not isinstance(config, Config):
-        config = load_net_config(config)
+        config = load_config(config)
     run = Run(shards, config, out, device)
     run.resume(log)
     log(f"training on {run.device}: {len(run.dataset)} items ({len(run.dataset.index)} outfits), {run.total} steps "
@@ -225,13 +312,11 @@ def train(shards, config, out, device=None, log=print, max_steps=None):
             phase = _phase_at(run.schedule, run.step)
             loss, terms, seconds = run.train_step(next(batches), phase)
             writer.writerow({"step": run.step, "phase": phase, "loss": f"{loss.item():.6g}",
-                             **{k: f"{v.item():.6g}" for k, v in terms.items()}, "seconds": f"{seconds:.4f}"})
+                             **{k: f"{float(v):.6g}" for k, v in terms.items()}, "seconds": f"{seconds:.4f}"})
             handle.flush()
             if run.step % every == 0 or run.step == stop:
                 run.checkpoint()
                 log(f"step {run.step}/{run.total} {phase}: loss {loss.item():.4g} "
-                    f"(sdf {terms['l_sdf'].item():.4g}, gif {terms['l_gif'].item():.4g}, "
-                    f"igr {terms['l_igr'].item():.4g}, cov {terms['l_cov'].item():.4g}, "
-                    f"mask {terms['l_mask'].item():.4g}, normal {terms['l_normal'].item():.4g})")
+                    + ", ".join(f"{k[2:]} {float(v):.4g}" for k, v in terms.items()))
     loss_figure(run.metrics, run.out / "loss.png")
     return run.last

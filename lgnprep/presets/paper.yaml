@@ -1,7 +1,10 @@
-# The paper-sized network: the defaults of lgnprep/config.py (ModelConfig, DataConfig,
-# TrainConfig, InferConfig), stated here so `lgn train --config paper` and the CUDA default of
-# `lgn train SHARDS` name them. See docs/net.md for every knob.
+# The paper-sized network: the authors' architecture, losses and schedule, which are the
+# defaults of lgnprep/config.py (ModelConfig, DataConfig, TrainConfig), so that
+# `lgn train --config paper` and the CUDA default of `lgn train SHARDS` name them. Only what
+# differs from the defaults is stated: their inference epsilon (apps/update.py: 5e-3; the paper
+# and the default: 1e-3). docs/net.md lists every knob beside the authors' value.
 model: {}
 data: {}
 train: {}
-infer: {}
+infer:
+  epsilon: 0.005

@@ -1,13 +1,18 @@
-# The tiny network: a few minutes on 2 CPU cores (tests, the demo; `lgn train SHARDS` on a CPU). Sizes are the model's knobs;
-# the phases are SPEC.md's schedule: mask generators, then SDF + GIF subsystems, then the covering loss.
+# The tiny network: the structure of the paper's (docs/net.md) at small widths, a few minutes on
+# 2 CPU cores (tests, the demo; `lgn train SHARDS` on a CPU). The phases are SPEC.md's schedule:
+# mask generators and normal networks, then the SDF and GIF subsystems on their predictions,
+# then the covering loss.
 model:
   width: 16
   stacks: 1
-  hourglass_depth: 2
   gif_stacks: 1
-  unet_base: 8
-  unet_depth: 2
-  decoder_hidden: [64, 64]
+  hourglass_depth: 1
+  feature_dim: 16
+  norm_groups: 8
+  decoder_hidden: [32, 16, 8]
+  generator_base: 8
+  generator_down: 2
+  generator_blocks: 1
 data:
   sdf_points: 1024
   gif_points: 512
@@ -18,8 +23,6 @@ train:
   lr: 0.001
   seed: 0
   checkpoint_every: 50
-  igr_weight: 0.1
-  cov_weight: 1.0
   phases:
     - {name: masks, steps: 300}
     - {name: fields, steps: 300}

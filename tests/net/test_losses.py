@@ -9,22 +9,45 @@ from lgnprep.net.infer import postprocess, trim
 
 
 def test_sdf_and_gif_losses_by_hand():
-    predicted = torch.tensor([[[0.1, 0.5], [0.3, 0.0]]])  # (B=1, P=2, K=2)
-    target = torch.tensor([[[0.0, 0.2], [0.1, 0.4]]])
-    both = torch.tensor([[1.0, 1.0]])
-    # per slot mean |diff|: slot 0 (0.1 + 0.2) / 2 = 0.15, slot 1 (0.3 + 0.4) / 2 = 0.35
-    assert losses.sdf_loss(predicted, target, both).item() == pytest.approx(0.5)
-    assert losses.sdf_loss(predicted, target, torch.tensor([[1.0, 0.0]])).item() == pytest.approx(0.15)
-    assert losses.gif_loss(predicted, target, both).item() == pytest.approx(0.35)  # body slot excluded
+    predicted = torch.tensor([[0.1, 0.3], [0.5, 0.0]])  # two layer rows, two points
+    target = torch.tensor([[0.0, 0.1], [0.2, 0.4]])
+    # mean |diff|: (0.1 + 0.2 + 0.3 + 0.4) / 4
+    assert losses.sdf_loss(predicted, target).item() == pytest.approx(0.25)
+    h = torch.tensor([[0.9, 0.2]])
+    labels = torch.tensor([[1.0, 0.0]])
+    assert losses.gif_loss(h, labels, "l1").item() == pytest.approx((0.1 + 0.2) / 2)
+    bce = -(np.log(0.9) + np.log(0.8)) / 2
+    assert losses.gif_loss(h, labels).item() == pytest.approx(bce, rel=1e-6)
 
 
 def test_igr_loss_by_hand():
     s = torch.tensor([0.1, -0.2])
     grad = torch.tensor([[0.0, 0.0, 2.0], [1.0, 0.0, 0.0]])
     normals = torch.tensor([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
-    # surface: (|0.1| + 1) and (|-0.2| + 0): mean 0.65; eikonal over grads: ((2-1)^2 + 0) / 2 = 0.5
-    value = losses.igr_loss(s, grad, normals, grad, torch.tensor([True, True]), lam=0.1)
-    assert value.item() == pytest.approx(0.65 + 0.1 * 0.5)
+    s_points = torch.tensor([0.0, 0.5])
+    # surface: mean |s| = 0.15, mean ||grad - n|| = 0.5; eikonal ((2-1)^2 + 0) / 2 = 0.5;
+    # zero term mean exp(-100 |s|) = (1 + exp(-50)) / 2
+    value = losses.igr_loss(s, grad, normals, s_points, grad, (1.0, 1.0, 1.0, 0.1))
+    assert value.item() == pytest.approx(0.15 + 0.5 + 0.5 + 0.1 * (1 + np.exp(-50)) / 2)
+
+
+def test_eikonal_term_is_zero_on_exact_sdfs_of_each_layer():
+    """Two exact, offset sphere SDFs: each layer's own gradient has unit length (their average,
+    which the trainer once took, is no distance field: between the spheres its gradient vanishes)."""
+    rng = np.random.default_rng(0)
+    centres = torch.tensor([[0.0, 0.0, 0.0], [0.9, 0.0, 0.0]], dtype=torch.float64)
+    radii = torch.tensor([0.3, 0.5], dtype=torch.float64)
+    points = torch.as_tensor(rng.uniform(-1, 2, (1, 2000, 3))).expand(2, -1, -1)
+
+    def spheres(p):  # (2, P, 3) -> (2, P): row k is sphere k's SDF
+        return (p - centres[:, None]).norm(dim=-1) - radii[:, None]
+
+    s, gradient = losses.layer_sdf_and_gradient(spheres, points)
+    eikonal = ((gradient.norm(dim=-1) - 1) ** 2).mean()
+    assert eikonal.item() < 1e-20
+    averaged = points[0].clone().requires_grad_(True)
+    (mixed,) = torch.autograd.grad(spheres(averaged.expand(2, -1, -1)).mean(dim=0).sum(), averaged)
+    assert mixed.norm(dim=-1).min() < 0.2  # what the eikonal term saw before
 
 
 def test_covering_loss_by_hand():
@@ -38,8 +61,6 @@ def test_covering_loss_by_hand():
     # and zero where the relationship holds and the GIFs do not overlap
     holds = torch.tensor([[[0.0, -0.1], [0.2, 0.1]]])
     assert losses.covering_loss(holds, apart, [[(1, 0)]]).item() == 0.0
-
-
 def test_postprocess_makes_the_cover_smaller_where_both_gifs_are_one():
     rng = np.random.default_rng(0)
     s = rng.normal(size=(1000, 3))

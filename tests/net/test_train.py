@@ -102,3 +102,52 @@ def test_cli_infer_and_eval(trained, shards, tmp_path, capsys):
     assert "Chamfer cm" in printed and "max penetration coat over shirt" in printed
     assert main(["infer", "--layers", "shirt", "--checkpoint", str(tmp_path / "none.pt"),
                  "--out", str(tmp_path / "x")]) == 2
+
+
+class Payload:
+    """Not a tensor, not plain data: a checkpoint holding it must not be unpickled."""
+
+    def __reduce__(self):
+        return (print, ("this ran while loading a checkpoint",))
+
+
+def test_a_checkpoint_carrying_code_is_refused(trained, tmp_path, capsys):
+    import torch
+
+    from lgnprep.cli.lgn import main
+
+    run, _ = trained
+    state = torch.load(run / "checkpoints" / "last.pt", weights_only=True)  # ours loads safely
+    state["payload"] = Payload()
+    evil = tmp_path / "evil.pt"
+    torch.save(state, evil)
+    capsys.readouterr()
+    assert main(["infer", "--view", "x:y:0", "--layers", "shirt", "--checkpoint", str(evil),
+                 "--out", str(tmp_path / "p")]) == 2
+    captured = capsys.readouterr()
+    assert "this ran" not in captured.out
+    error = captured.err.strip()
+    assert len(error.splitlines()) == 1 and "evil.pt: refused" in error
+
+
+def test_resume_reproduces_the_uninterrupted_run(shards, tmp_path):
+    import torch
+
+    from lgnprep.net.train import train
+
+    config = yaml.safe_load(open("pipelines/tiny.yaml"))
+    config["train"].update(checkpoint_every=4, phases=[{"name": "masks", "steps": 5}, {"name": "fields", "steps": 6},
+                                                       {"name": "cov", "steps": 3}])
+    config["data"].update(sdf_points=256, gif_points=128, surface_points=128, batch_size=1)
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(config))
+    train(shards / "shards", path, tmp_path / "straight", log=lambda m: None)
+    train(shards / "shards", path, tmp_path / "resumed", max_steps=7, log=lambda m: None)  # stops mid-epoch
+    train(shards / "shards", path, tmp_path / "resumed", log=lambda m: None)
+    a = torch.load(tmp_path / "straight" / "checkpoints" / "last.pt", weights_only=True)
+    b = torch.load(tmp_path / "resumed" / "checkpoints" / "last.pt", weights_only=True)
+    assert a["step"] == b["step"] == 14
+    for key, value in a["model"].items():
+        assert torch.equal(value, b["model"][key]), key
+    losses = [[r["loss"] for r in csv.DictReader(open(tmp_path / run / "metrics.csv"))] for run in ("straight", "resumed")]
+    assert losses[0] == losses[1]

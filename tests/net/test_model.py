@@ -1,0 +1,90 @@
+"""The paper configuration is the authors' network (alakhag/lgn), its losses and its schedule."""
+
+import pytest
+import torch
+
+from lgnprep.config import Config, ModelConfig, load_config, preset_path
+from lgnprep.net.model import ConvBlock, LayeredGarmentNet, parameter_counts
+
+#: The authors' modules, counted on their code (issue 17): HGFilter on 9 and on 2 input channels,
+#: SurfaceClassifier 257-512-256-128-1 and 260-512-256-128-1, Pix2PixHD global generators 4 -> 1
+#: (mask and indicator completers) and 3 -> 3 (normal networks).
+AUTHORS = {"sdf_encoder": 14_439_680, "gif_encoder": 14_417_728, "sdf_decoder": 395_394, "gif_decoder": 398_085,
+           "mask_generator": 182_440_129, "indicator_generator": 182_440_129, "normal_net": 182_443_267}
+
+
+def _unused_in_theirs(encoder):
+    """Their ConvBlock makes a GroupNorm (bn4) also when its input and output widths agree, and
+    never uses it there: 2 x width parameters per such block that our encoder does not carry."""
+    return sum(2 * block.conv1.in_channels for block in encoder.modules()
+               if isinstance(block, ConvBlock) and block.skip is None)
+
+
+@pytest.fixture(scope="module")
+def paper():
+    with torch.device("meta"):  # about 2.2 billion parameters: counted, never allocated
+        return LayeredGarmentNet(load_config(preset_path("paper")).model)
+
+
+def test_paper_modules_have_the_authors_parameter_counts(paper):
+    counts = parameter_counts(paper)
+    for module in ("sdf_decoder", "gif_decoder", "mask_generator", "indicator_generator", "normal_net"):
+        assert counts[module] == AUTHORS[module], module
+    assert _unused_in_theirs(paper.sdf_encoder) == 16_640
+    assert counts["sdf_encoder"] + _unused_in_theirs(paper.sdf_encoder) == AUTHORS["sdf_encoder"]
+    assert counts["gif_encoder"] + _unused_in_theirs(paper.gif_encoder) == AUTHORS["gif_encoder"]
+    assert len(paper.mask_generators) == len(paper.indicator_generators) == 5
+    assert len(paper.sdf_decoders) == 6 and len(paper.gif_decoders) == 5
+    expected = (10 * AUTHORS["mask_generator"] + 2 * AUTHORS["normal_net"] + counts["sdf_encoder"]
+                + counts["gif_encoder"] + 6 * AUTHORS["sdf_decoder"] + 5 * AUTHORS["gif_decoder"])
+    assert counts["total"] == expected and 2.2e9 < expected < 2.25e9
+
+
+def _small(**changes):
+    """The paper's structure (4 stacks of depth-2 hourglasses, 9 residual blocks, 4 downsamplings)
+    at small widths."""
+    base = dict(width=32, feature_dim=32, decoder_hidden=[32, 16, 8], generator_base=4)
+    return ModelConfig.from_dict({**base, **changes})
+
+
+def test_decoder_outputs_are_bounded_as_theirs():
+    torch.manual_seed(0)
+    model = LayeredGarmentNet(_small(stacks=1, gif_stacks=1, generator_blocks=1))
+    features = torch.randn(2, 32, 16, 16) * 1e3  # logits far beyond any SDF: still bounded
+    calib = torch.eye(4)[None].expand(2, -1, -1)
+    points = torch.cat([torch.rand(2, 500, 3) * 1.8 - 0.9, torch.rand(2, 50, 3) + 1.5], dim=1)  # 50 off the image
+    s = model.query_sdf(features, calib, points, [0, 3])
+    assert (s >= -1).all() and (s <= 1).all() and (s[:, 500:] == 1).all()  # 1 - 2 sigmoid, 1 outside
+    h = model.query_gif(features, calib, points, [1, 3])
+    assert (h >= 0).all() and (h <= 1).all() and (h[:, 500:] == 0).all()
+
+
+def test_one_step_of_each_phase_of_the_paper_structure(tmp_path):
+    """Forward and backward of every phase on a 64-px analytic outfit, on the CPU."""
+    pytest.importorskip("pyrender")
+    from lgnprep.fields.stage import sample_fields
+    from lgnprep.net.train import Run
+    from lgnprep.render.stage import render_views
+    from tests.reference import sleeve_outfit_layers, write_outfit
+
+    write_outfit(tmp_path / "outfits", "o0000_rest", sleeve_outfit_layers())
+    sample_fields(tmp_path / "outfits", tmp_path / "shards", config={
+        "surface_count": 512, "gif_count": 512, "boundary_count": 64, "remesh_resolution": 40,
+        "gif_resolution": 20}, log=lambda m: None)
+    render_views(tmp_path / "outfits", tmp_path / "shards", config={"views": 1, "size": 64}, log=lambda m: None)
+    config = Config.from_dict({"model": _small().as_dict(), "data": {
+        "sdf_points": 256, "gif_points": 128, "surface_points": 128, "batch_size": 1, "workers": 0}})
+    run = Run(tmp_path / "shards", config, tmp_path / "run")
+    batch = next(run.batches())
+    for phase, trained in (("masks", "mask_generators"), ("fields", "sdf_decoders"), ("cov", "gif_encoder")):
+        before = {k: v.clone() for k, v in getattr(run.model, trained).state_dict().items()}
+        loss, terms, _ = run.train_step(batch, phase)
+        assert torch.isfinite(loss), phase
+        after = getattr(run.model, trained).state_dict()
+        assert any(not torch.equal(before[k], after[k]) for k in before), (phase, trained)
+        if phase == "cov":
+            assert terms["l_cov"] >= 0 and terms["l_gif"] > 0
+    # the frozen generators do not move in the field phases
+    generator = {k: v.clone() for k, v in run.model.mask_generators.state_dict().items()}
+    run.train_step(batch, "fields")
+    assert all(torch.equal(generator[k], v) for k, v in run.model.mask_generators.state_dict().items())
