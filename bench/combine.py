@@ -15,6 +15,28 @@ import numpy as np
 RULES = "combinations:\n  - name: shirt_pant_coat\n    layers: [shirt, pant, coat]\n"
 
 
+def time_posing(library, pose):
+    """Seconds per garment: ``(skinning, untangling)`` into ``pose`` (posing is per garment, shared
+    by every outfit that wears it)."""
+    from lgnprep.body.anny_body import make_body
+    from lgnprep.garments.library import list_library, load_garment
+    from lgnprep.geometry.untangle import untangle
+    from lgnprep.outfits.combine import BodyCache, dress_garment
+
+    bodies = BodyCache()
+    bodies.get(None, pose), bodies.get(None, "t_pose")
+    make_body()
+    seconds = {}
+    for folder in list_library(library):
+        garment = load_garment(folder)
+        start = time.perf_counter()
+        skinned = dress_garment(garment, None, pose, bodies)
+        middle = time.perf_counter()
+        untangle(skinned, garment.faces)
+        seconds[garment.id] = (middle - start, time.perf_counter() - middle)
+    return seconds
+
+
 def main():
     from lgnprep.garments.build import synth_library
     from lgnprep.outfits.combine import correct_outfit, plan
@@ -29,11 +51,19 @@ def main():
         tmp = Path(tmp)
         synth_library(tmp / "lib", seed=3, spacing=args.spacing, log=lambda m: None)
         (tmp / "rules.yaml").write_text(RULES)
+        posing = time_posing(tmp / "lib", args.pose)
         jobs = plan(tmp / "lib", [args.pose], args.count, 0, rules_path=tmp / "rules.yaml", log=lambda m: None)
         for job in jobs:
+            timings = {}
             start = time.perf_counter()
-            corrected, record = correct_outfit(job)
+            corrected, record = correct_outfit(job, timings=timings)
             seconds = time.perf_counter() - start
+            garments = [layer["name"] for layer in job["layers"][1:]]
+            steps = {"skinning": sum(posing[g][0] for g in garments),
+                     "untangle after posing": sum(posing[g][1] for g in garments), **timings}
+            total = sum(steps.values())
+            print(f"  steps (s, share of the outfit's {total:.2f} s): "
+                  + ", ".join(f"{k} {v:.2f} ({v / total:.0%})" for k, v in steps.items()))
             iterations = [c["iterations"] for c in record["correction"][1:]]
             moved = [c["moved_vertices"] for c in record["correction"][1:]]
             before = max(p["before"]["penetration_m"] for p in record["pairs"])

@@ -146,7 +146,7 @@ class CombineConfig(_Section):
     max_iterations: int = 60
     rings: int = 6  # smoothing rings of the correction
     preview: bool = True  # a PNG per outfit
-    reject_self_intersections: bool = False
+    reject_self_intersections: bool = True  # reject an outfit whose garment still folds through itself
 
     def check(self, where):
         _positive(where, count=self.count, max_iterations=self.max_iterations)

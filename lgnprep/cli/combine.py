@@ -30,8 +30,9 @@ def register(commands):
     parser.add_argument("--max-iterations", type=int, help=f"default {CombineConfig.max_iterations}")
     parser.add_argument("--no-preview", action="store_const", const=False, dest="preview",
                         help="skip the PNG per outfit")
-    parser.add_argument("--reject-self-intersections", action="store_const", const=True,
-                        help="also reject outfits whose correction adds self-intersecting faces to a garment")
+    parser.add_argument("--keep-self-intersections", action="store_const", const=False,
+                        dest="reject_self_intersections",
+                        help="write outfits whose garments still intersect themselves (rejected by default)")
     add_config_flag(parser)
     parser.set_defaults(run=run)
 

@@ -144,7 +144,7 @@ class Exporter:
         self.summary["combos"][combo]["items"] += self.views
 
     def _write_renders(self, combo, poses, ids, views, outfit_id, frames):
-        silhouette = views["mask_complete"].any(axis=1)
+        silhouette = views["segmentation"] > 0  # what the pgn paints
         for k, pose in enumerate(poses):
             name = stem(pose, ids)
             rgb = np.where(silhouette[k][..., None], views["rgb"][k], 255).astype(np.uint8)

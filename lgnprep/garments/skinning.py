@@ -28,7 +28,21 @@ def top_bones(dense, k=TOP_BONES):
     return bones.astype(np.int64), weights
 
 
-def transfer_weights(points, faces, body, smoothing=10, step=0.5):
+#: Length over which transferred weights are smoothed along the cloth: ``(L / e)^2`` averaging
+#: iterations for a median edge ``e`` (50 at 2 cm, 200 at 1 cm), so every resolution blends the
+#: same. Measured on every synthesized variant in 7 poses: 10 iterations at 2 cm left 2,645
+#: self-intersecting faces after skinning, this 536, all of them removed by the untangling of
+#: :mod:`lgnprep.geometry.untangle` (docs/outfits.md).
+WEIGHT_SMOOTHING_M = 0.14
+
+
+def smoothing_iterations(points, faces, length=WEIGHT_SMOOTHING_M):
+    """Averaging iterations that blend weights over ``length`` metres of this mesh's cloth."""
+    edges = np.linalg.norm(points[faces[:, [0, 1, 2]]] - points[faces[:, [1, 2, 0]]], axis=-1)
+    return int(np.ceil((length / max(float(np.median(edges)), 1e-6)) ** 2))
+
+
+def transfer_weights(points, faces, body, smoothing=None, step=0.5):
     """Skinning weights of a garment from the nearest body surface points, smoothed.
 
     Parameters
@@ -38,9 +52,10 @@ def transfer_weights(points, faces, body, smoothing=10, step=0.5):
     faces : (F, 3) int64
         Garment triangles (for smoothing along the cloth).
     body : lgnprep.body.anny_body.Body
-    smoothing : int
+    smoothing : int, optional
         Uniform-Laplacian smoothing iterations over the garment (weights of neighbouring cloth
-        vertices blend, so a sleeve does not pick up torso bones vertex by vertex).
+        vertices blend, so a sleeve does not pick up torso bones vertex by vertex, and loose
+        cloth does not fold where the body folds); default :func:`smoothing_iterations`.
 
     Returns
     -------
@@ -54,11 +69,14 @@ def transfer_weights(points, faces, body, smoothing=10, step=0.5):
     dense = np.zeros((len(points), len(body.bone_labels)))
     for k in range(3):
         dense += bary[:, k, None] * body_dense[tri[:, k]].toarray()
+    used = np.flatnonzero(dense.any(axis=0))  # smooth only the bones that carry weight
     adjacency = igl.adjacency_matrix(faces).astype(np.float64)
     degree = np.asarray(adjacency.sum(axis=1)).ravel()
     average = scipy.sparse.diags(1.0 / np.maximum(degree, 1)) @ adjacency
-    for _ in range(smoothing):
-        dense = (1 - step) * dense + step * (average @ dense)
+    blended = dense[:, used]
+    for _ in range(smoothing_iterations(points, faces) if smoothing is None else smoothing):
+        blended = (1 - step) * blended + step * (average @ blended)
+    dense[:, used] = blended
     return top_bones(dense)
 
 

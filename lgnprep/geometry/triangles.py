@@ -16,12 +16,17 @@ def barycentric(points, triangles):
     return np.clip(np.stack([1 - v - w, v, w], axis=1), 0.0, 1.0)
 
 
-def self_intersecting_faces(vertices, faces):
-    """Number of faces that intersect another face of the mesh (vcglib's exact
-    triangle-triangle test, through pymeshlab)."""
+def self_intersection_mask(vertices, faces):
+    """``(F,) bool``: the faces that intersect another face of the same mesh (vcglib's exact
+    triangle-triangle test, through pymeshlab; faces sharing a vertex or an edge only touch)."""
     import pymeshlab
 
     meshes = pymeshlab.MeshSet()
     meshes.add_mesh(pymeshlab.Mesh(np.asarray(vertices, dtype=np.float64), np.asarray(faces).astype(np.int32)))
     meshes.apply_filter("compute_selection_by_self_intersections_per_face")
-    return int(meshes.current_mesh().selected_face_number())
+    return meshes.current_mesh().face_selection_array().astype(bool)
+
+
+def self_intersecting_faces(vertices, faces):
+    """Number of faces that intersect another face of the mesh (:func:`self_intersection_mask`)."""
+    return int(np.count_nonzero(self_intersection_mask(vertices, faces)))

@@ -27,6 +27,7 @@ from lgnprep.garments import makehuman
 from lgnprep.garments.library import list_library, load_garment
 from lgnprep.garments.skinning import pose_garment
 from lgnprep.geometry.triangles import barycentric, self_intersecting_faces
+from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import winding_number
 from lgnprep.io.atomic import atomic_folder, write_text
 from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration
@@ -106,6 +107,22 @@ def dress_garment(garment, phenotype, pose, bodies):
     return pose_garment(vertices, garment.bones, garment.weights, target_bound, target)
 
 
+class PosedGarments:
+    """Garments dressed on a body in a pose, untangled: ``(skinned, posed, untangle report)``
+    by (garment, phenotype, pose), computed once (many outfits share a garment)."""
+
+    def __init__(self, bodies):
+        self.bodies = bodies
+        self._posed = {}
+
+    def get(self, garment, phenotype, pose):
+        key = (garment.id, tuple(sorted(check_phenotype(phenotype).items())), pose)
+        if key not in self._posed:
+            skinned = dress_garment(garment, phenotype, pose, self.bodies)
+            self._posed[key] = (skinned, untangle(skinned, garment.faces))
+        return self._posed[key]
+
+
 def plan(library, poses, count, seed, body_params="default", rules_path=None, log=print):
     """Every outfit job: combinations drawn from the library, each in each of ``poses``."""
     rules = load_rules(rules_path)
@@ -123,6 +140,7 @@ def plan(library, poses, count, seed, body_params="default", rules_path=None, lo
         garments[garment.id] = garment
     drawn = sample_outfits([g.meta for g in garments.values()], rules, count, np.random.default_rng(seed))
     bodies = BodyCache()
+    posed = PosedGarments(bodies)
     jobs = []
     for index, (combination, chosen) in enumerate(drawn):
         outfit_seed = derive_seed(seed, f"outfit-{index}")
@@ -140,13 +158,18 @@ def plan(library, poses, count, seed, body_params="default", rules_path=None, lo
             }]
             for meta in chosen:
                 garment = garments[meta["id"]]
+                skinned, tangle = posed.get(garment, phenotype, pose)
                 layers.append({
                     "category": garment.category, "name": garment.id,
                     "variant": variant_of(garment.meta),
                     "source": f"{garment.id} ({garment.meta['source']})",
                     "licence": garment.meta.get("licence"),
                     "library_path": str(garment.path), "sha256": garment.meta["sha256"],
-                    "vertices": dress_garment(garment, phenotype, pose, bodies), "faces": garment.faces,
+                    "vertices": tangle.vertices, "faces": garment.faces, "skinned": skinned,
+                    "posing": {"skinned_self_intersecting_faces": tangle.faces_before,
+                               "posed_self_intersecting_faces": tangle.faces_after,
+                               "posing_untangle_rounds": tangle.rounds,
+                               "posing_untangled_vertices": tangle.moved_vertices},
                 })
             jobs.append({
                 "id": f"o{index:04d}_{pose}", "combination": combination.name, "pose": pose,
@@ -170,11 +193,56 @@ def _orientation_problem(layer, body):
     return None
 
 
-def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_self_intersections=False):
-    """Correct one outfit inside out and measure every covering pair.
+#: Correction and untangling alternate at most this many times per layer.
+CLEAN_ROUNDS = 4
+
+
+def _tick(timings, key, start):
+    if timings is not None:
+        timings[key] = timings.get(key, 0.0) + time.perf_counter() - start
+
+
+def correct_and_untangle(outer, inners, clearance, max_iterations, rings, timings=None):
+    """Push ``outer`` outside ``inners`` (:func:`correct_layer`), then untangle what the push
+    folded; repeat (the untangling can pull cloth back in) until a round folds nothing.
+    Returns ``(Surface, Correction of the first round, untangle rounds, folds after the push)``."""
+    first, untangle_rounds, folds = None, 0, 0
+    for _ in range(CLEAN_ROUNDS):
+        start = time.perf_counter()
+        result = correct_layer(outer, inners, clearance, max_iterations=max_iterations, rings=rings)
+        _tick(timings, "correction", start)
+        first = first or result
+        start = time.perf_counter()
+        tangle = untangle(result.vertices, outer.faces)
+        _tick(timings, "untangle after correction", start)
+        folds = max(folds, tangle.faces_before)
+        untangle_rounds += tangle.rounds
+        outer = outer.with_vertices(tangle.vertices)
+        if tangle.faces_before == 0:
+            break
+    return outer, first, untangle_rounds, folds
+
+
+def shape_change(vertices, skinned, edges):
+    """How far a layer moved from its plain skinned copy: displacement mean and max (m), and
+    edge stretch ``|l - l_skinned| / l_skinned`` mean and max (the denominator at least a quarter
+    of the median edge, so that sliver edges at the cuts do not dominate)."""
+    moved = np.linalg.norm(vertices - skinned, axis=1)
+    length = np.linalg.norm(vertices[edges[:, 0]] - vertices[edges[:, 1]], axis=1)
+    reference = np.linalg.norm(skinned[edges[:, 0]] - skinned[edges[:, 1]], axis=1)
+    stretch = np.abs(length - reference) / np.maximum(reference, 0.25 * np.median(reference))
+    return {"displacement_mean_m": float(moved.mean()), "displacement_max_m": float(moved.max()),
+            "stretch_mean": float(stretch.mean()), "stretch_max": float(stretch.max())}
+
+
+def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_self_intersections=True,
+                   timings=None):
+    """Correct one outfit inside out, untangle every layer, measure every covering pair.
 
     Returns ``(vertices per layer, record)``; ``record["status"]`` is ``"ok"`` or
-    ``"rejected"`` with ``record["reason"]``.
+    ``"rejected"`` with ``record["reason"]``: a covering pair still penetrating, or (with
+    ``reject_self_intersections``) a garment still intersecting itself. ``timings``: seconds per
+    step are added to it.
     """
     layers = job["layers"]
     for layer in layers[1:]:
@@ -183,16 +251,19 @@ def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_
             raise LgnprepError(problem)
     surfaces = [Surface(layer["vertices"], layer["faces"], closed=(k == 0)) for k, layer in enumerate(layers)]
     pairs = [tuple(p) for p in job["covers"]]
+    start = time.perf_counter()
     before = {pair: penetration(surfaces[pair[0]], surfaces[pair[1]]) for pair in pairs}
-    folds_before = [None] + [self_intersecting_faces(s.vertices, s.faces) for s in surfaces[1:]]
+    _tick(timings, "verification", start)
     corrections = [None]
     for j in range(1, len(layers)):
         inners = [surfaces[i] for (outer, i) in pairs if outer == j]
-        result = correct_layer(surfaces[j], inners, clearance, max_iterations=max_iterations, rings=rings)
-        surfaces[j] = surfaces[j].with_vertices(result.vertices)
-        corrections.append(result)
+        surfaces[j], result, rounds, folds = correct_and_untangle(surfaces[j], inners, clearance, max_iterations,
+                                                                 rings, timings)
+        corrections.append((result, rounds, folds))
+    start = time.perf_counter()
     after = {pair: penetration(surfaces[pair[0]], surfaces[pair[1]]) for pair in pairs}
     folds_after = [None] + [self_intersecting_faces(s.vertices, s.faces) for s in surfaces[1:]]
+    _tick(timings, "verification", start)
 
     reasons = []
     for pair, report in after.items():
@@ -200,9 +271,9 @@ def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_
             reasons.append(f"penetration {report.penetration_m * 1000:.2f} mm, {report.crossings} crossing "
                            f"edges between layers {pair[0]} and {pair[1]} after correction")
     for k in range(1, len(layers)):
-        if reject_self_intersections and folds_after[k] > folds_before[k]:
-            reasons.append(f"correction folded layer {k} ({layers[k]['name']}): "
-                           f"{folds_after[k]} self-intersecting faces, {folds_before[k]} before")
+        if reject_self_intersections and folds_after[k]:
+            reasons.append(f"layer {k} ({layers[k]['name']}) folds through itself: {folds_after[k]} "
+                           "self-intersecting faces after correction")
     record = {
         "id": job["id"],
         "status": "rejected" if reasons else "ok",
@@ -214,12 +285,13 @@ def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_
              "before": before[pair].as_dict(), "after": after[pair].as_dict()}
             for pair in pairs
         ],
-        "correction": [
-            None if c is None else {"iterations": c.iterations, "moved_vertices": c.moved_vertices,
-                                    "max_displacement_m": c.max_displacement_m, "converged": c.converged,
-                                    "self_intersecting_faces_before": folds_before[k],
-                                    "self_intersecting_faces": folds_after[k]}
-            for k, c in enumerate(corrections)
+        "correction": [None] + [
+            {"iterations": c.iterations, "moved_vertices": c.moved_vertices,
+             "max_displacement_m": c.max_displacement_m, "converged": c.converged,
+             **layers[k]["posing"], "folded_by_correction": folds, "untangle_rounds_after_correction": rounds,
+             "self_intersecting_faces": folds_after[k],
+             "shape_change": shape_change(surfaces[k].vertices, layers[k]["skinned"], surfaces[k].edges)}
+            for k, (c, rounds, folds) in enumerate(corrections[1:], start=1)
         ],
     }
     return [s.vertices for s in surfaces], record
@@ -255,7 +327,7 @@ def _outfit_json(job, record, clearance):
 
 
 def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=True,
-            reject_self_intersections=False):
+            reject_self_intersections=True):
     """Worker: correct, verify and write one outfit (folder, or a rejection record)."""
     start = time.perf_counter()
     out = Path(out)
@@ -347,6 +419,13 @@ def _record_line(record, number, total):
             + (f" ({record['reason']})" if record["reason"] else ""))
 
 
+#: Self-intersecting faces of a garment layer at each step: skinned, posed (after untangling),
+#: made by the correction (before its untangling), and in the written outfit.
+FOLD_STAGES = ("skinned_self_intersecting_faces", "posed_self_intersecting_faces", "folded_by_correction",
+               "self_intersecting_faces")
+SHAPE_KEYS = ("displacement_mean_m", "displacement_max_m", "stretch_mean", "stretch_max")
+
+
 def summarise(records):
     """Counts, rejection reasons and penetration before/after per category pair."""
     pairs = {}
@@ -364,18 +443,22 @@ def summarise(records):
     for record in records:
         if record["status"] != "ok":
             for reason in record["reason"].split("; "):
-                kind = "folded by the correction" if "folded" in reason else "penetration remains"
+                kind = "fold through themselves" if "folds through itself" in reason else "penetration remains"
                 reasons[kind] = reasons.get(kind, 0) + 1
-    folds = [[0, 0], [0, 0]]  # [layers, faces] before / after
+    folds = {stage: [0, 0] for stage in FOLD_STAGES}  # [layers, faces]
+    shape = {key: [] for key in SHAPE_KEYS}
     for record in records:
         for c in record["correction"][1:]:
-            for k, key in enumerate(("self_intersecting_faces_before", "self_intersecting_faces")):
-                folds[k][0] += c[key] > 0
-                folds[k][1] += c[key]
+            for stage in FOLD_STAGES:
+                folds[stage][0] += c[stage] > 0
+                folds[stage][1] += c[stage]
+            for key in SHAPE_KEYS:
+                shape[key].append(c["shape_change"][key])
     return {
         "outfits": len(records),
-        "self_intersections": {"layers_before": folds[0][0], "faces_before": folds[0][1],
-                               "layers_after": folds[1][0], "faces_after": folds[1][1]},
+        "self_intersections": {stage: {"layers": n, "faces": f} for stage, (n, f) in folds.items()},
+        "shape_change": {key: (float(max(v)) if "max" in key else float(np.mean(v))) if v else None
+                         for key, v in shape.items()},
         "written": sum(r["status"] == "ok" for r in records),
         "rejected": sum(r["status"] != "ok" for r in records),
         "rejected_by_reason": reasons,
@@ -384,15 +467,21 @@ def summarise(records):
 
 
 def format_table(summary):
+    f = summary["self_intersections"]
+    shape = summary["shape_change"]
     lines = [
         f"outfits: {summary['outfits']}, written {summary['written']}, rejected {summary['rejected']}"
         + "".join(f"; {n} {why}" for why, n in summary["rejected_by_reason"].items()),
-        f"{'covering pair':<18} {'pairs':>5} {'max before mm':>14} {'max after mm':>13} "
-        f"{'crossings before':>17} {'after':>6}",
+        "garment layers intersecting themselves (layers/faces): "
+        + ", ".join(f"{name} {f[stage]['layers']}/{f[stage]['faces']}" for name, stage in zip(
+            ("skinned", "posed (untangled)", "pushed by the correction", "written"), FOLD_STAGES)),
     ]
-    f = summary["self_intersections"]
-    lines.insert(1, f"garment layers intersecting themselves (from posing by skinning): {f['layers_before']} "
-                    f"before correction ({f['faces_before']} faces), {f['layers_after']} after ({f['faces_after']} faces)")
+    if shape["displacement_max_m"] is not None:
+        lines.append(f"shape change from the plain skinned copy: displacement mean {shape['displacement_mean_m'] * 1000:.1f} "
+                     f"mm, max {shape['displacement_max_m'] * 100:.1f} cm; edge stretch mean "
+                     f"{shape['stretch_mean'] * 100:.2f}%, max {shape['stretch_max'] * 100:.0f}%")
+    lines.append(f"{'covering pair':<18} {'pairs':>5} {'max before mm':>14} {'max after mm':>13} "
+                 f"{'crossings before':>17} {'after':>6}")
     for key, row in sorted(summary["pairs"].items()):
         lines.append(f"{key:<18} {row['pairs']:>5} {row['before_max_m'] * 1000:>14.2f} "
                      f"{row['after_max_m'] * 1000:>13.3f} {row['crossings_before']:>17} {row['crossings_after']:>6}")

@@ -16,7 +16,9 @@ background).
 Passes, per view (see ``docs/shards.md``):
 
 * per layer, alone: a depth render from the camera and from the opposite camera (mirrored) —
-  the layer's front and back surfaces; ``mask_complete`` = front depth found;
+  the layer's front and back surfaces, either side of the cloth (double-sided: an open
+  garment's inside shows through its openings); ``mask_complete`` = front depth found, or the
+  layer's wireframe drawn there (cloth seen edge-on, thinner than a pixel);
 * ``mask_visible``: the layer whose front depth is nearest; their union is the silhouette;
 * ``mask_indicator``: the layer's GIF (SPEC.md) at the midpoint between its front and back
   surface along the pixel's ray — the garment's region "seen from the camera", 0 in the plugs
@@ -167,16 +169,24 @@ class OutfitScene:
     # ---------------------------------------------------------------- passes of one view
 
     def depth_pass(self, pose):
-        """Per layer alone, front and back depth (distance from this camera, ``(L, H, W)``)."""
-        flags = self.pyrender.RenderFlags.DEPTH_ONLY
+        """Per layer alone, front and back depth (distance from this camera, ``(L, H, W)``), and
+        where its wireframe is drawn (``(L, H, W)`` bool: lines are rasterized even where the
+        cloth is seen edge-on, thinner than a pixel, and no filled triangle covers a pixel).
+
+        Rendered with the double-sided flat material, not ``DEPTH_ONLY``: pyrender's depth-only
+        mode ignores materials and culls back faces, so it loses the inside of an open garment
+        seen through its openings (the inner wall of a sleeve in a diagonal view).
+        """
+        flags = self.pyrender.RenderFlags.FLAT
         back_pose = self.back_pose(pose)
-        front, back = [], []
+        front, back, edges = [], [], []
         for node in self.flat:
             self.show([node])
-            front.append(_linear_depth(self.render(pose, flags), self.near, self.far))
-            mirrored = _linear_depth(self.render(back_pose, flags), self.near, self.far)[:, ::-1]
+            front.append(_linear_depth(self.render(pose, flags)[1], self.near, self.far))
+            edges.append(self.render(pose, flags | self.pyrender.RenderFlags.ALL_WIREFRAME)[1] > 0)
+            mirrored = _linear_depth(self.render(back_pose, flags)[1], self.near, self.far)[:, ::-1]
             back.append(2 * self.distance - mirrored)
-        return np.stack(front), np.stack(back)
+        return np.stack(front), np.stack(back), np.stack(edges)
 
     def indicator_pass(self, pose, front, back, complete, fields):
         """Each garment's GIF at the midpoint of its front and back surface on every pixel's ray."""
@@ -259,16 +269,17 @@ def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None, fram
         for v, (angle, pose, calib) in enumerate(scene.views):
             out["calib"][v], out["azimuth_deg"][v] = calib, angle
             start = time.perf_counter()
-            front, back = scene.depth_pass(pose)
-            complete = np.isfinite(front)
-            nearest = np.argmin(np.where(complete, front, np.inf), axis=0)
-            silhouette = complete.any(axis=0)
-            visible = complete & (np.arange(len(layers))[:, None, None] == nearest[None]) & silhouette[None]
-            out["mask_complete"][v], out["mask_visible"][v] = complete, visible
+            front, back, edges = scene.depth_pass(pose)
+            covered = np.isfinite(front)
+            nearest = np.argmin(np.where(covered, front, np.inf), axis=0)
+            silhouette = covered.any(axis=0)
+            visible = covered & (np.arange(len(layers))[:, None, None] == nearest[None]) & silhouette[None]
+            out["mask_complete"][v], out["mask_visible"][v] = covered | edges, visible
             out["depth"][v] = np.where(silhouette, front.min(axis=0) - scene.distance, np.inf)
             tick("depth", start)
             start = time.perf_counter()
-            out["mask_indicator"][v] = scene.indicator_pass(pose, front, back, complete, fields)
+            out["mask_indicator"][v] = scene.indicator_pass(pose, front, back, covered, fields)
+            out["mask_indicator"][v, 0] = out["mask_complete"][v, 0]  # the body's GIF is 1 everywhere
             tick("indicator", start)
             start = time.perf_counter()
             out["normal_front"][v], out["normal_back"][v] = scene.normal_pass(pose, silhouette)

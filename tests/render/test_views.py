@@ -55,8 +55,10 @@ def test_sphere_normals_and_depth_match_the_analytic_ones(ball):
         y = centre_plane @ up
         rho = np.hypot(x, y) / RADIUS
         inside = rho < 0.9
-        silhouette = views["mask_complete"][v, 0]
+        silhouette = np.isfinite(views["depth"][v])  # where a surface was rasterized
         assert silhouette[inside].all() and not silhouette[rho > 1.05].any()
+        complete = views["mask_complete"][v, 0]  # that, and the wireframe's pixels: at most a pixel more
+        assert (complete >= silhouette).all() and not complete[rho > 1.05].any()
         z = np.sqrt(np.clip(1 - rho ** 2, 0, None))
         expected_front = np.stack([x / RADIUS, y / RADIUS, z], axis=-1)
         expected_back = expected_front * [1, 1, -1]
@@ -79,7 +81,7 @@ def test_masks_are_consistent(layered_views):
     views = layered_views
     complete, visible = views["mask_complete"], views["mask_visible"]
     assert not (visible & ~complete).any()  # visible within complete
-    silhouette = complete.any(axis=1)
+    silhouette = np.isfinite(views["depth"])
     assert np.array_equal(visible.any(axis=1), silhouette)  # the union of visible masks
     assert (visible.sum(axis=1) <= 1).all()
     assert complete[:, 0].any() and not visible[:, 0].any()  # the body is hidden by the tubes
@@ -176,3 +178,27 @@ def test_missing_gl_stack_says_what_to_install(monkeypatch):
     monkeypatch.setattr(gl.ctypes.util, "find_library", lambda name: None)
     with pytest.raises(LgnprepError, match="apt-get install libegl1"):
         gl.choose_platform()
+
+
+def test_complete_masks_hold_a_sleeve_seen_through_its_openings(tmp_path):
+    """A sleeve-like open tube (tilted off the horizontal): from the diagonal views the camera
+    looks into its openings, onto the inside of the cloth. Every surface sample projects into the
+    layer's complete mask, one pixel allowed, in all 8 views."""
+    from lgnprep.geometry.sampling import area_sample
+    from lgnprep.geometry.shapes import open_tube
+
+    v, f = open_tube(0.08, 0.5, 48, 12)
+    tilt, turn = np.radians(20.0), np.radians(10.0)
+    rotation = (np.array([[np.cos(turn), 0, np.sin(turn)], [0, 1, 0], [-np.sin(turn), 0, np.cos(turn)]])
+                @ np.array([[np.cos(tilt), -np.sin(tilt), 0], [np.sin(tilt), np.cos(tilt), 0], [0, 0, 1]])
+                @ np.array([[0.0, 1, 0], [-1, 0, 0], [0, 0, 1]]))  # the tube's axis from +Y to about +X
+    v = v @ rotation.T
+    write_outfit(tmp_path, "o0000_rest", [("body", *sphere(0.05, 3)), ("shirt", v, f)])
+    views = render_outfit(tmp_path / "o0000_rest", RenderConfig(views=8, size=SIZE), seed=0)
+    points, _ = area_sample(v, f, 20000, np.random.default_rng(0))
+    for k in range(8):
+        projected = np.concatenate([points, np.ones((len(points), 1))], axis=1) @ views["calib"][k].astype(float).T
+        col = np.floor((projected[:, 0] + 1) * SIZE / 2).astype(int)
+        row = np.floor((projected[:, 1] + 1) * SIZE / 2).astype(int)
+        grown = scipy.ndimage.binary_dilation(views["mask_complete"][k, 1], np.ones((3, 3), bool))
+        assert grown[row, col].all(), (k, 1 - grown[row, col].mean())
