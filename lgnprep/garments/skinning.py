@@ -31,8 +31,8 @@ def top_bones(dense, k=TOP_BONES):
 #: Length over which transferred weights are smoothed along the cloth: ``(L / e)^2`` averaging
 #: iterations for a median edge ``e`` (50 at 2 cm, 200 at 1 cm), so every resolution blends the
 #: same. Measured on every synthesized variant in 7 poses: 10 iterations at 2 cm left 2,645
-#: self-intersecting faces after skinning, this 536, all of them removed by the untangling of
-#: :mod:`lgnprep.geometry.untangle` (docs/outfits.md).
+#: self-intersecting faces after skinning, this 1,871 (1 cm: 8,347 and 4,314), all of them
+#: removed by the untangling of :mod:`lgnprep.geometry.untangle` (docs/outfits.md).
 WEIGHT_SMOOTHING_M = 0.14
 
 

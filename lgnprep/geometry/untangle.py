@@ -36,7 +36,7 @@ def neighbour_average(faces, n):
     return scipy.sparse.diags(1.0 / np.maximum(degree, 1)) @ adjacency, adjacency
 
 
-def untangle(vertices, faces, rings=2, iterations=10, max_rounds=12, mask=None):
+def untangle(vertices, faces, rings=2, iterations=20, max_rounds=20, mask=None):
     """Relax ``vertices (V, 3)`` around their self-intersecting faces until there are none.
 
     Round ``r`` smooths ``iterations`` times the vertices within ``rings + r`` rings of a face
