@@ -30,8 +30,13 @@ def register(commands):
     imp.add_argument("--length", choices=LENGTHS)
     imp.add_argument("--units", choices=["m", "dm", "cm", "mm"])
     imp.add_argument("--body", default="anny", help="anny[:pose=P,gender=G,...] (default: anny)")
-    imp.add_argument("--offset", default="0,0,0", help="dx,dy,dz metres added after unit conversion")
-    imp.add_argument("--floor", action="store_true", help="the file's y = 0 is the floor the body stands on")
+    imp.add_argument("--offset", help="dx,dy,dz metres added after unit conversion (then no automatic placement)")
+    imp.add_argument("--floor", action="store_true", help="the file's y = 0 is the floor the body stands on "
+                                                          "(then no automatic placement)")
+    imp.add_argument("--place", choices=["auto", "none"],
+                     help="auto: fit it onto the body (the default without --offset or --floor); none: as the file is")
+    imp.add_argument("--no-repair", dest="repair", action="store_false",
+                     help="refuse a mesh that needs repair instead of repairing it")
     imp.add_argument("--expect-loops", type=int, help="boundary loops if not the category's usual count")
     imp.add_argument("--licence", default="unknown")
     imp.add_argument("--out", type=Path, default=Path(GARMENTS_DIR), help=f"library folder (default {GARMENTS_DIR}/)")
@@ -77,8 +82,9 @@ def _import(args):
 
     folder = import_garment(
         args.mesh, args.category, args.out, sleeve=args.sleeve, length=args.length,
-        units=args.units, body=args.body, offset=parse_offset(args.offset), floor=args.floor,
-        expect_loops=args.expect_loops, licence=args.licence,
+        units=args.units, body=args.body, offset=parse_offset(args.offset) if args.offset else None,
+        floor=args.floor, expect_loops=args.expect_loops, licence=args.licence, repair=args.repair,
+        place=args.place, log=log,
     )
     log(f"wrote {folder}")
     return 0

@@ -19,11 +19,12 @@ import time
 import numpy as np
 
 from lgnprep.config import SampleFieldsConfig
+from lgnprep.errors import LgnprepError
 from lgnprep.geometry.garment import GarmentField
 from lgnprep.geometry.gif import gif
 from lgnprep.geometry.sampling import area_sample, boundary_sample
 from lgnprep.geometry.sdf import signed_distance
-from lgnprep.geometry.winding import winding_number
+from lgnprep.geometry.winding import inside_out, winding_number
 from lgnprep.outfits.folder import load_outfit
 
 #: The sample-fields section of the config (``lgnprep.config.SampleFieldsConfig``).
@@ -54,6 +55,17 @@ def gif_values(field, points):
     return gif(w, field.w_h, field.delta)
 
 
+def check_orientation(folder, meta, layers):
+    """Refuse a garment layer that is inside out (winding number about -1 around the body):
+    its remesh, SDF and GIF would all be wrong."""
+    body = layers[0].vertices[:: max(1, len(layers[0].vertices) // 4000)]
+    for k, layer in enumerate(layers[1:], start=1):
+        if inside_out(layer.vertices, layer.faces, body):
+            raise LgnprepError(f"{folder}/{meta['layers'][k]['mesh']}: layer {k} ({layer.category}) is inside out: "
+                               "its winding number is about -1 around the body (its faces point inwards); flip its "
+                               "faces, or import the garment again (lgnprep garments import turns it round)")
+
+
 def sample_outfit(folder, config=SampleFieldsConfig(), seed=0, timings=None):
     """All samples of one outfit as a dict of arrays (see ``docs/shards.md``)."""
     clock = time.perf_counter
@@ -63,6 +75,7 @@ def sample_outfit(folder, config=SampleFieldsConfig(), seed=0, timings=None):
         timings[key] = timings.get(key, 0.0) + clock() - start
 
     meta, layers = load_outfit(folder)
+    check_orientation(folder, meta, layers)
     rng = np.random.default_rng(seed)
     n_layers = len(layers)
     start = clock()

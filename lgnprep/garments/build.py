@@ -132,9 +132,21 @@ def parse_body_spec(spec):
 
 
 def import_garment(mesh_path, category, out, sleeve=None, length=None, units=None,
-                   body="anny", offset=(0.0, 0.0, 0.0), floor=False, expect_loops=None,
-                   licence="unknown", source=None):
-    """Clean a real garment mesh, check it, bind it to the body and write its folder."""
+                   body="anny", offset=None, floor=False, expect_loops=None,
+                   licence="unknown", source=None, repair=True, place=None, log=None):
+    """Clean a real garment mesh, repair it, orient it, place it on the body, bind it to the
+    body and write its folder.
+
+    * ``repair`` (:func:`lgnprep.garments.repair.repair_garment`): duplicate faces, non-manifold
+      edges and vertices, small pieces, holes; what it changed goes into ``garment.yaml``;
+    * orientation: an inside-out garment (winding number about -1 inside) gets its faces flipped;
+    * ``place``: ``"auto"`` (:func:`lgnprep.garments.place.place_on_body`; the default without
+      ``offset`` or ``floor``) or ``"none"`` (where the file puts it, plus ``offset`` and ``floor``).
+    """
+    from lgnprep.garments.place import place_on_body
+    from lgnprep.garments.repair import orientation, repair_garment
+
+    log = log or (lambda message: None)
     mesh_path = Path(mesh_path)
     sleeve, length = check_variant(category, sleeve, length, str(mesh_path))
     loaded = load_mesh(mesh_path, units=units)
@@ -142,18 +154,40 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     if topology.boundary_loops == 0:
         raise LgnprepError(f"{mesh_path}: a closed mesh has no openings: not a garment (expected an open surface)")
     expected = EXPECTED_LOOPS[category] if expect_loops is None else int(expect_loops)
-    if topology.boundary_loops != expected:
+    if topology.boundary_loops < expected or (topology.boundary_loops != expected and not repair):
         raise LgnprepError(
             f"{mesh_path}: {topology.boundary_loops} boundary loops, a {category} has {expected} "
             f"(pass --expect-loops N if this garment is made differently)"
         )
+    vertices, faces = loaded.vertices, loaded.faces
+    repair_report = None
+    if repair:
+        vertices, faces, repair_report = repair_garment(vertices, faces, expected, str(mesh_path))
+        changed = {k: v for k, v in repair_report.items() if v and k not in ("pieces", "boundary_loops")}
+        log(f"{mesh_path}: repair: " + (", ".join(f"{k.replace('_', ' ')} {v}" for k, v in changed.items())
+                                        or "nothing to repair"))
+    inside_out = orientation(vertices, faces, str(mesh_path)) < 0
+    if inside_out:
+        faces = faces[:, ::-1].copy()
+        log(f"{mesh_path}: inside out (winding number about -1 inside it): faces flipped")
     phenotype, pose = parse_body_spec(body)
     person = make_body(phenotype, pose=pose)
-    vertices = loaded.vertices + np.asarray(offset, dtype=np.float64)
-    if floor:
-        vertices[:, 1] += person.vertices[:, 1].min()
-    bones, weights = transfer_weights(vertices, loaded.faces, person)
+    place = place or ("none" if offset is not None or floor else "auto")
+    placement = None
+    if place == "auto":
+        vertices, placement = place_on_body(vertices, faces, category, sleeve, person, str(mesh_path))
+        log(f"{mesh_path}: placed on the body: scale {placement['scale']:.3f}, rotation "
+            f"{placement['rotation_deg']:.1f} deg, looseness {placement['looseness_m'] * 100:.1f} cm, "
+            f"residual {placement['median_residual_m'] * 100:.1f} cm (median)")
+    elif place == "none":
+        vertices = vertices + np.asarray(offset if offset is not None else (0.0, 0.0, 0.0), dtype=np.float64)
+        if floor:
+            vertices[:, 1] += person.vertices[:, 1].min()
+    else:
+        raise LgnprepError(f"--place {place!r}: expected auto or none")
+    bones, weights = transfer_weights(vertices, faces, person)
     garment_id = mesh_path.stem
+    final = mesh_topology(faces, len(vertices))
     meta = {
         "id": garment_id,
         "category": category,
@@ -164,12 +198,15 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
         "source_units": loaded.units,
         "licence": licence,
         "body": _body_meta(person),
-        "boundary_loops": topology.boundary_loops,
-        "non_manifold_edges": topology.non_manifold_edges,
+        "boundary_loops": final.boundary_loops,
+        "non_manifold_edges": final.non_manifold_edges,
+        "repair": repair_report,
+        "orientation": "flipped (the file was inside out)" if inside_out else "as in the file",
+        "placement": placement or {"offset_m": [float(v) for v in (offset if offset is not None else (0, 0, 0))],
+                                   "floor": bool(floor)},
         "fit": fit_report(vertices, person),
     }
-    return save_garment(Path(out) / garment_id, vertices, loaded.faces, meta, bones, weights,
-                        person.bone_labels)
+    return save_garment(Path(out) / garment_id, vertices, faces, meta, bones, weights, person.bone_labels)
 
 
 def guess_category(vertices, faces, marks):

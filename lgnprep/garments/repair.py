@@ -4,7 +4,8 @@ turned inside out). Every step is counted; the counts go into the garment's meta
 
 Repair, in order: duplicate faces dropped; non-manifold edges repaired by removing the faces
 that make them non-manifold (vcglib through pymeshlab), non-manifold vertices split; pieces
-smaller than ``PIECE_FRACTION`` of the garment's area dropped; orientation made coherent;
+smaller than ``PIECE_FRACTION`` of the garment's area dropped; orientation made coherent (faces
+where it cannot be, a twisted collar, dropped);
 holes filled — the ``expected`` longest boundary loops are the garment's openings, any other
 loop shorter than ``HOLE_FRACTION`` of the shortest opening is filled (a fan from its centroid);
 unreferenced vertices dropped. A result that still does not have the expected openings, one
@@ -116,6 +117,7 @@ def repair_garment(vertices, faces, expected_loops, name="garment", piece_fracti
         before = faces
         vertices, faces = _pymeshlab(vertices, faces, ["meshing_re_orient_faces_coherently"])
         report["faces_reoriented_for_coherence"] = _reversed_faces(before, faces)
+        vertices, faces, report["faces_dropped_at_orientation_conflicts"] = _drop_conflicts(vertices, faces)
     vertices, faces, report["holes_filled"], report["hole_perimeters_m"] = _fill_holes(
         vertices, faces, expected_loops, hole_fraction, name)
     vertices, faces, report["unreferenced_vertices"] = _compact(vertices, faces)
@@ -132,6 +134,24 @@ def repair_garment(vertices, faces, expected_loops, name="garment", piece_fracti
                            + f" after the repair ({_summary(report)})")
     report["boundary_loops"] = final.boundary_loops
     return vertices, faces, report
+
+
+def _drop_conflicts(vertices, faces, rounds=3):
+    """Where a surface cannot be oriented coherently (a twisted collar), drop the faces at the
+    edges whose two faces still disagree and orient again; the holes left are filled later."""
+    dropped = 0
+    for _ in range(rounds):
+        edges, count, direction = edge_incidence(faces)
+        conflict = edges[(count == 2) & (direction != 0)]
+        if not len(conflict):
+            break
+        stride = len(vertices) + 1
+        sides = np.sort(faces[:, [[0, 1], [1, 2], [2, 0]]], axis=2)  # (F, 3, 2)
+        drop = np.isin(sides[..., 0] * stride + sides[..., 1], conflict[:, 0] * stride + conflict[:, 1]).any(axis=1)
+        dropped += int(drop.sum())
+        vertices, faces = _pymeshlab(vertices, faces[~drop], ["meshing_repair_non_manifold_vertices",
+                                                              "meshing_re_orient_faces_coherently"])
+    return vertices, faces, dropped
 
 
 def _reversed_faces(before, after):
@@ -152,10 +172,11 @@ def _fill_holes(vertices, faces, expected_loops, hole_fraction, name):
     limit = hole_fraction * min(perimeter for _, perimeter in openings)
     too_large = [perimeter for _, perimeter in rest if perimeter > limit]
     if too_large:
+        perimeters = ", ".join(f"{perimeter * 100:.1f}" for _, perimeter in loops)
         raise LgnprepError(
-            f"{name}: {len(loops)} boundary loops, a garment of this kind has {expected_loops}: "
-            f"{len(too_large)} more are too long to be holes ({', '.join(f'{p * 100:.1f} cm' for p in too_large)}; "
-            f"holes are filled below {limit * 100:.1f} cm, half the shortest opening): pass --expect-loops N "
+            f"{name}: {len(loops)} boundary loops (perimeters {perimeters} cm), a garment of this kind has "
+            f"{expected_loops}: beyond the {expected_loops} longest, {len(too_large)} are too long to be holes "
+            f"(holes are filled below {limit * 100:.1f} cm, half the shortest opening kept); pass --expect-loops N "
             "if they are openings")
     for half_edges, _ in rest:
         vertices, faces = fill_hole(vertices, faces, half_edges)

@@ -54,3 +54,26 @@ def winding_occupancy(vertices, faces, points, exact=False, batch_size=DEFAULT_B
     :func:`winding_number`; returns ``(N,) float64``.
     """
     return winding_number(vertices, faces, points, exact=exact, batch_size=batch_size) - 0.5
+
+
+def inside_out(vertices, faces, inside_points):
+    """Whether a garment's faces point into it, judged at points known to be inside it.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float
+    faces : (F, 3) int
+    inside_points : (N, 3) float
+        Points that the garment encloses where it encloses anything (the body's vertices).
+
+    Returns
+    -------
+    bool or None
+        True if more of the points have ``W < -1/2`` than ``W > 1/2`` (an outward garment has
+        ``W`` near +1 around the body, an inside-out one near -1); None if none has ``|W| > 1/2``.
+    """
+    w = winding_number(vertices, faces, inside_points)
+    positive, negative = int(np.count_nonzero(w > 0.5)), int(np.count_nonzero(w < -0.5))
+    if positive == negative == 0:
+        return None
+    return negative > positive

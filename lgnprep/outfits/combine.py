@@ -28,7 +28,7 @@ from lgnprep.garments.library import list_library, load_garment
 from lgnprep.garments.skinning import pose_garment
 from lgnprep.geometry.triangles import barycentric, self_intersecting_faces
 from lgnprep.geometry.untangle import untangle
-from lgnprep.geometry.winding import winding_number
+from lgnprep.geometry.winding import inside_out
 from lgnprep.io.atomic import atomic_folder, write_text
 from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration
 from lgnprep.outfits.folder import mesh_name, write_outfit
@@ -186,8 +186,7 @@ def plan(library, poses, count, seed, body_params="default", rules_path=None, lo
 
 def _orientation_problem(layer, body):
     """A garment whose winding number is -1 around the body is oriented inwards."""
-    w = winding_number(layer["vertices"], layer["faces"], body["vertices"])
-    if (w < -0.5).sum() > (w > 0.5).sum():
+    if inside_out(layer["vertices"], layer["faces"], body["vertices"]):
         return (f"{layer['library_path']}: faces are oriented inwards (winding number about -1 "
                 f"around the body); flip the garment's faces")
     return None

@@ -105,3 +105,117 @@ def test_library_errors_name_the_file(tmp_path, synthesized, making_body):
     (folder / "garment.yaml").unlink()
     with pytest.raises(LgnprepError, match=r"garment\.yaml: missing"):
         load_garment(folder)
+
+
+# -- real assets: orientation, repair, placement ------------------------------------------------
+
+def _write(path, vertices, faces):
+    trimesh.Trimesh(vertices, faces, process=False).export(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def shirt(synthesized):
+    """A synthesized short-sleeve shirt on the T-pose body: ``(vertices, faces)``."""
+    _, vertices, faces = synthesized["shirt", "short"]
+    return vertices, faces
+
+
+def test_a_flipped_garment_imports_as_the_original_and_says_so(shirt, tmp_path):
+    from lgnprep.garments.build import import_garment
+    from lgnprep.garments.library import load_garment
+    from lgnprep.geometry.winding import winding_number
+
+    vertices, faces = shirt
+    lines = []
+    kwargs = dict(sleeve="short", body="anny:pose=t_pose", place="none", log=lines.append)
+    original = load_garment(import_garment(_write(tmp_path / "shirt.ply", vertices, faces), "shirt",
+                                           tmp_path / "a", **kwargs))
+    flipped = load_garment(import_garment(_write(tmp_path / "flipped.ply", vertices, faces[:, ::-1]), "shirt",
+                                          tmp_path / "b", **kwargs))
+    assert any("flipped.ply: inside out" in line and "faces flipped" in line for line in lines)
+    assert not any("shirt.ply: inside out" in line for line in lines)
+    assert flipped.meta["orientation"].startswith("flipped") and original.meta["orientation"] == "as in the file"
+    points = np.random.default_rng(0).uniform(vertices.min(0) - 0.1, vertices.max(0) + 0.1, (3000, 3))
+    a = winding_number(original.vertices, original.faces, points, exact=True)
+    b = winding_number(flipped.vertices, flipped.faces, points, exact=True)
+    assert np.abs(a - b).max() < 1e-9 and (a > 0.5).any()
+
+
+def test_an_inside_out_outfit_layer_is_refused_by_sample_fields(tmp_path):
+    from lgnprep.fields.stage import sample_fields
+    from lgnprep.geometry.shapes import open_tube, sphere
+    from tests.reference import write_outfit
+
+    v, f = open_tube(0.15, 0.5, 32, 10)
+    write_outfit(tmp_path / "outfits", "o0000_rest", [("body", *sphere(0.1, 3)), ("shirt", v, f[:, ::-1])])
+    reports = sample_fields(tmp_path / "outfits", tmp_path / "shards", config={
+        "surface_count": 256, "gif_count": 256, "boundary_count": 32, "remesh_resolution": 32, "gif_resolution": 16},
+        log=lambda m: None)
+    (error,) = reports[0]["failed"].values()
+    assert "layer_01_shirt.ply: layer 1 (shirt) is inside out" in error
+
+
+def _damaged(vertices, faces, hole_radius, back=False):
+    """The shirt with a tiny extra piece, a hole in the chest (or the back) and a non-manifold edge."""
+    side = vertices[:, 2].min() if back else vertices[:, 2].max()
+    chest = np.argmin(np.linalg.norm(vertices - [0.0, vertices[:, 1].mean(), side], axis=1))
+    hole = (np.linalg.norm(vertices[faces].mean(axis=1) - vertices[chest], axis=1) < hole_radius)
+    kept = faces[~hole]
+    edge = kept[len(kept) // 2][:2]  # an interior edge gets a third face
+    far = vertices.max(axis=0) + 0.3
+    extra_v = np.array([far, far + [0.01, 0, 0], far + [0, 0.01, 0]])
+    n = len(vertices)
+    spike = np.array([[edge[0], edge[1], n + 3]])
+    all_v = np.concatenate([vertices, extra_v, [vertices[edge].mean(axis=0) + [0.0, 0.0, 0.02]]])
+    all_f = np.concatenate([kept, [[n, n + 1, n + 2]], spike])
+    return all_v, all_f
+
+
+def test_a_damaged_garment_is_repaired_to_its_openings(shirt, tmp_path):
+    from lgnprep.garments.build import import_garment
+    from lgnprep.garments.library import load_garment
+    from lgnprep.geometry import mesh_topology
+
+    vertices, faces = shirt
+    damaged_v, damaged_f = _damaged(vertices, faces, 0.02)
+    before = mesh_topology(damaged_f, len(damaged_v))
+    assert before.boundary_loops > 4 and before.components == 2 and before.non_manifold_edges == 1
+    garment = load_garment(import_garment(_write(tmp_path / "damaged.ply", damaged_v, damaged_f), "shirt",
+                                          tmp_path / "lib", sleeve="short", body="anny:pose=t_pose", place="none"))
+    after = mesh_topology(garment.faces, len(garment.vertices))
+    assert after.boundary_loops == 4 and after.components == 1 and after.is_edge_manifold
+    report = garment.meta["repair"]
+    assert report["small_pieces_dropped"] == 1 and report["non_manifold_edges"] == 1
+    assert report["holes_filled"] >= 1 and report["boundary_loops"] == 4
+
+
+def test_a_garment_that_cannot_be_repaired_is_refused_with_the_counts(shirt, tmp_path):
+    from lgnprep.garments.build import import_garment
+
+    vertices, faces = shirt
+    torn_v, torn_f = _damaged(vertices, faces, 0.1, back=True)  # a tear longer than a sleeve opening
+    with pytest.raises(LgnprepError, match=r"torn\.ply: 6 boundary loops \(perimeters [0-9., ]+ cm\), a garment "
+                                           r"of this kind has 4: beyond the 4 longest, 1 are too long to be holes"):
+        import_garment(_write(tmp_path / "torn.ply", torn_v, torn_f), "shirt", tmp_path / "lib", sleeve="short",
+                       body="anny:pose=t_pose", place="none")
+
+
+def test_a_garment_moved_off_the_body_is_placed_back(shirt, tmp_path):
+    """Translated, turned 20 degrees about +Y and scaled by 10%: placed back within 1 cm (median)."""
+    from lgnprep.garments.build import import_garment
+    from lgnprep.garments.library import load_garment
+
+    vertices, faces = shirt
+    angle = np.radians(20.0)
+    turn = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
+    centre = vertices.mean(axis=0)
+    moved = 1.1 * (vertices - centre) @ turn.T + centre + [0.12, -0.06, 0.09]
+    garment = load_garment(import_garment(_write(tmp_path / "moved.ply", moved, faces), "shirt", tmp_path / "lib",
+                                          sleeve="short", body="anny:pose=t_pose"))
+    assert len(garment.vertices) == len(vertices)
+    error = np.linalg.norm(garment.vertices - vertices, axis=1)
+    assert np.median(error) < 0.01, np.median(error)
+    fit = garment.meta["placement"]
+    assert fit["scale"] == pytest.approx(1 / 1.1, abs=0.02) and abs(fit["rotation_deg"] + 20) < 2
+    assert set(fit["openings_m"]) == {"neck", "left sleeve", "right sleeve"}
