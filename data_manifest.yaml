@@ -30,13 +30,13 @@ inputs:
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247
     licence: same as lgnprep
   - path: pipelines/demo.yaml
-    sha256: 0e42a5896d873527a8c62898b35c8b4a1aa6de7edc3e568747f449cefe11fec1
+    sha256: e83be798c2960e09bdb82b5a656da730f1998db0da18f404fb1a7f29092dc5f6
     licence: same as lgnprep
   - path: lgnprep/presets/tiny.yaml
-    sha256: fbc843edc3f892cae9e2a5c63710fed9fed25660e1eeecd0286bb028132786de
+    sha256: 8401e6e4d49bb826c7de244d900a30bf664b0a3e432bf932c096fbf4e3118b9d
     licence: same as lgnprep
   - path: pipelines/paper.yaml
-    sha256: 9a2dbee5d5964bb72359ea1faaf5f490117b511b159ecb99d7707050ab46ac1c
+    sha256: cee96ee43a2c915676634f550aa9bdf9b1e2d71cd36f2c2a2d4a9f510816395e
     licence: same as lgnprep
   - path: lgnprep/presets/paper.yaml
     sha256: 6fc9908f75234e59a795367fd94f4c49648ec97fe58bcb2a910d839f54fe955a

@@ -37,15 +37,18 @@ EXPECTED_LOOPS = {"shirt": 4, "dress": 4, "coat": 3, "pant": 3, "skirt": 2}
 #: Network layer slots: one decoder per kind of layer, the body first.
 NET_SLOTS = (BODY, "shirt", "pant", "coat", "skirt", "dress")
 
-#: Segmentation labels (PGN style: one per garment category, plus body regions).
-LABELS = {"background": 0, "skin": 1, "face": 2, "shirt": 3, "pant": 4, "coat": 5, "skirt": 6, "dress": 7}
+#: Segmentation labels (PGN style: one per garment category, plus body regions and hair).
+LABELS = {"background": 0, "skin": 1, "face": 2, "shirt": 3, "pant": 4, "coat": 5, "skirt": 6, "dress": 7,
+          "hair": 8}
+#: Labels of the body (layer 0) in the segmentation.
+BODY_LABELS = ("skin", "face", "hair")
 N_LABELS = len(LABELS)
 
 #: The official LGN segmentation colours, as its code gives them: BGR (OpenCV order).
 LGN_BGR = {"shirt": (0, 65, 145), "pant": (65, 0, 65), "coat": (65, 145, 0), "skirt": (65, 0, 145),
            "dress": (145, 65, 65)}
 #: Colours of the body labels (our choice; the official code has no body labels).
-BODY_LABEL_RGB = {"background": (0, 0, 0), "skin": (220, 180, 150), "face": (255, 220, 190)}
+BODY_LABEL_RGB = {"background": (0, 0, 0), "skin": (220, 180, 150), "face": (255, 220, 190), "hair": (255, 0, 0)}
 #: RGB colour of each segmentation label (garments: the official colours, BGR reversed).
 LABEL_RGB = {LABELS[name]: rgb for name, rgb in BODY_LABEL_RGB.items()}
 LABEL_RGB.update({LABELS[name]: bgr[::-1] for name, bgr in LGN_BGR.items()})

@@ -190,7 +190,6 @@ class RenderViewsConfig(_Section):
     size: int = 512
     margin: float = 0.05  # fraction of the half-extent left around the outfit
     colour_jitter: float = 0.15
-    light_jitter_deg: float = 25.0
 
     def check(self, where):
         _positive(where, views=self.views, size=self.size)

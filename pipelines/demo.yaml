@@ -9,6 +9,7 @@ combine:
   poses: [rest, t_pose]
   count: 3
   clearance: 0.003
+  body_params: random   # an anny phenotype drawn per combination (recorded in outfit.json)
 sample_fields:
   surface_count: 4096
   gif_count: 4096
@@ -40,6 +41,7 @@ train:
   lr: 0.001
   seed: 0
   checkpoint_every: 100
+  igr_weight: 0.1
   phases:
     - {name: masks, steps: 200}
     - {name: fields, steps: 200}

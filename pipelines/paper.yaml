@@ -11,6 +11,7 @@ combine:
   poses: 7
   count: 1715
   clearance: 0.003
+  body_params: random   # an anny phenotype drawn per combination (recorded in outfit.json)
 sample_fields:
   surface_count: 20480
   gif_count: 20480

@@ -1,4 +1,3 @@
-import numpy as np
 import pytest
 
 
@@ -34,10 +33,11 @@ def body_distance(making_body):
 def synthesized(making_body, body_distance):
     """Every variant once, at a coarse grid, keyed by (category, variant)."""
     from lgnprep.categories import VARIANTS
-    from lgnprep.garments.synth import sample_parameters, synthesize
+    from lgnprep.garments.build import synthesize_garment
 
     garments = {}
     for index, (category, variant) in enumerate(VARIANTS):
-        params = sample_parameters(category, variant, np.random.default_rng(index))
-        garments[category, variant] = (params, *synthesize(making_body, body_distance, params))
+        params, vertices, faces, _ = synthesize_garment(making_body, body_distance, category, variant, index,
+                                                        f"{category}_{variant}")
+        garments[category, variant] = (params, vertices, faces)
     return garments

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from lgnprep.categories import LABELS, LGN_BGR, LGN_NAME_SLOTS
+from lgnprep.categories import BODY_LABELS, LABELS, LGN_BGR, LGN_NAME_SLOTS
 from lgnprep.config import Config, RenderViewsConfig
 from lgnprep.errors import LgnprepError
 from lgnprep.export.layout import (COAT_READ, COMBOS, FRAME_CENTER, FRAME_HIGH, FRAME_LOW, IMAGE_SIZE,
@@ -38,7 +38,7 @@ SUMMARY = "export_summary.json"
 CONFIG_FILE = "export_config.yaml"
 #: pgn colours: the body white, garments in the official colours (RGB: their BGR reversed).
 PGN_RGB = np.zeros((256, 3), np.uint8)
-PGN_RGB[[LABELS["skin"], LABELS["face"]]] = 255
+PGN_RGB[[LABELS[name] for name in BODY_LABELS]] = 255
 for _category, _bgr in LGN_BGR.items():
     PGN_RGB[LABELS[_category]] = _bgr[::-1]
 

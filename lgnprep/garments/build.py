@@ -65,16 +65,15 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print):
         for index in range(count):
             garment_id = f"{category}_{variant}_{index:02d}" if variant else f"{category}_{index:02d}"
             item_seed = derive_seed(seed, garment_id)
-            params = sample_parameters(category, variant, np.random.default_rng(item_seed))
             folder = out / garment_id
-            if _already_made(folder, item_seed, params):
+            if _already_made(folder, item_seed, spacing):
                 log(f"  {garment_id}: done already, skipped")
                 folders.append(folder)
                 continue
             if distance is None:
                 distance = BodyDistance(body, spacing=spacing)
-            vertices, faces = synthesize(body, distance, params)
-            topology = check_garment(vertices, faces, category, garment_id)
+            params, vertices, faces, topology = synthesize_garment(body, distance, category, variant, item_seed,
+                                                                    garment_id)
             bones, weights = transfer_weights(vertices, faces, body)
             meta = {
                 "id": garment_id,
@@ -90,7 +89,8 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print):
                 "boundary_loops": topology.boundary_loops,
                 "fit": fit_report(vertices, body),
             }
-            save_garment(folder, vertices, faces, meta, bones, weights, body.bone_labels)
+            save_garment(folder, vertices, faces, meta, bones, weights, body.bone_labels,
+                         fabric=garment_fabric(item_seed))
             log(
                 f"  {garment_id}: {len(vertices)} vertices, {len(faces)} faces, "
                 f"{topology.boundary_loops} loops, gap {meta['fit']['median_gap_m'] * 1e3:.1f} mm"
@@ -99,18 +99,61 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print):
     return folders
 
 
-def _already_made(folder, item_seed, params):
+#: A draw whose cuts do not give a clean garment is drawn again (seeded): at most this often.
+SYNTH_ATTEMPTS = 5
+#: Looseness below this many grid cells is not resolved by marching cubes: raised to it.
+MIN_LOOSENESS_CELLS = 0.5
+
+
+def garment_parameters(category, variant, item_seed, attempt, spacing):
+    """The shape parameters of draw ``attempt`` of a garment (the looseness at least half a cell)."""
+    seed = item_seed if attempt == 0 else derive_seed(item_seed, f"attempt-{attempt}")
+    params = sample_parameters(category, variant, np.random.default_rng(seed))
+    params["looseness"] = max(params["looseness"], MIN_LOOSENESS_CELLS * spacing)
+    return dict(params, attempt=attempt)
+
+
+def garment_fabric(item_seed):
+    """The seeded fabric of a garment."""
+    from lgnprep.appearance.fabric import sample_fabric
+
+    return sample_fabric(np.random.default_rng(derive_seed(item_seed, "fabric")))
+
+
+def synthesize_garment(body, distance, category, variant, item_seed, name):
+    """The first draw that cuts into a clean garment: ``(params, vertices, faces, topology)``."""
+    problems = []
+    for attempt in range(SYNTH_ATTEMPTS):
+        params = garment_parameters(category, variant, item_seed, attempt, distance.spacing)
+        try:
+            vertices, faces = synthesize(body, distance, params)
+            return params, vertices, faces, check_garment(vertices, faces, category, name)
+        except LgnprepError as error:
+            problems.append(str(error))
+    raise LgnprepError(f"{name}: no clean garment in {SYNTH_ATTEMPTS} draws: " + "; ".join(problems))
+
+
+def _already_made(folder, item_seed, spacing):
     meta_path = folder / "garment.yaml"
     if not meta_path.exists():
         return False
     meta = yaml.safe_load(meta_path.read_text()) or {}
-    if meta.get("seed") != item_seed or meta.get("parameters") != params:
+    params = meta.get("parameters") or {}
+    if meta.get("seed") != item_seed or meta.get("grid_spacing_m") != float(spacing) or params != garment_parameters(
+            params.get("category"), params.get("variant"), item_seed, params.get("attempt", 0), spacing):
         return False
     try:
         load_garment(folder)
     except LgnprepError:
         return False
     return True
+
+
+def loaded_digest(path):
+    """sha256 of a file (a garment's fabric is seeded by its file, so a re-import gives the same)."""
+    from lgnprep.io.checksum import sha256_file
+
+    return sha256_file(path)[:16]
 
 
 def parse_body_spec(spec):
@@ -188,6 +231,7 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     bones, weights = transfer_weights(vertices, faces, person)
     garment_id = mesh_path.stem
     final = mesh_topology(faces, len(vertices))
+    fabric = garment_fabric(derive_seed(0, f"import-{garment_id}-{loaded_digest(mesh_path)}"))
     meta = {
         "id": garment_id,
         "category": category,
@@ -206,7 +250,8 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
                                    "floor": bool(floor)},
         "fit": fit_report(vertices, person),
     }
-    return save_garment(Path(out) / garment_id, vertices, faces, meta, bones, weights, person.bone_labels)
+    return save_garment(Path(out) / garment_id, vertices, faces, meta, bones, weights, person.bone_labels,
+                        fabric=fabric)
 
 
 def guess_category(vertices, faces, marks):
@@ -298,7 +343,8 @@ def import_makehuman(sources, out, mapping=None, phenotype=None, log=print):
                 "scale_refs": binding["scale_refs"],
             }
             folders.append(save_garment(Path(out) / garment_id, vertices, faces, meta, bones,
-                                        weights, body.bone_labels, mhclo=mhclo_rows))
+                                        weights, body.bone_labels, mhclo=mhclo_rows,
+                                        fabric=garment_fabric(derive_seed(0, f"makehuman-{garment_id}"))))
             log(f"  {garment_id}: {category} {variant or ''} {len(vertices)} vertices, "
                 f"{topology.boundary_loops} loops, {meta['fit']['inside_fraction'] * 100:.1f}% inside the body")
     return folders

@@ -5,6 +5,8 @@ LIB/<garment_id>/
   mesh.ply        the garment, metres, lgnprep's frame, in the pose of the body it is bound to
   garment.yaml    category, sleeve/length, units, source, licence, body, sha256 of mesh.ply
   skinning.npz    bones (V, K) int64, weights (V, K) float64, bone_labels (B,) str
+  uv.npy          (F, 3, 2) float32: texture coordinates (metres) of each face's corners
+  fabric.png      one tile of its fabric (garment.yaml's appearance.fabric; for people to look at)
   mhclo.npz       MakeHuman fitting rows, for garments imported through .mhclo (optional)
 ```
 """
@@ -54,6 +56,12 @@ class Garment:
     weights: np.ndarray  # (V, K) float64
     bone_labels: list
     mhclo: dict = field(default_factory=dict)
+    uv: np.ndarray = None  # (F, 3, 2) float32
+
+    @property
+    def fabric(self):
+        """The garment's fabric parameters (:mod:`lgnprep.appearance.fabric`), or None."""
+        return (self.meta.get("appearance") or {}).get("fabric")
 
     @property
     def id(self):
@@ -64,15 +72,27 @@ class Garment:
         return self.meta["category"]
 
 
-def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhclo=None):
-    """Write one garment folder atomically (a temporary folder renamed when complete)."""
+def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhclo=None, fabric=None):
+    """Write one garment folder atomically (a temporary folder renamed when complete).
+
+    ``fabric``: its fabric parameters (:func:`lgnprep.appearance.fabric.sample_fabric`); the
+    texture coordinates are computed here (:func:`lgnprep.appearance.uv.box_uv`).
+    """
+    from lgnprep.appearance.fabric import fabric_texture
+    from lgnprep.appearance.uv import box_uv
+    from lgnprep.io.atomic import write_png
+
     folder = Path(folder)
     with atomic_folder(folder) as tmp:
         mesh_path = tmp / "mesh.ply"
         write_ply(mesh_path, vertices, faces)
         np.savez(tmp / "skinning.npz", bones=bones, weights=weights, bone_labels=np.array(bone_labels))
+        np.save(tmp / "uv.npy", box_uv(np.asarray(vertices, np.float64), np.asarray(faces, np.int64)))
         if mhclo:
             np.savez(tmp / "mhclo.npz", **mhclo)
+        if fabric:
+            write_png(tmp / "fabric.png", fabric_texture(fabric))
+            meta = dict(meta, appearance={"fabric": fabric})
         meta = dict(meta, mesh="mesh.ply", sha256=sha256_file(mesh_path), units="m",
                     vertices=int(len(vertices)), faces=int(len(faces)))
         (tmp / "garment.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
@@ -114,9 +134,18 @@ def load_garment(folder):
         raise LgnprepError(f"{skin_path}: {len(skin['bones'])} rows for {len(vertices)} vertices")
     mhclo_path = folder / "mhclo.npz"
     mhclo = dict(np.load(mhclo_path)) if mhclo_path.exists() else {}
+    uv_path = folder / "uv.npy"
+    if uv_path.exists():
+        uv = np.load(uv_path)
+    else:  # a library made before textures
+        from lgnprep.appearance.uv import box_uv
+
+        uv = box_uv(vertices, faces)
+    if uv.shape != (len(faces), 3, 2):
+        raise LgnprepError(f"{uv_path}: shape {uv.shape}, expected ({len(faces)}, 3, 2)")
     return Garment(
         path=folder, meta=meta, vertices=vertices, faces=faces, bones=skin["bones"],
-        weights=skin["weights"], bone_labels=[str(b) for b in skin["bone_labels"]], mhclo=mhclo,
+        weights=skin["weights"], bone_labels=[str(b) for b in skin["bone_labels"]], mhclo=mhclo, uv=uv,
     )
 
 

@@ -1,5 +1,6 @@
 """``lgnprep garments show``: a contact sheet of a library, each garment on its body."""
 
+from lgnprep.appearance.fabric import face_colours
 from lgnprep.body.anny_body import make_body
 from lgnprep.categories import preview_rgb, variant_of
 from lgnprep.garments.library import list_library, load_garment
@@ -26,7 +27,8 @@ def library_sheet(library, out):
             items.append((f"{title}\nas imported", [(body.vertices, body.faces, preview_rgb("body")),
                                                    (unplace(garment.vertices, placement), garment.faces, GARMENT_RGB)]))
             title += "\nplaced"
+        colour = face_colours(garment.fabric, garment.uv) if garment.fabric else GARMENT_RGB
         items.append((title, [(body.vertices, body.faces, preview_rgb("body")),
-                              (garment.vertices, garment.faces, GARMENT_RGB)]))
+                              (garment.vertices, garment.faces, colour)]))
     contact_sheet(out, items, columns=min(6, len(items)))
     return len(list_library(library))

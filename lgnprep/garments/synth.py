@@ -145,33 +145,91 @@ def _keep_component_near(vertices, faces, point):
     return vertices[used], remap[faces]
 
 
+#: Looseness ranges per category (m): fitted to loose (docs/garments.md).
+LOOSENESS = {"shirt": (0.005, 0.04), "coat": (0.02, 0.08), "dress": (0.008, 0.04), "pant": (0.005, 0.03),
+             "skirt": (0.01, 0.04)}
+#: Wrinkle amplitude as a fraction of the looseness: the cloth stays at least 40% of it off the body.
+WRINKLE_FRACTION = (0.2, 0.6)
+#: Waves summed for the band-limited wrinkle field.
+WAVES = 24
+
+
 def sample_parameters(category, variant, rng):
-    """Seeded shape parameters of one garment (metres and radians)."""
+    """Seeded shape parameters of one garment (metres and radians): looseness over the
+    category's range, lengths from cropped to long, sleeve lengths continuous within their
+    class, the neckline's drop and tilt, the flare of skirts and dresses, wrinkles."""
     p = {"category": category, "variant": variant}
-    if category in ("shirt", "dress"):
-        p["looseness"] = rng.uniform(0.01, 0.02)
-    elif category == "coat":
-        p["looseness"] = rng.uniform(0.032, 0.04)
-    elif category == "pant":
-        p["looseness"] = rng.uniform(0.012, 0.02)
-    else:
-        p["looseness"] = rng.uniform(0.014, 0.02)
+    p["looseness"] = rng.uniform(*LOOSENESS[category])
     if category in SLEEVED:
-        p["neck_drop"] = rng.uniform(0.0, 0.02)
-        p["sleeve_fraction"] = {"none": 0.0, "short": rng.uniform(0.35, 0.55), "long": rng.uniform(0.8, 0.9)}[variant]
+        p["neck_drop"] = rng.uniform(0.0, 0.05)
+        p["neck_tilt"] = np.radians(rng.uniform(0.0, 25.0))  # the front of the neckline lower
+        p["sleeve_fraction"] = {"none": 0.0, "short": rng.uniform(0.15, 0.85),
+                                "long": rng.uniform(0.45, 0.95)}[variant]
+        p["armhole_offset"] = rng.uniform(0.01, 0.04) if variant == "none" else 0.0
     if category == "shirt":
-        p["hem_above_crotch"] = rng.uniform(0.05, 0.09)
+        # a long tunic to hip length: the hem stays >= 3 cm inside any pant's waist (tucked outfits)
+        p["hem_above_crotch"] = rng.uniform(-0.08, 0.08)
     if category in ("dress", "skirt", "coat"):
-        p["flare"] = np.radians(rng.uniform(6.0, 16.0))
-        p["hem_above_knee"] = {"dress": rng.uniform(-0.05, 0.1), "skirt": rng.uniform(0.0, 0.15), "coat": rng.uniform(0.12, 0.2)}[category]
+        p["flare"] = np.radians(rng.uniform(4.0, 20.0))
+        p["hem_above_knee"] = {"dress": rng.uniform(-0.3, 0.15), "skirt": rng.uniform(-0.25, 0.2),
+                               "coat": rng.uniform(-0.05, 0.3)}[category]
     if category == "coat":
         p["slit_half_width"] = rng.uniform(0.02, 0.035)
     if category in ("pant", "skirt"):
-        p["waist_above"] = rng.uniform(-0.02, 0.01)  # relative to the waist (spine03) height
+        p["waist_above"] = rng.uniform(-0.04, 0.02)  # relative to the waist (spine03) height
     if category == "pant":
         # long: along the shin towards the ankle; short: along the thigh towards the knee
-        p["leg_fraction"] = {"long": rng.uniform(0.85, 0.92), "short": rng.uniform(0.7, 0.9)}[variant]
+        p["leg_fraction"] = {"long": rng.uniform(0.55, 0.93), "short": rng.uniform(0.3, 0.95)}[variant]
+    p["wrinkle_amplitude"] = rng.uniform(*WRINKLE_FRACTION)  # x looseness
+    p["wrinkle_wavelength"] = rng.uniform(0.04, 0.09)
+    p["wrinkle_seed"] = int(rng.integers(2 ** 31))
     return {k: (float(v) if isinstance(v, (float, np.floating)) else v) for k, v in p.items()}
+
+
+def _waves(points, rng, count, wavelength, directions=None):
+    """Band-limited noise in about [-1, 1]: ``count`` plane waves of one wavelength, random
+    phases, directions uniform (or the given unit rows)."""
+    if directions is None:
+        directions = rng.normal(size=(count, 3))
+        directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    phases = rng.uniform(0, 2 * np.pi, len(directions))
+    scale = 2 * np.pi / (wavelength * rng.uniform(0.8, 1.25, len(directions)))
+    values = np.zeros(len(points))
+    for direction, phase, k in zip(directions, phases, scale):
+        values += np.sin(points @ direction * k + phase)
+    return values * np.sqrt(2.0 / len(directions))
+
+
+def wrinkles(points, params, marks, spacing):
+    """The wrinkle displacement (m, outwards) at grid ``points``: band-limited folds everywhere,
+    vertical flutes growing towards the hem of skirts, dresses and coats (gravity), compression
+    rings at the elbows of long sleeves and the knees of long pants. Its amplitude stays below
+    ``WRINKLE_FRACTION[1]`` of the looseness."""
+    rng = np.random.default_rng(params["wrinkle_seed"])
+    looseness = params["looseness"]
+    amplitude = params["wrinkle_amplitude"] * looseness
+    wavelength = max(params["wrinkle_wavelength"], 3 * spacing)
+    field = 0.5 * _waves(points, rng, WAVES, wavelength)
+    category, variant = params["category"], params["variant"]
+    if category in ("dress", "skirt", "coat"):
+        hem_y = float(marks.knee[:, 1].mean()) + params["hem_above_knee"]
+        angles = rng.uniform(0, np.pi, WAVES // 2)
+        flutes = _waves(points, rng, WAVES // 2, 1.5 * wavelength,
+                        np.stack([np.cos(angles), np.zeros_like(angles), np.sin(angles)], axis=1))
+        ramp = np.clip((hem_y + 0.3 - points[:, 1]) / 0.3, 0, 1)  # 30 cm above the hem to the hem
+        field = (1 - 0.5 * ramp) * field + 0.5 * ramp * flutes
+    joints = []
+    if category in SLEEVED and variant == "long":
+        joints = [(marks.elbow[k], marks.wrist[k] - marks.shoulder[k]) for k in range(2)]
+    if category == "pant" and variant == "long":
+        joints = [(marks.knee[k], marks.ankle[k] - marks.hip[k]) for k in range(2)]
+    for joint, axis in joints:
+        axis = axis / np.linalg.norm(axis)
+        along = (points - joint) @ axis
+        envelope = np.exp(-0.5 * (np.linalg.norm(points - joint, axis=1) / 0.07) ** 2)
+        rings = np.sin(2 * np.pi * along / max(0.7 * wavelength, 3 * spacing) + rng.uniform(0, 2 * np.pi))
+        field = (1 - envelope) * field + envelope * rings
+    return amplitude * np.clip(field, -1, 1)
 
 
 def synthesize(body, distance, params):
@@ -188,7 +246,8 @@ def synthesize(body, distance, params):
     category, variant = params["category"], params["variant"]
     marks = Landmarks.from_body(body)
     points = distance.points
-    field = distance.values - params["looseness"]
+    folds = wrinkles(points, params, marks, distance.spacing) if params.get("wrinkle_amplitude") else 0.0
+    field = distance.values - params["looseness"] - folds
     if category in ("dress", "skirt", "coat"):
         near_hips = (np.abs(body.vertices[:, 1] - marks.hip[0, 1]) < 0.03) & (
             np.abs(body.vertices[:, 0]) < 0.3
@@ -199,7 +258,7 @@ def synthesize(body, distance, params):
         hull = _hull_distance(
             points, marks.hip[0, 1], half_width, half_depth, (zs.max() + zs.min()) / 2, params["flare"]
         )
-        field = np.minimum(field, hull)
+        field = np.minimum(field, hull - folds)
     # Nodes closer to the surface than a twentieth of a cell would give marching cubes sliver
     # triangles: they are moved off it (the surface moves by at most that much there).
     margin = 0.05 * distance.spacing
@@ -215,11 +274,12 @@ def synthesize(body, distance, params):
     torso_centre = np.array([0.0, (marks.waist_y + marks.neck[1]) / 2, marks.neck[2]])
     if category in SLEEVED:
         neck = marks.neck - up * params["neck_drop"]
-        cuts.append((neck, -up, 0.16))
+        tilt = params.get("neck_tilt", 0.0)  # the plane turned about +X: its front lower
+        cuts.append((neck, -(np.cos(tilt) * up + np.sin(tilt) * np.array([0.0, 0.0, 1.0])), 0.16))
         for side in range(2):
             shoulder, elbow, wrist = marks.shoulder[side], marks.elbow[side], marks.wrist[side]
-            if params["sleeve_fraction"] == 0.0:  # armhole: 2 cm out from the shoulder joint
-                fraction = 0.02 / np.linalg.norm(elbow - shoulder)
+            if params["sleeve_fraction"] == 0.0:  # armhole: out from the shoulder joint
+                fraction = params.get("armhole_offset", 0.02) / np.linalg.norm(elbow - shoulder)
                 cuts.append(_limb_cut(shoulder, elbow, fraction, 0.13))
             elif variant == "short":
                 cuts.append(_limb_cut(shoulder, elbow, params["sleeve_fraction"], 0.13))

@@ -18,6 +18,9 @@ import numpy as np
 import yaml
 
 from lgnprep import __version__, conventions
+from lgnprep.appearance.colour import skin_tone
+from lgnprep.appearance.hair import hair_mesh, pose_hair, sample_hair
+from lgnprep.appearance.lighting import sample_lights
 from lgnprep.body.anny_body import PHENOTYPE_LABELS, check_phenotype, make_body, sample_phenotype
 from lgnprep.body.poses import pose_names
 from lgnprep.categories import BODY, preview_rgb, variant_of
@@ -31,7 +34,7 @@ from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import inside_out
 from lgnprep.io.atomic import atomic_folder, write_text
 from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration
-from lgnprep.outfits.folder import mesh_name, write_outfit
+from lgnprep.outfits.folder import HAIR, mesh_name, uv_name, write_outfit
 from lgnprep.outfits.rules import load_rules, sample_outfits
 from lgnprep.run.executors import make_executor
 from lgnprep.run.progress import Progress
@@ -123,6 +126,12 @@ class PosedGarments:
         return self._posed[key]
 
 
+def outfit_appearance(seed):
+    """Skin tone, hair and light rig of one combination (the same in all its poses)."""
+    rng = np.random.default_rng(seed)
+    return {"skin_rgb": [float(c) for c in skin_tone(rng)], "hair": sample_hair(rng), "lights": sample_lights(rng)}
+
+
 def plan(library, poses, count, seed, body_params="default", rules_path=None, log=print):
     """Every outfit job: combinations drawn from the library, each in each of ``poses``."""
     rules = load_rules(rules_path)
@@ -141,6 +150,7 @@ def plan(library, poses, count, seed, body_params="default", rules_path=None, lo
     drawn = sample_outfits([g.meta for g in garments.values()], rules, count, np.random.default_rng(seed))
     bodies = BodyCache()
     posed = PosedGarments(bodies)
+    hairs = {}
     jobs = []
     for index, (combination, chosen) in enumerate(drawn):
         outfit_seed = derive_seed(seed, f"outfit-{index}")
@@ -150,6 +160,10 @@ def plan(library, poses, count, seed, body_params="default", rules_path=None, lo
             phenotype = None
         else:
             phenotype = body_params
+        appearance = outfit_appearance(derive_seed(outfit_seed, "appearance"))
+        key = (tuple(sorted(check_phenotype(phenotype).items())), appearance["hair"]["style"])
+        if key not in hairs:
+            hairs[key] = hair_mesh(bodies.get(phenotype, "rest"), appearance["hair"]["style"])
         for pose in poses:
             body = bodies.get(phenotype, pose)
             layers = [{
@@ -166,6 +180,7 @@ def plan(library, poses, count, seed, body_params="default", rules_path=None, lo
                     "licence": garment.meta.get("licence"),
                     "library_path": str(garment.path), "sha256": garment.meta["sha256"],
                     "vertices": tangle.vertices, "faces": garment.faces, "skinned": skinned,
+                    "uv": garment.uv, "fabric": garment.fabric,
                     "posing": {"skinned_self_intersecting_faces": tangle.faces_before,
                                "posed_self_intersecting_faces": tangle.faces_after,
                                "posing_untangle_rounds": tangle.rounds,
@@ -176,7 +191,8 @@ def plan(library, poses, count, seed, body_params="default", rules_path=None, lo
                 "covers": [list(pair) for pair in combination.covers], "seed": seed,
                 "outfit_seed": outfit_seed,
                 "body": {"model": "anny", **body.metadata, "phenotype": body.phenotype},
-                "layers": layers,
+                "layers": layers, "appearance": appearance,
+                "hair": (pose_hair(hairs[key][0], bodies.get(phenotype, "rest"), body), hairs[key][1]),
             })
     log(f"planned {len(jobs)} outfits: {len(drawn)} combinations x {len(poses)} poses ({', '.join(poses)})")
     return jobs
@@ -302,11 +318,14 @@ def _outfit_json(job, record, clearance):
         entry = {"index": k, "category": layer["category"], "name": layer["name"],
                  "mesh": mesh_name(k, layer["category"]),
                  "source": layer["source"], "sha256": layer["sha256"]}
-        for key in ("variant", "licence", "library_path"):
+        for key in ("variant", "licence", "library_path", "fabric"):
             if layer.get(key) is not None:
                 entry[key] = layer[key]
+        if layer.get("uv") is not None:
+            entry["uv"] = uv_name(k, layer["category"])
         entry["correction"] = record["correction"][k]
         layers.append(entry)
+    appearance = dict(job["appearance"], hair=dict(job["appearance"]["hair"], mesh=HAIR))
     return {
         "id": job["id"],
         "lgnprep_version": __version__,
@@ -316,6 +335,7 @@ def _outfit_json(job, record, clearance):
         "covers": job["covers"],
         "pose": job["pose"],
         "body": job["body"],
+        "appearance": appearance,
         "seed": job["seed"],
         "outfit_seed": job["outfit_seed"],
         "clearance_m": clearance,
@@ -336,7 +356,8 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
         return dict(record, seconds=time.perf_counter() - start)
     with atomic_folder(out / job["id"]) as tmp:
         meta = _outfit_json(job, record, clearance)
-        write_outfit(tmp, meta, vertices, [layer["faces"] for layer in job["layers"]])
+        write_outfit(tmp, meta, vertices, [layer["faces"] for layer in job["layers"]],
+                     uv=[layer.get("uv") for layer in job["layers"]], hair=job["hair"])
         if preview:
             write_preview(tmp / "preview.png", job, vertices)
         (tmp / "combine_record.json").write_text(json.dumps(record, indent=1))
@@ -344,10 +365,21 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
 
 
 def write_preview(path, job, vertices):
-    """Front and side view of the outfit, layers in their category colours."""
+    """Front and side view of the outfit: the body in its skin tone with its hair, garments in
+    their fabrics (or their category colours)."""
+    from lgnprep.appearance.fabric import face_colours
     from lgnprep.viz.meshes import contact_sheet
 
-    meshes = [(v, layer["faces"], preview_rgb(layer["category"])) for v, layer in zip(vertices, job["layers"])]
+    meshes = []
+    for k, (v, layer) in enumerate(zip(vertices, job["layers"])):
+        if k == 0:
+            colour = job["appearance"]["skin_rgb"]
+        elif layer.get("fabric") and layer.get("uv") is not None:
+            colour = face_colours(layer["fabric"], layer["uv"])
+        else:
+            colour = preview_rgb(layer["category"])
+        meshes.append((v, layer["faces"], colour))
+    meshes.append((*job["hair"], job["appearance"]["hair"]["rgb"]))
     title = f"{job['id']}: {' < '.join(layer['category'] for layer in job['layers'])}"
     contact_sheet(path, [(title, meshes)], views=("front", "side"), panel=3.0)
 

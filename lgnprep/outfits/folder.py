@@ -5,6 +5,8 @@ OUTFITS/<outfit_id>/
   outfit.json                 id, combination, layers (category, name, mesh, source, ...), covers,
                               pose, body, seeds, clearance, measured penetration (docs/outfits.md)
   layer_<k>_<category>.ply    one mesh per layer, k = 0 the body; metres, float64
+  layer_<k>_<category>_uv.npy garments: (F, 3, 2) float32 texture coordinates (metres) per face corner
+  hair.ply                    the hair (drawn with the body; not a layer: no fields)
   preview.png                 front and side view (optional)
   combine_record.json         the correction record (combine's resume marker)
 ```
@@ -39,6 +41,33 @@ class Layer:
 def mesh_name(index, category):
     """File name of layer ``index``'s mesh."""
     return f"layer_{index:02d}_{category}.ply"
+
+
+def uv_name(index, category):
+    """File name of layer ``index``'s texture coordinates."""
+    return f"layer_{index:02d}_{category}_uv.npy"
+
+
+HAIR = "hair.ply"
+
+
+def load_appearance(folder, meta):
+    """What an outfit looks like: ``{"skin_rgb", "lights", "hair": {"style", "rgb", "vertices",
+    "faces"} or None, "fabrics": [per layer fabric or None], "uv": [per layer (F, 3, 2) or None]}``;
+    None for an outfit written without one (analytic test outfits)."""
+    import trimesh
+
+    folder = Path(folder)
+    appearance = meta.get("appearance")
+    if not appearance:
+        return None
+    uv = [np.load(folder / entry["uv"]) if entry.get("uv") else None for entry in meta["layers"]]
+    hair = appearance.get("hair")
+    if hair and hair.get("mesh"):
+        mesh = trimesh.load(folder / hair["mesh"], process=False, force="mesh")
+        hair = dict(hair, vertices=np.asarray(mesh.vertices, np.float64), faces=np.asarray(mesh.faces, np.int64))
+    return {"skin_rgb": appearance["skin_rgb"], "lights": appearance["lights"], "hair": hair,
+            "fabrics": [entry.get("fabric") for entry in meta["layers"]], "uv": uv}
 
 
 def list_outfits(root):
@@ -95,10 +124,15 @@ def load_outfit(folder):
     return meta, layers
 
 
-def write_outfit(folder, meta, vertices, faces):
-    """Write the layer meshes and ``outfit.json`` into ``folder`` (a temporary folder of
-    :func:`lgnprep.io.atomic.atomic_folder`). ``meta["layers"][k]["mesh"]`` names the files."""
+def write_outfit(folder, meta, vertices, faces, uv=None, hair=None):
+    """Write the layer meshes (and their texture coordinates, and the hair) and ``outfit.json``
+    into ``folder`` (a temporary folder of :func:`lgnprep.io.atomic.atomic_folder`).
+    ``meta["layers"][k]["mesh"]`` (and ``["uv"]``) name the files; ``hair``: ``(vertices, faces)``."""
     folder = Path(folder)
-    for entry, v, f in zip(meta["layers"], vertices, faces):
+    for k, (entry, v, f) in enumerate(zip(meta["layers"], vertices, faces)):
         write_ply(folder / entry["mesh"], v, f)
+        if uv is not None and uv[k] is not None:
+            np.save(folder / entry["uv"], uv[k])
+    if hair is not None:
+        write_ply(folder / HAIR, *hair)
     (folder / META).write_text(json.dumps(meta, indent=1))

@@ -23,6 +23,7 @@ train:
   lr: 0.001
   seed: 0
   checkpoint_every: 50
+  igr_weight: 0.1   # the authors' 1.0 beside L1 slows a few-hundred-step CPU run down (docs/net.md)
   phases:
     - {name: masks, steps: 300}
     - {name: fields, steps: 300}

@@ -37,7 +37,7 @@ import numpy as np
 from lgnprep.categories import LABEL_RGB, LABELS, preview_rgb
 from lgnprep.config import RenderViewsConfig
 from lgnprep.geometry.garment import GarmentField
-from lgnprep.outfits.folder import load_outfit
+from lgnprep.outfits.folder import load_appearance, load_outfit
 
 #: The render-views section of the config (``lgnprep.config.RenderViewsConfig``).
 RenderConfig = RenderViewsConfig
@@ -106,16 +106,68 @@ def fit_frame(layers, margin):
     return center, max((high[1] - low[1]) / 2, radius_xz) * (1 + margin)
 
 
+def _vertex_normals(vertices, faces):
+    import trimesh
+
+    return np.asarray(trimesh.Trimesh(vertices, faces, process=False).vertex_normals)
+
+
+def _flat_primitive(pyrender, vertices, faces):
+    """Normal-coloured, unlit, double-sided: the depth, mask and normal passes."""
+    normals = _vertex_normals(vertices, faces)
+    encoded = np.concatenate([(normals + 1) / 2, np.ones((len(normals), 1))], axis=1).astype(np.float32)
+    return pyrender.Primitive(positions=vertices.astype(np.float32), normals=normals.astype(np.float32),
+                              color_0=encoded, indices=faces.astype(np.uint32),
+                              material=pyrender.MetallicRoughnessMaterial(doubleSided=True))
+
+
+def _lit_primitive(pyrender, vertices, faces, rgb=None, fabric=None, uv=None, roughness=0.8):
+    """A lit, double-sided surface: its fabric texture (per face corner, tiles of ``TILE_M``
+    metres) or one colour; smooth normals."""
+    from lgnprep.appearance.fabric import TILE_M, fabric_texture
+
+    normals = _vertex_normals(vertices, faces)
+    if fabric is None or uv is None:
+        material = pyrender.MetallicRoughnessMaterial(baseColorFactor=[*rgb, 1.0], metallicFactor=0.0,
+                                                      roughnessFactor=roughness, doubleSided=True)
+        return pyrender.Primitive(positions=vertices.astype(np.float32), normals=normals.astype(np.float32),
+                                  indices=faces.astype(np.uint32), material=material)
+    texture = pyrender.Texture(source=fabric_texture(fabric), source_channels="RGB",
+                               sampler=pyrender.Sampler(wrapS=10497, wrapT=10497))  # GL_REPEAT
+    material = pyrender.MetallicRoughnessMaterial(baseColorTexture=texture, metallicFactor=0.0,
+                                                  roughnessFactor=fabric["roughness"], doubleSided=True)
+    corners = faces.reshape(-1)
+    return pyrender.Primitive(positions=vertices[corners].astype(np.float32),
+                              normals=normals[corners].astype(np.float32),
+                              texcoord_0=(np.asarray(uv).reshape(-1, 2) / TILE_M).astype(np.float32),
+                              indices=np.arange(len(corners), dtype=np.uint32).reshape(-1, 3), material=material)
+
+
+def _light_pose(direction):
+    """A pose whose -Z (the direction a pyrender light shines) points away from ``direction``
+    (the unit vector towards the light)."""
+    z = np.asarray(direction, dtype=np.float64)
+    z /= np.linalg.norm(z)
+    x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.99 else np.array([1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    pose = np.eye(4)
+    pose[:3, 0], pose[:3, 1], pose[:3, 2] = x, np.cross(z, x), z
+    return pose
+
+
 class OutfitScene:
-    """One outfit in a pyrender scene: per layer a lit mesh and a flat normal-coloured mesh,
-    an orthographic camera, a directional light, an offscreen renderer of ``size`` pixels.
+    """One outfit in a pyrender scene: per layer a lit mesh and a flat normal-coloured mesh (the
+    body's with its hair), an orthographic camera, the outfit's lights, an offscreen renderer of
+    ``size`` pixels.
 
     ``frame``: ``(center (3,), half)`` of the cameras; by default :func:`fit_frame`.
+    ``appearance``: :func:`lgnprep.outfits.folder.load_appearance`; without one (an analytic
+    outfit) the garments take their category colours, jittered, and a light rig is drawn from ``rng``.
     """
 
-    def __init__(self, layers, config, rng, frame=None):
-        import trimesh
-
+    def __init__(self, layers, config, rng, frame=None, appearance=None):
+        from lgnprep.appearance.colour import skin_tone
+        from lgnprep.appearance.lighting import sample_lights
         from lgnprep.render.gl import offscreen_renderer, pyrender_module
 
         self.pyrender = pyrender = pyrender_module()
@@ -125,29 +177,39 @@ class OutfitScene:
         self.views, self.distance = cameras(self.center, self.half, config.views)
         self.near, self.far = self.distance - 2 * self.half, self.distance + 2 * self.half
         self.scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.0, 0.0, 0.0])
-        self.lit, self.flat = [], []
-        for layer in layers:
-            mesh = trimesh.Trimesh(layer.vertices, layer.faces, process=False)
-            normals = np.asarray(mesh.vertex_normals)
-            colour = _jitter(np.asarray(preview_rgb(layer.category), dtype=float), rng, config.colour_jitter)
-            material = pyrender.MetallicRoughnessMaterial(baseColorFactor=[*colour, 1.0], metallicFactor=0.0,
-                                                          roughnessFactor=0.8, doubleSided=True)
-            self.lit.append(self.scene.add(pyrender.Mesh.from_trimesh(mesh, material=material, smooth=True)))
-            encoded = np.concatenate([(normals + 1) / 2, np.ones((len(normals), 1))], axis=1).astype(np.float32)
-            flat = pyrender.Primitive(positions=layer.vertices.astype(np.float32), normals=normals.astype(np.float32),
-                                      color_0=encoded, indices=layer.faces.astype(np.uint32),
-                                      material=pyrender.MetallicRoughnessMaterial(doubleSided=True))
-            self.flat.append(self.scene.add(pyrender.Mesh([flat])))
+        if appearance is None:
+            appearance = {"skin_rgb": skin_tone(rng), "lights": sample_lights(rng), "hair": None,
+                          "fabrics": [None] * len(layers), "uv": [None] * len(layers)}
+        hair = appearance["hair"]
+        self.lit, self.flat, self.hair = [], [], None
+        for k, layer in enumerate(layers):
+            if k == 0:
+                colour = np.asarray(appearance["skin_rgb"], dtype=float)
+            else:
+                colour = _jitter(np.asarray(preview_rgb(layer.category), dtype=float), rng, config.colour_jitter)
+            lit = [_lit_primitive(pyrender, layer.vertices, layer.faces, colour, appearance["fabrics"][k],
+                                  appearance["uv"][k], roughness=0.6 if k == 0 else 0.8)]
+            flat = [_flat_primitive(pyrender, layer.vertices, layer.faces)]
+            if k == 0 and hair is not None:  # the hair is drawn with the body
+                lit.append(_lit_primitive(pyrender, hair["vertices"], hair["faces"], hair["rgb"], roughness=0.5))
+                flat.append(_flat_primitive(pyrender, hair["vertices"], hair["faces"]))
+                self.hair = self.scene.add(pyrender.Mesh([_flat_primitive(pyrender, hair["vertices"], hair["faces"])]))
+            self.lit.append(self.scene.add(pyrender.Mesh(lit)))
+            self.flat.append(self.scene.add(pyrender.Mesh(flat)))
         camera = pyrender.OrthographicCamera(xmag=self.half, ymag=self.half, znear=self.near, zfar=self.far)
         self.camera = self.scene.add(camera)
-        self.light = self.scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=3.0))
+        rig = appearance["lights"]
+        for light in rig["lights"]:
+            self.scene.add(pyrender.DirectionalLight(color=np.asarray(light["rgb"]), intensity=light["intensity"]),
+                           pose=_light_pose(light["direction"]))
+        self.ambient = np.asarray(rig["ambient"], dtype=float)
         self.renderer = offscreen_renderer(self.size, self.size)
         pixel = (np.arange(self.size) + 0.5) / self.size * 2 - 1  # pixel centres in [-1, 1]
         self.x_cam = pixel * self.half  # (W,) camera x of each column
         self.y_cam = -pixel * self.half  # (H,) camera y of each row
 
     def show(self, nodes):
-        for node in self.lit + self.flat:
+        for node in self.lit + self.flat + ([self.hair] if self.hair is not None else []):
             node.mesh.is_visible = node in nodes
 
     def render(self, pose, flags=None):
@@ -214,8 +276,16 @@ class OutfitScene:
         return (_camera_normals(colour, rotation, silhouette),
                 _camera_normals(colour_back[:, ::-1], rotation, silhouette))
 
-    def segmentation(self, nearest, silhouette, visible):
-        """The visible layer's label; the body split into skin and face (its top eighth)."""
+    def hair_pass(self, pose, body_front):
+        """Where the hair is the body's nearest surface: ``(H, W)`` bool."""
+        if self.hair is None:
+            return np.zeros(body_front.shape, bool)
+        self.show([self.hair])
+        hair = _linear_depth(self.render(pose, self.pyrender.RenderFlags.FLAT)[1], self.near, self.far)
+        return np.isfinite(hair) & (hair <= body_front + 1e-6)
+
+    def segmentation(self, nearest, silhouette, visible, hair):
+        """The visible layer's label; the body split into hair, face (its top eighth) and skin."""
         body = self.layers[0].vertices[:, 1]
         head_from = body.max() - HEAD_FRACTION * (body.max() - body.min())  # world height of the chin
         labels = np.array([LABELS[l.category] if i else LABELS["skin"] for i, l in enumerate(self.layers)],
@@ -223,18 +293,13 @@ class OutfitScene:
         segmentation = np.where(silhouette, labels[nearest], 0).astype(np.uint8)
         head = (self.center[1] + self.y_cam > head_from)[:, None]  # orthographic: row = height
         segmentation[visible[0] & head] = LABELS["face"]
+        segmentation[visible[0] & hair] = LABELS["hair"]
         return segmentation
 
-    def rgb_pass(self, pose, silhouette, rng, light_jitter_deg):
-        """Lit render with a seeded light direction and ambient level."""
+    def rgb_pass(self, pose, silhouette):
+        """Lit render: textures, the outfit's lights fixed in the world, its ambient light."""
         self.show(self.lit)
-        t = rng.uniform(-1.0, 1.0, 2) * np.radians(light_jitter_deg)
-        tilt = np.array([[1, 0, 0], [0, np.cos(t[0]), -np.sin(t[0])], [0, np.sin(t[0]), np.cos(t[0])]])
-        turn = np.array([[np.cos(t[1]), 0, np.sin(t[1])], [0, 1, 0], [-np.sin(t[1]), 0, np.cos(t[1])]])
-        light_pose = pose.copy()
-        light_pose[:3, :3] = pose[:3, :3] @ turn @ tilt
-        self.scene.set_pose(self.light, light_pose)
-        self.scene.ambient_light = np.full(3, rng.uniform(0.15, 0.35))
+        self.scene.ambient_light = self.ambient
         rgb, _ = self.render(pose)
         return np.where(silhouette[..., None], rgb[..., :3], 0)
 
@@ -261,7 +326,7 @@ def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None, fram
     start = time.perf_counter()
     meta, layers = load_outfit(folder)
     rng = np.random.default_rng(seed)
-    scene = OutfitScene(layers, config, rng, frame)
+    scene = OutfitScene(layers, config, rng, frame, load_appearance(folder, meta))
     fields = [None] + [GarmentField(l.vertices, l.faces) for l in layers[1:]]
     out = _empty_views(len(scene.views), len(layers), config.size)
     tick("setup", start)
@@ -284,9 +349,12 @@ def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None, fram
             start = time.perf_counter()
             out["normal_front"][v], out["normal_back"][v] = scene.normal_pass(pose, silhouette)
             tick("normals", start)
-            out["segmentation"][v] = scene.segmentation(nearest, silhouette, visible)
             start = time.perf_counter()
-            out["rgb"][v] = scene.rgb_pass(pose, silhouette, rng, config.light_jitter_deg)
+            hair = scene.hair_pass(pose, front[0])
+            tick("hair", start)
+            out["segmentation"][v] = scene.segmentation(nearest, silhouette, visible, hair)
+            start = time.perf_counter()
+            out["rgb"][v] = scene.rgb_pass(pose, silhouette)
             tick("rgb", start)
     finally:
         scene.close()

@@ -22,7 +22,8 @@ LIGHT = np.array([0.3, 0.5, 1.0]) / np.linalg.norm([0.3, 0.5, 1.0])
 
 
 def draw_meshes(ax, meshes, view="front"):
-    """Draw ``[(vertices (V, 3), faces (F, 3), rgb), ...]`` on ``ax`` from a named view."""
+    """Draw ``[(vertices (V, 3), faces (F, 3), rgb), ...]`` on ``ax`` from a named view; ``rgb``
+    is one colour ``(3,)`` or one per face ``(F, 3)``."""
     (h, hs), (v, vs), (d, ds) = VIEWS[view]
     polygons, colours, depths = [], [], []
     for vertices, faces, rgb in meshes:
@@ -32,7 +33,8 @@ def draw_meshes(ax, meshes, view="front"):
         view_normal = np.stack([normal[:, h] * hs, normal[:, v] * vs, normal[:, d] * ds], axis=1)
         shade = 0.25 + 0.75 * np.abs(view_normal @ LIGHT)  # two-sided: open garments
         polygons.append(np.stack([tri[..., h] * hs, tri[..., v] * vs], axis=-1))
-        colours.append(shade[:, None] * np.asarray(rgb, dtype=float)[None])
+        base = np.asarray(rgb, dtype=float)
+        colours.append(shade[:, None] * (base if base.ndim == 2 else base[None]))
         depths.append(tri[..., d].mean(axis=1) * ds)
     polygons, colours, depths = (np.concatenate(x) for x in (polygons, colours, depths))
     order = np.argsort(depths, kind="stable")  # far first

@@ -24,11 +24,26 @@ def test_synthesized_garment_is_a_clean_open_garment(synthesized, making_body, c
     assert clearance.min() > 0.3 * params["looseness"], clearance.min()
 
 
-def test_coat_is_looser_than_shirt_and_pant_waist_covers_shirt_hem(synthesized, making_body):
-    shirt, coat, pant = (synthesized[k] for k in [("shirt", "long"), ("coat", "long"), ("pant", "long")])
-    assert coat[0]["looseness"] > shirt[0]["looseness"] + 0.01
-    # The pant's waist opening lies above the shirt's hem: a tucked shirt is covered there.
-    assert pant[1][:, 1].max() > shirt[1][:, 1].min() + 0.02
+@pytest.mark.parametrize("category, variant", VARIANTS, ids=[f"{c}-{v}" for c, v in VARIANTS])
+def test_looseness_is_drawn_from_its_range_and_measured_on_the_cloth(synthesized, making_body, category, variant):
+    from lgnprep.garments.synth import LOOSENESS
+
+    params, vertices, _ = synthesized[category, variant]
+    low, high = LOOSENESS[category]
+    assert low <= params["looseness"] <= high or params["looseness"] == 0.5 * 0.015  # half a test cell
+    gap = signed_distance(making_body.vertices, making_body.faces, vertices)
+    wrinkles = params["wrinkle_amplitude"] * params["looseness"]
+    if category in ("shirt", "pant"):  # an offset surface: the cloth lies at the looseness, +- the wrinkles
+        assert abs(np.median(gap) - params["looseness"]) < wrinkles + 0.006, (np.median(gap), params["looseness"])
+    else:  # skirts, dresses and coats flare away from the legs: looser still
+        assert np.median(gap) > params["looseness"] - wrinkles
+
+
+def test_pant_waist_covers_any_shirt_hem(synthesized):
+    """Every shirt's hem lies inside every pant's waist: a tucked shirt is covered there."""
+    pants = [v for (c, _), (_, v, _) in synthesized.items() if c == "pant"]
+    shirts = [v for (c, _), (_, v, _) in synthesized.items() if c == "shirt"]
+    assert min(v[:, 1].max() for v in pants) > max(v[:, 1].min() for v in shirts) + 0.02
 
 
 def test_synth_library_is_deterministic_and_resumes(tmp_path, anny_available):

@@ -10,7 +10,7 @@ pytest.importorskip("pyrender", reason="the views need pyrender")
 
 from tests.reference import sleeve_outfit_layers, write_outfit  # noqa: E402
 
-STEPS = {"masks": 200, "fields": 150, "cov": 20}
+STEPS = {"masks": 200, "fields": 200, "cov": 20}
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,97 @@
+"""Seeded fabrics: a texture tile of ``TILE_M`` metres that repeats without seams.
+
+Kinds: ``solid`` (a colour with a woven grain), ``stripes`` (two or three colours, 0.5-4 cm,
+along or across the grain), ``checks`` (two crossed stripe sets: gingham and plaid), ``print``
+(dots or blobs on a ground), ``denim`` (indigo twill: fine diagonal lines, fading noise),
+``knit`` (fine vertical ribs and loop noise). Every pattern is periodic over the tile (integer
+periods, noise filtered in Fourier space), and carries a roughness for the renderer.
+"""
+
+import colorsys
+
+import numpy as np
+
+KINDS = ("solid", "stripes", "checks", "print", "denim", "knit")
+#: One texture tile covers this many metres of cloth.
+TILE_M = 0.25
+TILE_PIXELS = 256
+
+
+def _colour(rng, saturation=(0.2, 0.9), value=(0.2, 0.95)):
+    return list(colorsys.hsv_to_rgb(rng.uniform(0, 1), rng.uniform(*saturation), rng.uniform(*value)))
+
+
+def sample_fabric(rng):
+    """Fabric parameters (a plain dict, stored in ``garment.yaml``)."""
+    kind = KINDS[rng.integers(len(KINDS))]
+    fabric = {"kind": kind, "roughness": float(rng.uniform(0.45, 1.0)), "seed": int(rng.integers(2 ** 31))}
+    if kind == "denim":
+        fabric["colours"] = [list(colorsys.hsv_to_rgb(rng.uniform(0.58, 0.66), rng.uniform(0.45, 0.85),
+                                                      rng.uniform(0.25, 0.6))), [0.85, 0.85, 0.88]]
+    else:
+        fabric["colours"] = [_colour(rng) for _ in range(3)]
+    fabric["periods"] = int(rng.integers(3, 26))  # pattern repeats per tile: stripes of 0.5-4 cm
+    fabric["across"] = bool(rng.integers(2))  # stripes across the grain (horizontal) or along
+    return fabric
+
+
+def _noise(rng, size, cutoff):
+    """Periodic noise in about [-1, 1], frequencies up to ``cutoff`` cycles per tile."""
+    spectrum = rng.normal(size=(size, size)) + 1j * rng.normal(size=(size, size))
+    f = np.fft.fftfreq(size) * size
+    radius = np.hypot(f[:, None], f[None, :])
+    spectrum *= np.exp(-(radius / cutoff) ** 2)
+    field = np.real(np.fft.ifft2(spectrum))
+    return field / (np.abs(field).max() + 1e-12)
+
+
+def fabric_texture(fabric, size=TILE_PIXELS):
+    """``(size, size, 3) uint8``: one seamless tile of the fabric."""
+    rng = np.random.default_rng(fabric["seed"])
+    c = np.asarray(fabric["colours"], np.float64)
+    t = np.arange(size) / size  # tile coordinates in [0, 1)
+    u, v = np.meshgrid(t, t)
+    n = fabric["periods"]
+    kind = fabric["kind"]
+    grain = 0.06 * _noise(rng, size, size / 4)
+    if kind == "solid":
+        image = c[0] * (1 + grain)[..., None]
+    elif kind == "stripes":
+        coordinate = v if fabric["across"] else u
+        band = np.floor(coordinate * n * 2).astype(int) % (3 if n % 3 == 0 else 2)
+        image = c[band] * (1 + grain)[..., None]
+    elif kind == "checks":
+        a = (np.floor(u * n) % 2).astype(float)
+        b = (np.floor(v * n) % 2).astype(float)
+        mix = (a + b) / 2  # 0, 0.5, 1: gingham's three tones
+        image = (1 - mix)[..., None] * c[0] + mix[..., None] * c[1]
+        image = image * (1 + grain)[..., None]
+    elif kind == "print":
+        blobs = _noise(rng, size, max(2.0, n / 3))
+        dots = (np.sin(2 * np.pi * n / 2 * u) * np.sin(2 * np.pi * n / 2 * v)) > 0.6
+        mask = (blobs > 0.45) | dots if rng.integers(2) else blobs > 0.3
+        image = np.where(mask[..., None], c[1], c[0]) * (1 + grain)[..., None]
+    elif kind == "denim":
+        twill = 0.5 + 0.5 * np.sin(2 * np.pi * 64 * (u + v))
+        fade = 0.15 * _noise(rng, size, 6)
+        image = (c[0] * (0.8 + 0.25 * twill + fade)[..., None]
+                 + 0.12 * twill[..., None] * c[1])
+    else:  # knit
+        ribs = 0.5 + 0.5 * np.cos(2 * np.pi * 48 * u)
+        loops = 0.08 * _noise(rng, size, size / 6)
+        image = c[0] * (0.82 + 0.22 * ribs + loops)[..., None]
+    return (np.clip(image, 0, 1) * 255).round().astype(np.uint8)
+
+
+def mean_colour(fabric):
+    """The fabric's average colour (RGB 0-1): for flat previews."""
+    return fabric_texture(fabric, 64).reshape(-1, 3).mean(axis=0) / 255.0
+
+
+def face_colours(fabric, uv):
+    """``(F, 3)`` RGB (0-1) of each face: the fabric tile sampled at its UV centroid (for flat
+    previews; the renders use the texture itself)."""
+    texture = fabric_texture(fabric)
+    size = texture.shape[0]
+    coords = np.floor((np.asarray(uv).mean(axis=1) / TILE_M % 1.0) * size).astype(int) % size
+    return texture[coords[:, 1], coords[:, 0]] / 255.0

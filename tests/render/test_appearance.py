@@ -1,0 +1,102 @@
+"""Clothes that look like clothes: wrinkles in the normal maps, seeded fabrics, skin, hair, light."""
+
+import json
+
+import numpy as np
+import pytest
+import scipy.ndimage
+
+from lgnprep.categories import LABELS
+
+pytest.importorskip("pyrender", reason="the views need pyrender")
+
+
+def _detail(normals, mask):
+    """Variance of the normal map minus its 5-pixel blur, over ``mask``: the fine detail."""
+    n = normals.astype(np.float64) / 127.5 - 1
+    blurred = scipy.ndimage.uniform_filter(n, size=(5, 5, 1))
+    return float(((n - blurred) ** 2).sum(axis=-1)[mask].mean())
+
+
+def test_wrinkles_show_in_the_normal_maps(tmp_path, making_body, body_distance):
+    """A shirt with its seeded wrinkles against the same shirt as a plain offset shell."""
+    from lgnprep.garments.build import garment_parameters
+    from lgnprep.garments.synth import synthesize
+    from lgnprep.render.views import RenderConfig, render_outfit
+    from tests.reference import write_outfit
+
+    params = garment_parameters("shirt", "short", 11, 0, body_distance.spacing)
+    plain = dict(params, wrinkle_amplitude=0.0)
+    for name, p in (("wrinkled", params), ("plain", plain)):
+        v, f = synthesize(making_body, body_distance, p)
+        write_outfit(tmp_path / name, "o0000_t_pose", [("body", making_body.vertices, making_body.faces),
+                                                       ("shirt", v, f)])
+    detail = {}
+    for name in ("wrinkled", "plain"):
+        views = render_outfit(tmp_path / name / "o0000_t_pose", RenderConfig(views=1, size=256), seed=0)
+        mask = scipy.ndimage.binary_erosion(views["mask_visible"][0, 1], iterations=3)
+        detail[name] = _detail(views["normal_front"][0], mask)
+    assert detail["wrinkled"] > 1.5 * detail["plain"], detail
+
+
+@pytest.fixture(scope="module")
+def combined(tmp_path_factory, anny_available):
+    from lgnprep.garments.build import synth_library
+    from lgnprep.outfits.combine import combine
+
+    root = tmp_path_factory.mktemp("appearance")
+    synth_library(root / "lib", seed=4, count=1, spacing=0.02, log=lambda m: None)
+    rules = root / "rules.yaml"
+    rules.write_text("combinations:\n  - name: s\n    layers: [pant, shirt]\n")
+    records = combine(root / "lib", root / "outfits", poses=["rest"], count=2, seed=3, rules_path=rules,
+                      body_params="random", log=lambda m: None)
+    return root, [r["id"] for r in records if r["status"] == "ok"]
+
+
+def test_the_hair_is_labelled_above_the_face_in_a_front_view(combined):
+    from lgnprep.render.views import RenderConfig, render_outfit
+
+    root, ids = combined
+    views = render_outfit(root / "outfits" / ids[0], RenderConfig(views=1, size=192), seed=0)
+    segmentation = views["segmentation"][0]
+    rows = np.arange(segmentation.shape[0])[:, None] * np.ones(segmentation.shape[1])
+    hair, face = segmentation == LABELS["hair"], segmentation == LABELS["face"]
+    assert hair.sum() > 20 and face.sum() > 20
+    assert rows[hair].mean() < rows[face].mean()  # above it: rows grow downwards
+
+
+def test_appearance_is_recorded_and_the_same_seed_gives_the_same_images(combined, tmp_path):
+    from lgnprep.outfits.combine import combine
+    from lgnprep.render.views import RenderConfig, render_outfit
+
+    root, ids = combined
+    meta = json.loads((root / "outfits" / ids[0] / "outfit.json").read_text())
+    appearance = meta["appearance"]
+    assert {"skin_rgb", "hair", "lights"} <= set(appearance) and appearance["lights"]["lights"]
+    assert all("fabric" in layer and "uv" in layer for layer in meta["layers"][1:])
+    assert meta["body"]["phenotype"] != {k: 0.5 for k in meta["body"]["phenotype"]}  # body_params random
+    again = tmp_path / "again"
+    rules = root / "rules.yaml"
+    combine(root / "lib", again, poses=["rest"], count=2, seed=3, rules_path=rules, body_params="random",
+            log=lambda m: None)
+    a = render_outfit(root / "outfits" / ids[0], RenderConfig(views=2, size=64), seed=1)
+    b = render_outfit(again / ids[0], RenderConfig(views=2, size=64), seed=1)
+    assert np.array_equal(a["rgb"], b["rgb"]) and np.array_equal(a["segmentation"], b["segmentation"])
+    others = [json.loads((root / "outfits" / i / "outfit.json").read_text())["appearance"] for i in ids[1:]]
+    assert all(o["skin_rgb"] != appearance["skin_rgb"] for o in others)  # each combination its own
+
+
+def test_fabrics_follow_the_seed(tmp_path, anny_available):
+    from lgnprep.garments.build import synth_library
+    from lgnprep.garments.library import load_garment
+
+    a = synth_library(tmp_path / "a", seed=5, spacing=0.03, log=lambda m: None)
+    b = synth_library(tmp_path / "b", seed=5, spacing=0.03, log=lambda m: None)
+    c = synth_library(tmp_path / "c", seed=6, spacing=0.03, log=lambda m: None)
+    for x, y in zip(a, b):
+        assert (x / "fabric.png").read_bytes() == (y / "fabric.png").read_bytes()
+        assert (x / "uv.npy").read_bytes() == (y / "uv.npy").read_bytes()
+    fabrics = [(load_garment(x).fabric, load_garment(z).fabric) for x, z in zip(a, c)]
+    assert sum(f != g for f, g in fabrics) >= len(fabrics) - 1
+    kinds = {f["kind"] for f, _ in fabrics} | {g["kind"] for _, g in fabrics}
+    assert len(kinds) >= 3
