@@ -24,8 +24,27 @@ from lgnprep.io import manifest
 from lgnprep.io.atomic import write_text
 
 
+#: Outfit previews and rendered gallery strips shown in the report (sampled evenly from the run).
+PREVIEWS = 12
+GALLERY = 6
+FIELDS_CHECKS = "fields_checks.json"
+PROJECTION = "projection.json"
+TIMES = "stage_seconds.json"
+#: The config whose cost the report projects for this machine (beside the run's config, else the repository's).
+PAPER = "paper.yaml"
+
+
 def _quiet(message):
     return None
+
+
+def sample_evenly(items, count):
+    """At most ``count`` of ``items``, evenly spread (first and last included)."""
+    items = list(items)
+    if len(items) <= count:
+        return items
+    picks = np.linspace(0, len(items) - 1, count).round().astype(int)
+    return [items[i] for i in picks]
 
 
 @dataclass
@@ -85,13 +104,14 @@ def stage_combine(ctx):
     body = read_meta(ctx.outfits / written[0]["id"])["body"]
     rules = load_rules(section.rules)
     rules_input = {"path": section.rules or "lgnprep/outfits/rules.yaml (shipped)", "source": rules.source}
-    return {"files": files, "pictures": [ctx.outfits / r["id"] / "preview.png" for r in written[:6]],
+    shown = sample_evenly(written, PREVIEWS)
+    return {"files": files, "pictures": [ctx.outfits / r["id"] / "preview.png" for r in shown],
             "summary": f"{len(written)} outfits written, {len(records) - len(written)} rejected",
             "inputs": {"body": body, "rules": rules_input}, "written": [r["id"] for r in written]}
 
 
 def stage_fields(ctx):
-    from lgnprep.fields.inspect import inspect
+    from lgnprep.fields.inspect import inspect, shard_checks
     from lgnprep.fields.stage import sample_fields
 
     reports = sample_fields(ctx.outfits, ctx.shards, seed=ctx.config.seed, config=ctx.config.sample_fields,
@@ -101,19 +121,29 @@ def stage_fields(ctx):
         raise LgnprepError(f"sample-fields failed for {', '.join(failed)}")
     paths = sorted(ctx.shards.glob("fields-*.h5"))
     _, problems = inspect(paths[0], ctx.shards / "fields_slice.png", log=_quiet)
-    return {"files": paths, "pictures": [ctx.shards / "fields_slice.png"],
-            "summary": f"{len(paths)} field shards; covering check: " + ("ok" if not problems else "; ".join(problems))}
+    checks = [shard_checks(path) for path in paths]  # every shard, for the report
+    write_text(ctx.shards / FIELDS_CHECKS, json.dumps(checks, indent=1))
+    return {"files": paths + [ctx.shards / FIELDS_CHECKS], "pictures": [ctx.shards / "fields_slice.png"],
+            "summary": f"{len(paths)} field shards; covering check of the first: "
+                       + ("ok" if not problems else "; ".join(problems))}
 
 
 def stage_views(ctx):
-    from lgnprep.io.shards import outfit_ids
-    from lgnprep.render.stage import contact_sheet, render_views
+    from lgnprep.io.shards import index_shards
+    from lgnprep.render.stage import contact_sheet, gallery_strip, render_views
 
     render_views(ctx.outfits, ctx.shards, seed=ctx.config.seed, config=ctx.config.render_views,
                  workers=ctx.config.workers, log=_quiet)
     paths = sorted(ctx.shards.glob("views-*.h5"))
-    contact_sheet(paths[0], outfit_ids(paths[0])[0], ctx.shards / "views_sheet.png")
-    return {"files": paths, "pictures": [ctx.shards / "views_sheet.png"], "summary": f"{len(paths)} view shards"}
+    index = index_shards(ctx.shards)
+    first = sorted(index)[0]
+    contact_sheet(index[first][1], first, ctx.shards / "views_sheet.png")
+    gallery = []
+    for outfit_id in sample_evenly(sorted(index), GALLERY):
+        gallery.append(ctx.shards / "gallery" / f"{outfit_id}.png")
+        gallery_strip(index[outfit_id][1], outfit_id, gallery[-1])
+    return {"files": paths, "pictures": [ctx.shards / "views_sheet.png"], "gallery": gallery,
+            "summary": f"{len(paths)} view shards"}
 
 
 def stage_train(ctx):
@@ -160,6 +190,35 @@ def stage_eval(ctx):
     return {"files": [ctx.pred / "eval.json"], "pictures": [], "summary": format_report(result), "metrics": result}
 
 
+def paper_config(config_path):
+    """The paper config whose cost the report projects: ``paper.yaml`` beside the run's config,
+    else the repository's ``pipelines/paper.yaml``; None when neither exists."""
+    for path in (Path(config_path).with_name(PAPER), Path(__file__).resolve().parents[1] / "pipelines" / PAPER):
+        if path.exists():
+            return path
+    return None
+
+
+def project_paper(ctx, config_path):
+    """:func:`lgnprep.projection.project` for this run (the outfit with the most layers is
+    timed: the costliest kind), or ``{"skipped": why}``."""
+    from lgnprep.outfits.combine import read_seconds
+    from lgnprep.outfits.folder import read_meta
+    from lgnprep.projection import project
+
+    paper = paper_config(config_path)
+    if paper is None:
+        return {"skipped": f"no {PAPER} beside {config_path} nor in the repository's pipelines/"}
+    stage = next(r for r in ctx.results if r["name"] == "combine")
+    written = stage["written"]
+    richest = max(written, key=lambda o: (len(read_meta(ctx.outfits / o)["layers"]), o))
+    seconds = read_seconds(ctx.outfits)  # seconds of work per outfit (else the stage's wall time per worker)
+    timed = [seconds[o] for o in written if o in seconds]
+    per_outfit = float(np.mean(timed)) if timed else stage["seconds"] * max(1, ctx.config.workers) / len(written)
+    result = project(paper, ctx.outfits / richest, per_outfit, ctx.config.garments.spacing)
+    return dict(result, config=str(paper), outfit=richest)
+
+
 STAGES = (("garments", stage_garments), ("combine", stage_combine), ("sample-fields", stage_fields),
           ("render-views", stage_views), ("train", stage_train), ("infer", stage_infer), ("eval", stage_eval))
 
@@ -182,6 +241,10 @@ def run_pipeline(config_path, out, log=print):
         ctx.results.append(result)
         manifest.record(manifest_path, name, result.get("files", []), result.get("inputs"))
         log(f"   {name}: {result['seconds']:.1f} s, {len(result.get('files', []))} files")
-    write_report(out / "report.html", ctx.results, out)
+    log("== projection")
+    projection = project_paper(ctx, Path(config_path))
+    write_text(out / PROJECTION, json.dumps(projection, indent=1))
+    write_text(out / TIMES, json.dumps({r["name"]: r["seconds"] for r in ctx.results}, indent=1))
+    write_report(out / "report.html", ctx.results, out, config_path)
     log(f"wrote {out / 'report.html'} and {manifest_path}")
     return ctx.results

@@ -1,5 +1,9 @@
 """The demo pipeline at its smallest setting, the manifest, and the export to the LGN layout."""
 
+import html
+import html.parser
+import json
+
 import pytest
 import yaml
 
@@ -34,19 +38,198 @@ def demo(tmp_path_factory, anny_available):
     return root / "out", report
 
 
+class _Rows(html.parser.HTMLParser):
+    """``{data-key: (data-value, shown text)}`` of the summary table, and every img src."""
+
+    def __init__(self):
+        super().__init__()
+        self.rows, self.images, self._key, self._text = {}, [], None, []
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "tr" and "data-key" in attrs:
+            self._key, self._text = attrs["data-key"], []
+            self.rows[self._key] = [json.loads(attrs["data-value"]), ""]
+        if tag == "img":
+            self.images.append(attrs["src"])
+
+    def handle_data(self, data):
+        if self._key:
+            self._text.append(data)
+
+    def handle_endtag(self, tag):
+        if tag == "tr" and self._key:
+            self.rows[self._key][1] = " ".join(t.strip() for t in self._text if t.strip())
+            self._key = None
+
+
+def summary_rows(page):
+    parser = _Rows()
+    parser.feed(page)
+    return parser
+
+
 def test_report_lists_every_stage_with_outputs(demo):
     out, report = demo
     names = [entry["name"] for entry in report]
     assert names == ["garments", "combine", "sample-fields", "render-views", "train", "infer", "eval"]
     page = (out / "report.html").read_text()
     for entry in report:
-        assert f"<h2>{entry['name']}</h2>" in page
+        assert f'<details id="stage-{entry["name"]}">' in page
         assert entry["files"] and all(p.exists() and p.stat().st_size > 0 for p in entry["files"])
-        for picture in entry["pictures"]:
+        for picture in entry["pictures"] + entry.get("gallery", []):
             assert picture.exists() and f'src="{picture.relative_to(out)}"' in page
     assert "Chamfer cm" in report[-1]["summary"]
     assert (out / "garments" / "garments_stage_config.yaml").exists()
     assert (out / "shards" / "fields_config.json").exists()
+    assert "http" not in page.replace("http-equiv", "")  # nothing fetched: it renders offline
+
+
+def test_report_summary_holds_the_figures_of_the_stage_outputs(demo):
+    """Every figure of the summary table, parsed back from the HTML, against the stage outputs
+    read here by other paths (the shards themselves, inspect, metrics.csv, eval.json, verify)."""
+    import csv
+
+    import h5py
+
+    from lgnprep.fields.inspect import inspect
+    from lgnprep.io.manifest import verify
+
+    out, report = demo
+    rows = summary_rows((out / "report.html").read_text()).rows
+    value = {key: v for key, (v, _) in rows.items()}
+    combine = json.loads((out / "outfits" / "combine_summary.json").read_text())
+    written = sorted(p.parent.name for p in (out / "outfits").glob("*/outfit.json"))
+    assert value["outfits.planned"] == combine["outfits"] == 1
+    assert value["outfits.written"] == len(written) == 1 and value["outfits.rejected"] == 0
+    records = [json.loads((out / "outfits" / o / "combine_record.json").read_text()) for o in written]
+    pairs = [p for r in records for p in r["pairs"]]
+    assert value["penetration.before_m"] == max(p["before"]["penetration_m"] for p in pairs)
+    assert value["penetration.after_m"] == max(p["after"]["penetration_m"] for p in pairs)
+    assert value["crossings"] == [sum(p["before"]["crossings"] for p in pairs),
+                                  sum(p["after"]["crossings"] for p in pairs)]
+    folds = [c["self_intersecting_faces"] for r in records for c in r["correction"][1:]]
+    assert value["self_intersections"] == [sum(f > 0 for f in folds), sum(folds)]
+
+    shards = sorted((out / "shards").glob("fields-*.h5"))
+    near = violations = overlap = 0
+    samples, layers = [], []
+    for shard in shards:
+        summaries, _ = inspect(shard, out / "check_slice.png", log=lambda m: None)
+        for s in summaries:
+            near += sum(c["near"] for c in s["checks"])
+            violations += sum(c["near_violations"] for c in s["checks"])
+            overlap += sum(c["overlap"] for c in s["checks"])
+        with h5py.File(shard) as handle:
+            for group in handle["outfits"].values():
+                samples.append(group["sdf/points"].shape[0])
+                layers.append(group["sdf/values"].shape[1])
+    assert value["fields.shards"] == [len(shards), len(written)]
+    assert value["fields.near"] == [near, violations] and near > 0 and violations == 0
+    assert value["fields.sdf_samples"] == [min(samples), max(samples)]
+    assert value["fields.layers"] == [min(layers), max(layers)]
+    assert f"of {overlap}" in rows["fields.fraction"][1]
+    assert value[f"shard.{shards[0].name}"]["near"] == near
+
+    with h5py.File(sorted((out / "shards").glob("views-*.h5"))[0]) as handle:
+        rgb = next(iter(handle["outfits"].values()))["views/rgb"]
+        assert value["views.count"] == rgb.shape[0] == SMALLEST["render_views"]["views"]
+        assert value["views.size"] == rgb.shape[1] == rgb.shape[2] == SMALLEST["render_views"]["size"]
+
+    losses = {}
+    with open(out / "run" / "metrics.csv") as handle:
+        for row in csv.DictReader(handle):
+            losses.setdefault(row["phase"], []).append(float(row["loss"]))
+    assert set(losses) == {"masks", "fields", "cov"}
+    for phase, series in losses.items():
+        assert value[f"loss.{phase}"] == [series[0], series[-1]]
+        assert f"({len(series)} steps)" in rows[f"loss.{phase}"][1]
+
+    evaluation = json.loads((out / "pred" / "eval.json").read_text())
+    for layer in evaluation["layers"]:
+        assert value[f"eval.{layer['layer']}"] == [layer["p2s_cm"], layer["chamfer_cm"]]
+    for pair in evaluation["penetration"]:
+        assert value[f"penetration.{pair['pair'][0]}-{pair['pair'][1]}"] == [pair["penetration_cm"],
+                                                                              pair["crossings"]]
+
+    for entry in report:
+        assert value[f"seconds.{entry['name']}"] == entry["seconds"]
+    assert value["seconds.total"] == pytest.approx(sum(e["seconds"] for e in report))
+    projection = json.loads((out / "projection.json").read_text())
+    assert value["projection.hours"] == projection["hours"] > 0
+    per = projection["seconds_per_outfit"]
+    assert set(per) == {"combine", "sample-fields", "render-views"} and min(per.values()) > 0
+    assert projection["hours"] == pytest.approx(projection["outfits"] * sum(per.values())
+                                                / projection["workers"] / 3600)
+    assert projection["outfits"] == 1715 * 7  # pipelines/paper.yaml
+
+    checked, problems = verify(out / "data_manifest.yaml")
+    assert value["manifest.files"] == checked and problems == []
+    assert value["manifest.verify"] == f"lgnprep manifest verify {out / 'data_manifest.yaml'}"
+
+
+def _chromium():
+    import shutil
+
+    return next((shutil.which(name) for name in ("chromium", "chromium-browser", "google-chrome")
+                 if shutil.which(name)), None)
+
+
+#: Opens every section, then records each image's natural width and the page's width.
+CHECK = """<script>
+addEventListener('load', () => {
+  document.querySelectorAll('details').forEach(d => d.open = true);
+  const images = [...document.images].map(i => [i.getAttribute('src'), i.naturalWidth]);
+  const pre = document.createElement('pre');
+  pre.id = 'lgnprep-check';
+  pre.textContent = JSON.stringify({images, scroll: document.documentElement.scrollWidth,
+                                    window: window.innerWidth});
+  document.body.appendChild(pre);
+});
+</script>"""
+
+
+def test_report_renders_in_headless_chromium(demo, tmp_path):
+    """Every <img> loads, nothing is wider than a 1400 px window (all sections open), and a
+    screenshot is written beside the report."""
+    import re
+    import subprocess
+
+    from PIL import Image
+
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("no Chromium here: .ci/test-packages installs the Debian package chromium (needs apt-get)")
+    out, _ = demo
+    page = (out / "report.html").read_text()
+    copy = tmp_path / "check.html"  # the page with the check script, reading its pictures from out/
+    copy.write_text(page.replace("<head>", f'<head><base href="{out.resolve().as_uri()}/">', 1)
+                    .replace("</body>", CHECK + "</body>", 1))
+    flags = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--hide-scrollbars",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1400,1000"]
+    dom = subprocess.run(flags + ["--virtual-time-budget=20000", "--dump-dom", copy.as_uri()],
+                         capture_output=True, text=True, timeout=180)
+    found = re.search(r'<pre id="lgnprep-check">(.*?)</pre>', dom.stdout, re.S)
+    assert found, dom.stderr[-2000:]
+    check = json.loads(html.unescape(found.group(1)))
+    sources = summary_rows(page).images
+    assert sorted(src for src, _ in check["images"]) == sorted(sources) and len(sources) >= 8
+    assert [src for src, width in check["images"] if width == 0] == []
+    assert check["scroll"] <= check["window"] == 1400
+    shot = out / "report.png"
+    subprocess.run(flags[:-1] + ["--window-size=1400,2600", f"--screenshot={shot}", (out / "report.html").as_uri()],
+                   capture_output=True, timeout=180, check=True)
+    assert Image.open(shot).size == (1400, 2600)
+
+
+def test_thumbnails_are_sampled_for_a_paper_sized_run():
+    from lgnprep.pipeline import GALLERY, PREVIEWS, sample_evenly
+
+    outfits = [f"o{k:05d}" for k in range(12005)]
+    shown = sample_evenly(outfits, PREVIEWS)
+    assert len(shown) == PREVIEWS and shown[0] == outfits[0] and shown[-1] == outfits[-1]
+    assert len(set(shown)) == PREVIEWS and len(sample_evenly(outfits[:3], GALLERY)) == 3
 
 
 def test_manifest_verifies_then_catches_a_changed_shard(demo):

@@ -18,11 +18,11 @@ NEAR_COVER = 0.05
 def covering_check(data):
     """Per covering pair ``[j, i]``, over SDF samples where both GIFs are 1.
 
-    Returns a list of dicts: ``near`` (samples with ``|s_i| < 1 mm``), ``near_violations``
-    within 5 cm of the cover ``j``), ``near_violations`` (of those, how many have
-    ``s_j >= s_i``), ``near_uncovered`` (near the inner surface but farther than 5 cm from
-    the cover: not checked), ``overlap`` and ``fraction`` (share of all overlap samples with
-    ``s_j < s_i``: a statistic, SPEC.md).
+    Returns a list of dicts: ``near`` (samples with ``|s_i| < 1 mm`` within 5 cm of the cover
+    ``j``), ``near_violations`` (of those, how many have ``s_j >= s_i``), ``near_uncovered``
+    (near the inner surface but farther than 5 cm from the cover: not checked), ``overlap``,
+    ``holds`` (overlap samples with ``s_j < s_i``) and ``fraction`` (``holds / overlap``: a
+    statistic, SPEC.md).
     """
     values, gif = data["sdf/values"], data["sdf/gif"]
     rows = []
@@ -31,7 +31,7 @@ def covering_check(data):
         holds = values[:, j] < values[:, i]
         near_inner = overlap & (np.abs(values[:, i]) < NEAR_INNER)
         near = near_inner & (values[:, j] < NEAR_COVER)
-        rows.append({"pair": [j, i], "overlap": int(overlap.sum()),
+        rows.append({"pair": [j, i], "overlap": int(overlap.sum()), "holds": int(holds[overlap].sum()),
                      "fraction": float(holds[overlap].mean()) if overlap.any() else float("nan"),
                      "near": int(near.sum()), "near_violations": int((near & ~holds).sum()),
                      "near_uncovered": int((near_inner & ~near).sum())})
@@ -105,3 +105,30 @@ def inspect(shard, png=None, log=print):
     for failure in failures:
         log(f"covering check failed: {failure}")
     return summaries, failures
+
+
+def shard_checks(shard):
+    """The ground-truth checks of :func:`inspect` for one field shard, totalled over its outfits.
+
+    ``{"shard", "outfits", "sdf_samples": [min, max] per outfit, "layers": [min, max],
+    "near": n, "near_violations": n, "overlap": n, "holds": n, "fraction": holds / overlap}``:
+    ``near`` counts SDF samples within 1 mm of an inner surface (and 5 cm of its cover) in the
+    overlap of two GIFs, ``near_violations`` those with ``s_j >= s_i`` (must be 0); ``fraction``
+    is the share over all overlap samples with ``s_j < s_i`` (a statistic, SPEC.md)."""
+    shard = Path(shard)
+    check_shard(shard)
+    samples, layers = [], []
+    near = violations = overlap = holds = 0
+    ids = outfit_ids(shard)
+    for outfit_id in ids:
+        data = read_outfit(shard, outfit_id, DATASETS)
+        samples.append(len(data["sdf/points"]))
+        layers.append(len(data["layer_names"]))
+        for row in covering_check(data):
+            near += row["near"]
+            violations += row["near_violations"]
+            overlap += row["overlap"]
+            holds += row["holds"]
+    return {"shard": shard.name, "outfits": len(ids), "sdf_samples": [min(samples), max(samples)],
+            "layers": [min(layers), max(layers)], "near": near, "near_violations": violations,
+            "overlap": overlap, "holds": holds, "fraction": holds / overlap if overlap else None}

@@ -91,21 +91,28 @@ def _damage(path):
     return ""
 
 
+def entries(manifest_path):
+    """``(stage or "input NAME", entry, path)`` of every file the manifest hashes: each output,
+    and each input with a path and a sha256."""
+    manifest_path = Path(manifest_path)
+    data = load(manifest_path)
+    root = manifest_path.parent
+    found = [(stage, e, root / e["path"]) for stage, files in data["outputs"].items() for e in files]
+    for name, value in data["inputs"].items():
+        for entry in value if isinstance(value, list) else [value]:
+            if isinstance(entry, dict) and "path" in entry and "sha256" in entry:
+                path = Path(entry["path"])
+                found.append((f"input {name}", entry, path if path.is_absolute() else root / path))
+    return found
+
+
 def verify(manifest_path):
     """``(checked, problems)``: every output file re-hashed; inputs with a path and sha256 too."""
     manifest_path = Path(manifest_path)
     if not manifest_path.exists():
         raise LgnprepError(f"{manifest_path}: no such manifest")
-    data = load(manifest_path)
-    root = manifest_path.parent
     checked, problems = 0, []
-    entries = [(stage, e, root / e["path"]) for stage, files in data["outputs"].items() for e in files]
-    for name, value in data["inputs"].items():  # inputs: any entry with a path and a sha256
-        for entry in value if isinstance(value, list) else [value]:
-            if isinstance(entry, dict) and "path" in entry and "sha256" in entry:
-                path = Path(entry["path"])
-                entries.append((f"input {name}", entry, path if path.is_absolute() else root / path))
-    for stage, entry, path in entries:
+    for stage, entry, path in entries(manifest_path):
         checked += 1
         if not path.exists():
             problems.append(f"{stage}: {path} is missing")

@@ -345,6 +345,10 @@ def _outfit_json(job, record, clearance):
     }
 
 
+#: Seconds of work per outfit (a log: timings differ between runs, the outfits do not).
+SECONDS_FILE = "combine_seconds.json"
+
+
 def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=True,
             reject_self_intersections=True):
     """Worker: correct, verify and write one outfit (folder, or a rejection record)."""
@@ -436,10 +440,21 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, **options):
     summary = summarise(ordered)
     write_text(out / "combine_summary.json", json.dumps(summary, indent=1))
     log(format_table(summary))
-    timed = [r["seconds"] for r in ordered if "seconds" in r]
+    timed = {r["id"]: r["seconds"] for r in ordered if "seconds" in r}
     if timed:
-        log(f"{len(timed)} outfits corrected in {sum(timed):.1f} s of work ({np.mean(timed):.1f} s per outfit)")
+        log(f"{len(timed)} outfits corrected in {sum(timed.values()):.1f} s of work "
+            f"({np.mean(list(timed.values())):.1f} s per outfit)")
+    seconds = {**read_seconds(out), **timed}
+    write_text(out / SECONDS_FILE, json.dumps(dict(sorted(seconds.items())), indent=1))
     return ordered
+
+
+def read_seconds(out):
+    """``{outfit_id: seconds of work}`` of every outfit combined into ``out`` so far (the run's
+    log of costs: kept apart from the outfits and the summary, which are the same bytes on
+    every run)."""
+    path = Path(out) / SECONDS_FILE
+    return json.loads(path.read_text()) if path.exists() else {}
 
 
 def _record_line(record, number, total):
@@ -485,9 +500,13 @@ def summarise(records):
                 folds[stage][1] += c[stage]
             for key in SHAPE_KEYS:
                 shape[key].append(c["shape_change"][key])
+    written = [c for r in records if r["status"] == "ok" for c in r["correction"][1:]]
     return {
         "outfits": len(records),
         "self_intersections": {stage: {"layers": n, "faces": f} for stage, (n, f) in folds.items()},
+        # in the outfits written (the stages above count rejected outfits too)
+        "self_intersections_written": {"layers": sum(c["self_intersecting_faces"] > 0 for c in written),
+                                       "faces": sum(c["self_intersecting_faces"] for c in written)},
         "shape_change": {key: (float(max(v)) if "max" in key else float(np.mean(v))) if v else None
                          for key, v in shape.items()},
         "written": sum(r["status"] == "ok" for r in records),

@@ -94,3 +94,17 @@ def contact_sheet(shard, outfit_id, path):
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=80, format="png")
     plt.close(fig)
+
+
+def gallery_strip(shard, outfit_id, path, view=0, gap=4):
+    """One outfit as the network sees it: the RGB image, the front normals and the segmentation
+    of one view side by side (white gaps), at the rendered size; written to ``path``."""
+    data = read_views(shard, outfit_id)
+    panels = [data["rgb"][view], data["normal_front"][view], label_image(data["segmentation"][view])]
+    height = panels[0].shape[0]
+    spacer = np.full((height, gap, 3), 255, np.uint8)
+    strip = [panels[0]]
+    for panel in panels[1:]:
+        strip += [spacer, panel]
+    write_png(path, np.concatenate(strip, axis=1))
+    return path

@@ -47,7 +47,9 @@ def combined(library, rules, tmp_path_factory):
 
 
 def _files(folder):
-    return {p.relative_to(folder): p.read_bytes() for p in sorted(Path(folder).rglob("*")) if p.is_file()}
+    """Every file's bytes, but the log of seconds (timings differ between runs)."""
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(Path(folder).rglob("*"))
+            if p.is_file() and p.name != "combine_seconds.json"}
 
 
 def _inter_layer_faces(a, b):
@@ -134,6 +136,11 @@ def test_resume_skips_finished_outfits(combined, library, rules, tmp_path):
     assert any("1 outfits already finished" in line for line in lines)
     assert sum("[1/1]" in line for line in lines) == 1
     assert _files(copy) == _files(out)
+    from lgnprep.outfits.combine import read_seconds
+
+    seconds = read_seconds(copy)  # the first run's timings kept, the redone outfit's renewed
+    assert set(seconds) == {r["id"] for r in records} and min(seconds.values()) > 0
+    assert seconds[redo] != read_seconds(out)[redo]
 
 
 def test_shrunk_shirt_is_pushed_out_only_near_the_conflict(library, anny_available):
