@@ -293,6 +293,7 @@ class Config:
 
     seed: int = 0
     workers: int = 1
+    threads: int = 0  # per worker; 0: the cores shared out (one each when workers = cores)
     garments: GarmentsConfig = field(default_factory=GarmentsConfig)
     combine: CombineConfig = field(default_factory=CombineConfig)
     sample_fields: SampleFieldsConfig = field(default_factory=SampleFieldsConfig)
@@ -318,7 +319,7 @@ class Config:
             if section.SECTION in data:
                 values[section.SECTION] = section.from_dict(data[section.SECTION],
                                                              f"{source}: section {section.SECTION!r}")
-        for key in ("seed", "workers"):
+        for key in ("seed", "workers", "threads"):
             if key in data:
                 values[key] = _coerce(data[key], int, f"{source}: key {key!r}")
         return cls(**values, source=str(source))

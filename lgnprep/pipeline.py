@@ -96,6 +96,7 @@ def stage_combine(ctx):
 
     section = ctx.config.combine
     records = combine(ctx.library, ctx.outfits, section, seed=ctx.config.seed, workers=ctx.config.workers,
+                      threads=ctx.config.threads,
                       log=_quiet)
     written = [r for r in records if r["status"] == "ok"]
     if not written:
@@ -115,7 +116,7 @@ def stage_fields(ctx):
     from lgnprep.fields.stage import sample_fields
 
     reports = sample_fields(ctx.outfits, ctx.shards, seed=ctx.config.seed, config=ctx.config.sample_fields,
-                            workers=ctx.config.workers, log=_quiet)
+                            workers=ctx.config.workers, threads=ctx.config.threads, log=_quiet)
     failed = [k for r in reports for k in r["failed"]]
     if failed:
         raise LgnprepError(f"sample-fields failed for {', '.join(failed)}")
@@ -133,7 +134,7 @@ def stage_views(ctx):
     from lgnprep.render.stage import contact_sheet, gallery_strip, render_views
 
     render_views(ctx.outfits, ctx.shards, seed=ctx.config.seed, config=ctx.config.render_views,
-                 workers=ctx.config.workers, log=_quiet)
+                 workers=ctx.config.workers, threads=ctx.config.threads, log=_quiet)
     paths = sorted(ctx.shards.glob("views-*.h5"))
     index = index_shards(ctx.shards)
     first = sorted(index)[0]

@@ -4,7 +4,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 
 def brute_force_winding(vertices, faces, points):
@@ -45,6 +44,8 @@ def realdata_dir():
     env = os.environ.get("LGNPREP_REALDATA")
     path = Path(env) if env else Path(__file__).resolve().parents[2] / "shared" / "realdata"
     if not (path / "MANIFEST.tsv").exists():
+        import pytest  # here: the benchmarks import this module without pytest installed
+
         pytest.skip(f"real meshes not available at {path} (set LGNPREP_REALDATA)")
     return path
 

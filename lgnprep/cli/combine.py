@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from lgnprep.cli.common import add_config_flag, config_line, log, report, resolve
+from lgnprep.cli.common import add_config_flag, add_threads_flag, config_line, log, report, resolve, threads
 from lgnprep.config import OUTFITS_DIR, CombineConfig, override
 
 
@@ -27,6 +27,7 @@ def register(commands):
     parser.add_argument("--clearance", type=float, help=f"metres (default {CombineConfig.clearance})")
     parser.add_argument("--rules", type=str, help="combination rules YAML (default: the shipped rules)")
     parser.add_argument("--workers", type=int, help="default: the config's, 1")
+    add_threads_flag(parser)
     parser.add_argument("--max-iterations", type=int, help=f"default {CombineConfig.max_iterations}")
     parser.add_argument("--no-preview", action="store_const", const=False, dest="preview",
                         help="skip the PNG per outfit")
@@ -44,7 +45,8 @@ def run(args):
     section = override(config.combine, poses=args.poses, count=args.count, body_params=args.body_params,
                        clearance=args.clearance, rules=args.rules, max_iterations=args.max_iterations,
                        preview=args.preview, reject_self_intersections=args.reject_self_intersections)
-    records = combine(args.garments, args.out, section, seed=seed, workers=workers, log=log)
+    records = combine(args.garments, args.out, section, seed=seed, workers=workers, threads=threads(args, config),
+                      log=log)
     written = sum(r["status"] == "ok" for r in records)
     report(f"{args.garments}/; {config_line(config)}",
            f"{args.out}/ ({written} outfits, {len(records) - written} rejected; combine_summary.json)",

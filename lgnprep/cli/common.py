@@ -46,11 +46,22 @@ def add_runner_flags(parser, seed=True):
     if seed:
         parser.add_argument("--seed", type=int, help="global seed (default: the config's, 0)")
     parser.add_argument("--workers", type=int, help="local worker processes (default: the config's, 1)")
+    add_threads_flag(parser)
     parser.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
     parser.add_argument("--local-cluster", action="store_true", help="start a local Dask cluster")
     parser.add_argument("--shard", type=_shard_flag, help="i/n: only shards with index = i mod n (static partitioning)")
     parser.add_argument("--outfits-per-shard", type=int, default=16, help="outfits per shard file (default 16)")
     add_config_flag(parser)
+
+
+def add_threads_flag(parser):
+    parser.add_argument("--threads", type=int,
+                        help="threads per worker (default: the config's; 0: the cores shared out among the workers)")
+
+
+def threads(args, config):
+    """Threads per worker: the flag's, else the config's (0: the cores shared out)."""
+    return config.threads if getattr(args, "threads", None) is None else args.threads
 
 
 def _shard_flag(text):

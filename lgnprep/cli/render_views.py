@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from lgnprep.cli.common import (add_outfits_to_shards, add_runner_flags, config_line, log, report, resolve,
+from lgnprep.cli.common import (add_outfits_to_shards, add_runner_flags, config_line, log, report, resolve, threads,
                                 runner_options)
 from lgnprep.config import RenderViewsConfig, override
 
@@ -29,7 +29,8 @@ def run(args):
     runner = runner_options(args, workers)
     reports = render_views(args.outfits, args.out, seed=seed, config=section, workers=runner.workers,
                            scheduler=runner.scheduler, local_cluster=runner.local_cluster, shard=runner.shard,
-                           outfits_per_shard=runner.outfits_per_shard, png=args.png, log=log)
+                           outfits_per_shard=runner.outfits_per_shard, png=args.png, threads=threads(args, config),
+                           log=log)
     report(f"{args.outfits}/; {config_line(config)}",
            f"{args.out}/{VIEWS.name}-*.h5 ({len(reports)} shards written this run)"
            + (f", PNGs under {args.png}" if args.png else ""),

@@ -1,6 +1,6 @@
 """``lgnprep sample-fields [OUTFITS]``: ground-truth SDF and GIF samples into HDF5 shards."""
 
-from lgnprep.cli.common import (add_outfits_to_shards, add_runner_flags, config_line, log, report, resolve,
+from lgnprep.cli.common import (add_outfits_to_shards, add_runner_flags, config_line, log, report, resolve, threads,
                                 runner_options)
 from lgnprep.config import SampleFieldsConfig, override
 
@@ -31,7 +31,7 @@ def run(args):
     runner = runner_options(args, workers)
     reports = sample_fields(args.outfits, args.out, seed=seed, config=section, workers=runner.workers,
                             scheduler=runner.scheduler, local_cluster=runner.local_cluster, shard=runner.shard,
-                            outfits_per_shard=runner.outfits_per_shard, log=log)
+                            outfits_per_shard=runner.outfits_per_shard, threads=threads(args, config), log=log)
     report(f"{args.outfits}/; {config_line(config)}",
            f"{args.out}/{FIELDS.name}-*.h5 ({len(reports)} shards written this run)",
            args.out / f"{FIELDS.name}_config.json")

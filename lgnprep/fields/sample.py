@@ -24,7 +24,7 @@ from lgnprep.geometry.garment import GarmentField
 from lgnprep.geometry.gif import gif
 from lgnprep.geometry.sampling import area_sample, boundary_sample
 from lgnprep.geometry.sdf import signed_distance
-from lgnprep.geometry.winding import inside_out, winding_number
+from lgnprep.geometry.winding import inside_out
 from lgnprep.outfits.folder import load_outfit
 
 #: The sample-fields section of the config (``lgnprep.config.SampleFieldsConfig``).
@@ -32,26 +32,41 @@ SampleConfig = SampleFieldsConfig
 #: Datasets of one outfit in a field shard (``docs/shards.md``).
 DATASETS = ("sdf/points", "sdf/values", "sdf/gif", "sdf/source_layer", "surface/points", "surface/normals",
             "surface/layer", "gif/points", "gif/values", "gif/source_layer")
-#: Fast winding numbers are within ~4e-3 of exact (DESIGN.md); within this margin of a GIF
-#: threshold the exact winding number decides.
+#: Fast winding numbers (libigl's accuracy scale 2) are within ~4e-3 of exact (DESIGN.md):
+#: within this margin of a GIF threshold they are evaluated again at accuracy scale 4...
 EXACT_MARGIN = 0.02
+#: ...which is within ~1.5e-4 of exact (measured, tests/geometry/test_winding.py): within this
+#: margin of a threshold the exact sum decides.
+FINE_MARGIN = 1e-3
+#: libigl's accuracy scale of the second pass.
+FINE_ACCURACY = 4.0
+
+
+def _near_thresholds(w, field, margin):
+    root = np.sqrt(field.w_h ** 2 + 4 * field.delta)
+    near = np.zeros(len(w), dtype=bool)
+    for threshold in ((field.w_h + root) / 2, (field.w_h - root) / 2):  # h'(W) = delta
+        near |= np.abs(w - threshold) < margin
+    return near
 
 
 def gif_values(field, points):
-    """GIF at ``points``: fast winding numbers, exact ones near the two thresholds.
+    """GIF at ``points``: fast winding numbers, refined near the two thresholds.
 
     The GIF samples crowd around its 0.5 level set, where a fast-winding error of a few 1e-3
-    flips the value (measured: 2.8% of the GIF samples of a tube); points whose fast W lies
-    within ``EXACT_MARGIN`` of a threshold are recomputed exactly.
+    flips the value (measured: 2.8% of the GIF samples of a tube). Points whose fast W lies
+    within ``EXACT_MARGIN`` of a threshold are evaluated again at the finer accuracy scale, and
+    those of them within ``FINE_MARGIN`` exactly: each margin is at least 5x the largest error
+    measured for its evaluation, as the single margin was before (same values, a twentieth of
+    the exact sums).
     """
     w = field.winding(points)
-    root = np.sqrt(field.w_h ** 2 + 4 * field.delta)
-    thresholds = ((field.w_h + root) / 2, (field.w_h - root) / 2)  # h'(W) = delta
-    near = np.zeros(len(points), dtype=bool)
-    for threshold in thresholds:
-        near |= np.abs(w - threshold) < EXACT_MARGIN
-    if near.any():
-        w[near] = winding_number(field.vertices, field.faces, points[near], exact=True)
+    near = np.flatnonzero(_near_thresholds(w, field, EXACT_MARGIN))
+    if len(near) and not field.exact:
+        w[near] = field.winding(points[near], exact=False, accuracy=FINE_ACCURACY)
+        closest = near[_near_thresholds(w[near], field, FINE_MARGIN)]
+        if len(closest):
+            w[closest] = field.winding(points[closest], exact=True)
     return gif(w, field.w_h, field.delta)
 
 

@@ -9,11 +9,11 @@ FIELDS = ShardStage(name="fields", config_class=SampleFieldsConfig, work=sample_
 
 
 def sample_fields(outfits, out, seed=0, config=None, workers=1, scheduler=None, local_cluster=False,
-                  shard=None, outfits_per_shard=16, log=print):
+                  shard=None, outfits_per_shard=16, threads=0, log=print):
     """Sample every outfit folder under ``outfits`` into field shards under ``out``; returns the
     task reports (:func:`lgnprep.run.stage.run_stage`). ``config``: a mapping or a
     :class:`~lgnprep.config.SampleFieldsConfig`."""
     if not isinstance(config, SampleFieldsConfig):
         config = SampleFieldsConfig.from_dict(config or {})
-    runner = RunnerOptions(workers, scheduler, local_cluster, shard, outfits_per_shard)
+    runner = RunnerOptions(workers, scheduler, local_cluster, shard, outfits_per_shard, threads)
     return run_stage(FIELDS, list_outfits(outfits), out, seed, config.as_dict(), runner, source=outfits, log=log)

@@ -7,7 +7,7 @@ from lgnprep.geometry._validate import as_mesh
 from lgnprep.geometry.gif import gif, gif_level_set, open_region
 from lgnprep.geometry.sdf import signed_distance
 from lgnprep.geometry.watertight import watertight
-from lgnprep.geometry.winding import winding_number
+from lgnprep.geometry.winding import Winding
 
 
 class GarmentField:
@@ -54,9 +54,14 @@ class GarmentField:
         """:class:`~lgnprep.geometry.watertight.WatertightInfo` of the remesh."""
         return self._watertight[2]
 
-    def winding(self, points):
-        """Winding number ``(N,) float64`` at ``points (N, 3)``."""
-        return winding_number(self.vertices, self.faces, points, exact=self.exact)
+    @cached_property
+    def _winding(self):
+        return Winding(self.vertices, self.faces, self.exact)
+
+    def winding(self, points, exact=None, accuracy=Winding.ACCURACY):
+        """Winding number ``(N,) float64`` at ``points (N, 3)`` (:class:`~lgnprep.geometry.winding.Winding`:
+        its fast-winding hierarchy is built once per garment)."""
+        return self._winding(points, exact, accuracy)
 
     def occupancy(self, points):
         """Winding occupancy ``W - 0.5``, ``(N,) float64``."""

@@ -4,6 +4,7 @@ import igl
 import numpy as np
 
 from lgnprep.geometry._validate import as_mesh, as_points
+from lgnprep.geometry.winding import spatial_order
 
 
 def signed_distance(vertices, faces, points, return_closest=False):
@@ -32,8 +33,15 @@ def signed_distance(vertices, faces, points, return_closest=False):
     if len(points) == 0:
         empty = np.zeros(0, dtype=np.float64)
         return (empty, np.zeros((0, 3))) if return_closest else empty
+    # queries in Morton order walk the tree coherently: same values, about twice as fast
+    order = spatial_order(points) if len(points) >= 4096 else np.arange(len(points))
     sdf, _, closest, _ = igl.signed_distance(
-        points, vertices, faces, igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL
+        points[order], vertices, faces, igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL
     )
-    sdf = np.asarray(sdf, dtype=np.float64).reshape(len(points))
-    return (sdf, np.asarray(closest, dtype=np.float64)) if return_closest else sdf
+    values = np.empty(len(points), dtype=np.float64)
+    values[order] = np.asarray(sdf, dtype=np.float64).reshape(len(points))
+    if not return_closest:
+        return values
+    nearest = np.empty((len(points), 3), dtype=np.float64)
+    nearest[order] = closest
+    return values, nearest

@@ -22,7 +22,7 @@ import trimesh
 from lgnprep.errors import GeometryError, MeshError
 from lgnprep.geometry._validate import as_mesh
 from lgnprep.geometry.topology import face_components, mesh_topology
-from lgnprep.geometry.winding import winding_number
+from lgnprep.geometry.winding import Winding, winding_number
 
 #: Corner order of a cube expected by libigl's sparse marching cubes (checked against its
 #: dense variant in the tests).
@@ -90,7 +90,8 @@ def make_grid(vertices, resolution, block, padding):
 
 
 def _cells_touching_triangles(vertices, faces, grid, size, n_cells):
-    """Keys of cells of ``size`` fine cells that overlap the bounding box of some triangle."""
+    """Mask ``(prod(n_cells),) bool`` of the cells of ``size`` fine cells that overlap the
+    bounding box of some triangle (indexed ``x + nx (y + ny z)``)."""
     tri = trimesh.Trimesh(vertices, faces, process=False)
     max_edge = 0.9 * size * grid.spacing
     if tri.edges_unique_length.max() > max_edge:
@@ -100,33 +101,41 @@ def _cells_touching_triangles(vertices, faces, grid, size, n_cells):
     corners = (sub_v[sub_f] - grid.origin) / (grid.spacing * size)  # (F, 3, 3) in cell units
     lo = np.clip(np.floor(corners.min(axis=1)).astype(np.int64), 0, n_cells - 1)
     hi = np.clip(np.floor(corners.max(axis=1)).astype(np.int64), 0, n_cells - 1)
-    keys = []
+    mask = np.zeros(int(np.prod(n_cells)), dtype=bool)
     for offset in CUBE_CORNERS:  # triangles are smaller than a cell: at most 2 cells per axis
         cell = np.minimum(lo + offset, hi)
-        keys.append(cell[:, 0] + n_cells[0] * (cell[:, 1] + n_cells[1] * cell[:, 2]))
-    return np.unique(np.concatenate(keys))
+        mask[cell[:, 0] + n_cells[0] * (cell[:, 1] + n_cells[1] * cell[:, 2])] = True
+    return mask
 
 
 class _WindingCache:
-    """Winding numbers at fine-grid nodes, computed once each."""
+    """Winding numbers at fine-grid nodes, computed once each (a dense array over the grid's
+    nodes: a lookup, no sorting)."""
 
     def __init__(self, vertices, faces, grid, exact):
-        self.vertices, self.faces, self.grid, self.exact = vertices, faces, grid, exact
-        self.keys = np.zeros(0, dtype=np.int64)
-        self.values = np.zeros(0, dtype=np.float64)
+        self.winding = Winding(vertices, faces, exact)
+        self.grid = grid
+        size = int(np.prod(grid.shape))
+        self.known = np.zeros(size, dtype=bool)
+        self.values = np.empty(size, dtype=np.float64)
+        self.evaluations = 0
 
     def __call__(self, keys):
-        """Winding numbers at sorted unique node keys ``(N,) int64``."""
-        new = np.setdiff1d(keys, self.keys, assume_unique=True)
-        if len(new):
-            w = winding_number(
-                self.vertices, self.faces, self.grid.node_position(new), exact=self.exact
-            )
-            merged_keys = np.concatenate([self.keys, new])
-            order = np.argsort(merged_keys, kind="stable")
-            self.keys = merged_keys[order]
-            self.values = np.concatenate([self.values, w])[order]
-        return self.values[np.searchsorted(self.keys, keys)]
+        """Winding numbers at node keys (any shape, repeats allowed)."""
+        missing = keys[~self.known[keys]]
+        if len(missing):
+            wanted = np.zeros_like(self.known)
+            wanted[missing] = True
+            new = np.flatnonzero(wanted)  # sorted, unique: grid order, coherent for the tree
+            self.values[new] = self.winding(self.grid.node_position(new), reorder=False)
+            self.known[new] = True
+            self.evaluations += len(new)
+        return self.values[keys]
+
+
+def _cells_of(keys, n_cells):
+    return np.stack([keys % n_cells[0], (keys // n_cells[0]) % n_cells[1], keys // (n_cells[0] * n_cells[1])],
+                    axis=1)
 
 
 def _occupancy_field(w):
@@ -155,30 +164,26 @@ def sparse_crossing_cells(vertices, faces, grid, block, exact=False, dilate_abov
     node_cells = np.array(grid.shape) - 1
     size = block
     n_cells = node_cells // size
-    axes = [np.arange(n) for n in n_cells]
-    cells = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    cells = _cells_of(np.arange(int(np.prod(n_cells)), dtype=np.int64), n_cells)
     while True:
         corner_nodes = (cells[:, None, :] + CUBE_CORNERS[None]) * size  # (M, 8, 3)
-        keys = grid.node_key(corner_nodes)
-        unique, inverse = np.unique(keys, return_inverse=True)
-        values = _occupancy_field(cache(unique))[inverse.reshape(keys.shape)]  # (M, 8)
-        straddle = (values.min(axis=1) < 0) & (values.max(axis=1) > 0)
+        values = _occupancy_field(cache(grid.node_key(corner_nodes)))  # (M, 8)
+        low, high = values.min(axis=1), values.max(axis=1)
+        straddle = (low < 0) & (high > 0)
         if size == 1:
-            return cells[straddle], values[straddle], len(cache.keys)
+            return cells[straddle], values[straddle], cache.evaluations
         cell_key = cells[:, 0] + n_cells[0] * (cells[:, 1] + n_cells[1] * cells[:, 2])
-        touching = _cells_touching_triangles(vertices, faces, grid, size, n_cells)
+        touching = _cells_touching_triangles(vertices, faces, grid, size, n_cells)[cell_key]
         # A level set can dip into a cell between its corners (the flat dome of a cap over an
         # opening): keep cells whose corners come closer to 0.5 than W varies across them.
-        near = np.abs(values).min(axis=1) <= values.max(axis=1) - values.min(axis=1)
-        keep = cells[straddle | near | np.isin(cell_key, touching)]
+        near = np.abs(values).min(axis=1) <= high - low
+        keep = cells[straddle | near | touching]
         if size > dilate_above:
-            keep = (keep[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3)
-            keep = keep[((keep >= 0) & (keep < n_cells)).all(axis=1)]
-            keep_key = np.unique(keep[:, 0] + n_cells[0] * (keep[:, 1] + n_cells[1] * keep[:, 2]))
-            keep = np.stack(
-                [keep_key % n_cells[0], (keep_key // n_cells[0]) % n_cells[1],
-                 keep_key // (n_cells[0] * n_cells[1])], axis=1,
-            )
+            grown = (keep[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3)
+            grown = grown[((grown >= 0) & (grown < n_cells)).all(axis=1)]
+            mask = np.zeros(int(np.prod(n_cells)), dtype=bool)
+            mask[grown[:, 0] + n_cells[0] * (grown[:, 1] + n_cells[1] * grown[:, 2])] = True
+            keep = _cells_of(np.flatnonzero(mask), n_cells)
         size //= 2
         n_cells = node_cells // size
         cells = (keep[:, None, :] * 2 + CUBE_CORNERS[None]).reshape(-1, 3)

@@ -47,6 +47,80 @@ def winding_number(vertices, faces, points, exact=False, batch_size=DEFAULT_BATC
     return np.concatenate(parts).reshape(len(points))
 
 
+def spatial_order(points, bits=10):
+    """A permutation of ``points (N, 3)`` along a Morton (Z-order) curve over their bounds.
+
+    Tree queries (libigl's AABB distance and fast winding numbers) on points in this order
+    walk nearly the same tree nodes one after another: the same values per point, found about
+    twice as fast (bench/sample_fields.py). Stable, so equal codes keep their input order."""
+    points = np.asarray(points, dtype=np.float64)
+    if len(points) < 2:
+        return np.arange(len(points))
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    scale = (2 ** bits - 1) / np.maximum(hi - lo, 1e-30)
+    cells = ((points - lo) * scale).astype(np.int64)
+    code = np.zeros(len(points), dtype=np.int64)
+    for bit in range(bits):
+        for axis in range(3):
+            code |= ((cells[:, axis] >> bit) & 1) << (3 * bit + axis)
+    return np.argsort(code, kind="stable")
+
+
+def in_spatial_order(evaluate, points, minimum=4096):
+    """``evaluate(points)`` computed on the points in :func:`spatial_order`, returned in the
+    input order (per-point results are unchanged by the order)."""
+    if len(points) < minimum:
+        return evaluate(points)
+    order = spatial_order(points)
+    result = np.empty(len(points), dtype=np.float64)
+    result[order] = evaluate(points[order])
+    return result
+
+
+class Winding:
+    """Winding numbers of one mesh at any number of query sets, its fast-winding hierarchy
+    built once (libigl's ``FastWindingNumberBVH``: the same values as
+    :func:`winding_number`, which rebuilds it on every call).
+
+    Parameters
+    ----------
+    vertices : (V, 3) float
+    faces : (F, 3) int
+    exact : bool
+        Exact sums instead (nothing to cache).
+    """
+
+    #: libigl's defaults for triangle soups: expansion order 2, accuracy scale 2.
+    ORDER, ACCURACY = 2, 2.0
+
+    def __init__(self, vertices, faces, exact=False):
+        self.vertices, self.faces = as_mesh(vertices, faces)
+        self.exact = bool(exact)
+        self._tree = None
+
+    def __call__(self, points, exact=None, accuracy=ACCURACY, reorder=True):
+        """``(N,) float64`` winding numbers at ``points (N, 3)``.
+
+        ``exact`` overrides the mesh's choice; ``accuracy``: libigl's accuracy scale of the
+        fast evaluation (2: max error about 4e-3 on garments; 4: about 1.5e-4 at 4x the cost,
+        measured in tests/geometry/test_winding.py); ``reorder``: query in
+        :func:`spatial_order` (False for points already in a coherent order, e.g. grid nodes)."""
+        points = as_points(points)
+        if len(points) == 0:
+            return np.zeros(0, dtype=np.float64)
+        if self.exact if exact is None else exact:
+            return winding_number(self.vertices, self.faces, points, exact=True)
+        if self._tree is None:
+            self._tree = igl.FastWindingNumberBVH()
+            self._tree.init(self.vertices, self.faces, self.ORDER)
+
+        def fast(q):
+            return np.concatenate([np.asarray(self._tree.winding_number(q[start:start + DEFAULT_BATCH], accuracy),
+                                              dtype=np.float64) for start in range(0, len(q), DEFAULT_BATCH)])
+
+        return in_spatial_order(fast, points) if reorder else fast(points)
+
+
 def winding_occupancy(vertices, faces, points, exact=False, batch_size=DEFAULT_BATCH):
     """Winding occupancy ``o(p) = W(p) - 0.5``: positive inside, negative outside.
 

@@ -400,7 +400,7 @@ def existing_record(out, outfit_id):
     return None
 
 
-def combine(library, out, config=None, seed=0, workers=1, log=print, **options):
+def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, **options):
     """Plan, run (skipping finished outfits) and summarise; returns the list of records.
 
     ``config``: a :class:`~lgnprep.config.CombineConfig` (default: its defaults); ``options``
@@ -428,8 +428,10 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, **options):
     options = dict(clearance=config.clearance, max_iterations=config.max_iterations, rings=config.rings,
                    preview=config.preview, reject_self_intersections=config.reject_self_intersections)
     progress = Progress(len(todo), "outfits")
-    with make_executor(workers) as executor:
-        futures = [executor.submit(run_job, job, out, **options) for job in todo]
+    with make_executor(workers, threads=threads) as executor:
+        # the largest outfits first (garment faces), so that no worker is left with a big one at the end
+        futures = [executor.submit(run_job, job, out, **options)
+                   for job in sorted(todo, key=lambda j: -sum(len(layer["faces"]) for layer in j["layers"][1:]))]
         for future in as_completed(futures):
             record = future.result()
             records[record["id"]] = record

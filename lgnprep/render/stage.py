@@ -18,13 +18,13 @@ VIEWS = ShardStage(name="views", config_class=RenderViewsConfig, work=render_out
 
 
 def render_views(outfits, out, seed=0, config=None, workers=1, scheduler=None, local_cluster=False,
-                 shard=None, outfits_per_shard=16, png=None, log=print):
+                 shard=None, outfits_per_shard=16, png=None, threads=0, log=print):
     """Render every outfit folder under ``outfits`` into view shards under ``out`` (and PNGs
     under ``png``); returns the task reports. ``config``: a mapping or a
     :class:`~lgnprep.config.RenderViewsConfig`."""
     if not isinstance(config, RenderViewsConfig):
         config = RenderViewsConfig.from_dict(config or {})
-    runner = RunnerOptions(workers, scheduler, local_cluster, shard, outfits_per_shard)
+    runner = RunnerOptions(workers, scheduler, local_cluster, shard, outfits_per_shard, threads)
     reports = run_stage(VIEWS, list_outfits(outfits), out, seed, config.as_dict(), runner, source=outfits, log=log)
     if png:
         for path in sorted(Path(out).glob("views-*.h5")):

@@ -8,10 +8,43 @@
 """
 
 import contextlib
+import os
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from multiprocessing import get_context
 
 from lgnprep.errors import LgnprepError
+
+#: The thread pools a worker's libraries size from the environment: libigl (winding numbers,
+#: distances), OpenMP (embree, pymeshlab), the BLAS behind numpy, and PyTorch's.
+THREAD_VARIABLES = ("IGL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                    "NUMEXPR_NUM_THREADS")
+
+
+def cores():
+    """CPU cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def threads_per_worker(workers, threads=0):
+    """Threads each worker uses: ``threads`` when given (> 0), else the cores shared out
+    (``cores // workers``, at least 1: one per worker when there are as many workers as cores)."""
+    return int(threads) if threads and threads > 0 else max(1, cores() // max(1, workers))
+
+
+def limit_threads(threads):
+    """Size every library's thread pool to ``threads`` in this process. Environment variables
+    take effect where a library has not started its pool yet (a fresh worker: this is its
+    initializer); PyTorch's is set directly if it is loaded."""
+    for name in THREAD_VARIABLES:
+        os.environ[name] = str(threads)
+    import sys
+
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(threads)
 
 
 class SerialExecutor(Executor):
@@ -27,8 +60,10 @@ class SerialExecutor(Executor):
 
 
 @contextlib.contextmanager
-def make_executor(workers=1, scheduler=None, local_cluster=False, processes=False):
-    """Context manager yielding an Executor (see the module docstring)."""
+def make_executor(workers=1, scheduler=None, local_cluster=False, processes=False, threads=0):
+    """Context manager yielding an Executor (see the module docstring). ``threads``: per local
+    worker (:func:`threads_per_worker`; the default shares the cores out), set in each worker
+    before it imports anything; the serial executor sets them in this process when given."""
     if scheduler or local_cluster:
         try:
             from dask.distributed import Client, LocalCluster
@@ -48,7 +83,10 @@ def make_executor(workers=1, scheduler=None, local_cluster=False, processes=Fals
             if cluster is not None:
                 cluster.close()
     elif workers <= 1:
+        if threads and threads > 0:
+            limit_threads(int(threads))
         yield SerialExecutor()
     else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=limit_threads,
+                                 initargs=(threads_per_worker(workers, threads),)) as pool:
             yield pool

@@ -59,6 +59,7 @@ class RunnerOptions:
     local_cluster: bool = False
     shard: tuple = None  # (i, n): only shards with index = i mod n
     outfits_per_shard: int = 16
+    threads: int = 0  # per worker (lgnprep.run.executors.threads_per_worker; 0: the cores shared out)
 
 
 def parse_shard(text):
@@ -101,6 +102,11 @@ def build_shard(stage, path, folders, config, seed, hash_, index, count):
             "seconds": time.perf_counter() - start, "timings": timings}
 
 
+def shard_cost(folders):
+    """How much work a shard is, for scheduling: the bytes of its outfits' files (their meshes)."""
+    return sum(p.stat().st_size for f in folders for p in Path(f).iterdir() if p.is_file())
+
+
 def plan_shards(stage, folders, out, hash_, runner):
     """``(todo, count)``: the shards of this run still to write, ``[(path, folders, index)]``."""
     per = runner.outfits_per_shard
@@ -137,9 +143,10 @@ def run_stage(stage, folders, out, seed=0, config=None, runner=RunnerOptions(), 
         f"{len(todo)} to write, {planned - len(todo)} complete (skipped)")
     reports = []
     progress = Progress(len(todo), "shards")
-    with make_executor(runner.workers, runner.scheduler, runner.local_cluster) as executor:
+    with make_executor(runner.workers, runner.scheduler, runner.local_cluster, threads=runner.threads) as executor:
+        # the largest shards first, so that no worker is left with a big one at the end
         futures = [executor.submit(build_shard, stage, str(path), chunk, config, seed, hash_, index, count)
-                   for path, chunk, index in todo]
+                   for path, chunk, index in sorted(todo, key=lambda t: -shard_cost(t[1]))]
         for future in as_completed(futures):
             report = future.result()
             reports.append(report)

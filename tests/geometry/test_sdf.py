@@ -59,3 +59,18 @@ def test_garment_field_answers_every_field():
     assert_close(field.open_region(points), w * (w - 0.75), 1e-15)
     assert field.gif(points).tolist() == [1, 0, 0]
     assert field.sdf(points)[0] < 0 < field.sdf(points)[1]
+
+
+def test_queries_in_spatial_order_give_libigls_values():
+    """signed_distance queries in Morton order: the same values and closest points, bit for bit,
+    as libigl's call on the points as given."""
+    import igl
+
+    from lgnprep.geometry.sdf import signed_distance
+
+    vertices, faces = sphere(radius=0.3, subdivisions=4)
+    points = np.random.default_rng(6).uniform(-0.6, 0.6, (20000, 3))
+    values, closest = signed_distance(vertices, faces, points, return_closest=True)
+    direct, _, nearest, _ = igl.signed_distance(points, vertices, faces,
+                                                igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)
+    assert np.array_equal(values, direct) and np.array_equal(closest, nearest)

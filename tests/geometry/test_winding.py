@@ -79,3 +79,40 @@ def test_rejects_bad_arrays():
         winding_number(vertices, faces, np.full((2, 3), np.nan))
     with pytest.raises(ValueError, match="indices must lie"):
         winding_number(vertices, faces + len(vertices), np.zeros((1, 3)))
+
+
+def test_cached_hierarchy_gives_libigls_values_in_any_order():
+    """Winding builds libigl's fast-winding hierarchy once and queries in Morton order: the
+    same numbers, bit for bit, as one fast_winding_number call per query set."""
+    from lgnprep.geometry.winding import Winding, spatial_order
+
+    vertices, faces = demo_tshirt(spacing=0.02)
+    points = _queries(vertices, 30000, seed=4)
+    winding = Winding(vertices, faces)
+    assert np.array_equal(winding(points), winding_number(vertices, faces, points))
+    assert np.array_equal(winding(points[:100]), winding_number(vertices, faces, points[:100]))
+    assert np.array_equal(winding(points, reorder=False), winding_number(vertices, faces, points))
+    # (libigl's exact sums differ in the last bits from call to call: its threads' order)
+    assert np.allclose(winding(points, exact=True), winding_number(vertices, faces, points, exact=True),
+                       rtol=0, atol=1e-12)
+    order = spatial_order(points)
+    assert sorted(order.tolist()) == list(range(len(points)))  # a permutation
+    steps = np.linalg.norm(np.diff(points[order], axis=0), axis=1)
+    assert np.median(steps) < 0.2 * np.median(np.linalg.norm(np.diff(points, axis=0), axis=1))
+
+
+def test_finer_accuracy_error_is_within_a_fifth_of_the_gif_fine_margin():
+    """The GIF's second pass (accuracy scale 4) must be well inside FINE_MARGIN of exact, as the
+    first (scale 2) is inside EXACT_MARGIN, on the points that reach it."""
+    from lgnprep.fields.sample import EXACT_MARGIN, FINE_ACCURACY, FINE_MARGIN
+    from lgnprep.geometry.winding import Winding
+
+    vertices, faces = demo_tshirt(spacing=0.02)
+    rng = np.random.default_rng(5)
+    points = np.concatenate([_queries(vertices, 20000, seed=5),
+                             vertices[rng.integers(0, len(vertices), 20000)] + rng.normal(0, 0.02, (20000, 3))])
+    winding = Winding(vertices, faces)
+    exact = winding_number(vertices, faces, points, exact=True)
+    coarse = np.abs(winding(points) - exact).max()
+    fine = np.abs(winding(points, accuracy=FINE_ACCURACY) - exact).max()
+    assert coarse < EXACT_MARGIN / 4 and fine < FINE_MARGIN / 5 and fine < coarse / 10
