@@ -3,8 +3,10 @@
     .venv/bin/python bench/run_all.py [--quick]
 
 Builds a small library and a few outfits (anny), then runs bench/combine.py, bench/fields.py,
-bench/sample_fields.py, bench/render_views.py and bench/train.py one after another on this
-machine and prints each one's output and, at the end, the lines that carry the headline figures.
+bench/sample_fields.py, bench/render_views.py, bench/train.py and bench/scaling.py (the
+yardstick, the scaling table written to bench/results.md and .png, the projected paper run)
+one after another on this machine and prints each one's output and, at the end, the lines
+that carry the headline figures.
 """
 
 import argparse
@@ -51,10 +53,12 @@ def main():
         outputs["sample-fields"] = run([python, "bench/sample_fields.py", str(tmp / "outfits")], print)
         outputs["render-views"] = run([python, "bench/render_views.py", str(outfit)], print)
         outputs["train"] = run([python, "bench/train.py", "--steps", "5" if args.quick else "20"], print)
+        outputs["scaling"] = run([python, "bench/scaling.py"] + (["--quick"] if args.quick else []), print)
     print("== headline figures (same machine, same run)")
     for stage, text in outputs.items():
         for line in text.splitlines():
-            if re.search(r"\d(\.\d+)?x\b", line) or any(key in line for key in ("s, penetration", "it/s", " s for ")):
+            if re.search(r"\d(\.\d+)?x\b", line) or any(key in line for key in ("s, penetration", "it/s", " s for ",
+                                                                               " Y ", "Projected", "items/s")):
                 print(f"{stage:>14}: {line.strip()}")
 
 

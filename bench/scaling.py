@@ -196,12 +196,32 @@ def main():
                      log=lambda m: None)
         loader = measure("loader", shards=str(shards), epochs=1 if args.quick else 3)
         print(f"loader at paper sizes: {loader['items_per_second']:.1f} items/s ({loader['items']} items)")
+        from lgnprep.outfits.combine import read_seconds
+
+        combine_seconds = read_seconds(tmp / "outfits")  # work seconds per outfit, one thread each
+        combine_per = sum(combine_seconds.values()) / len(combine_seconds)
+        add("combine per outfit (3 garments)", "1 thread", {"seconds": combine_per})
         yard_end = measure("yardstick", outfit=str(outfit))["seconds"]
         print(f"yardstick again at the end {yard_end:.2f} s (drift {abs(yard_end - yard) / yard * 100:.0f}%)")
     write_results(rows, yard, args.out, args.out.with_suffix(".png"), machine)
+    by = {(r["what"], r["setting"]): r["seconds"] for r in rows}
+    pool = by[("sample-fields per outfit", "2 workers x 1 threads")]
+    one = by[("sample-fields per outfit", "1 workers x 1 threads")]
+    efficiency = one / pool / 2
+    render = by[("render-views", "8 views, 512 px")]
+    # per outfit of a 2-worker run: sample-fields as measured; combine (one thread each) and
+    # render-views (one process) shared by the 2 workers at the efficiency sample-fields shows
+    chain = pool + (combine_per + render) / (2 * efficiency)
+    outfits = 1715 * 7
+    lines = [f"\nProjected `pipelines/paper.yaml` ({outfits:,} outfits) on this machine with 2 workers: "
+             f"{chain:.2f} s per outfit, {outfits * chain / 3600:.1f} h (2-worker efficiency {efficiency * 100:.0f}%, "
+             "training not included). Per added worker, at that efficiency: "
+             + ", ".join(f"{w} workers {outfits * chain * 2 / w / 3600:.1f} h" for w in (3, 4, 8, 16)) + ".",
+             f"\nTraining loader at paper sizes (8 views of 512 px, 8000/4000/4000 samples): "
+             f"{loader['items_per_second']:.1f} items/s in one process."]
     with open(args.out, "a") as handle:
-        handle.write(f"\nTraining loader at paper sizes (8 views of 512 px, 8000/4000/4000 samples): "
-                     f"{loader['items_per_second']:.1f} items/s in one process.\n")
+        handle.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
     print(f"wrote {args.out} and {args.out.with_suffix('.png')}")
 
 

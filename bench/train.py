@@ -32,7 +32,7 @@ def make_shards(root, size):
 
 
 def measure(config_path, shards, device, steps):
-    from lgnprep.net.data import LayeredDataset, collate
+    from lgnprep.net.data import LayeredDataset, collate, prepare
     from lgnprep.net.model import LayeredGarmentNet
     from lgnprep.net.train import field_losses, mask_losses
 
@@ -40,7 +40,7 @@ def measure(config_path, shards, device, steps):
     data = config.data
     dataset = LayeredDataset(shards, data.sdf_points, data.gif_points, data.surface_points)
     batch = collate([dataset[k % len(dataset)] for k in range(data.batch_size)])
-    batch = {k: (v.to(device) if torch.is_tensor(v) else v) for k, v in batch.items()}
+    batch = prepare(batch, device)
     model = LayeredGarmentNet(config.model).to(device)
     optimiser = torch.optim.Adam(model.parameters(), lr=1e-4)
     parameters = sum(p.numel() for p in model.parameters())

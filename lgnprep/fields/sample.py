@@ -145,7 +145,7 @@ def sample_outfit(folder, config=SampleFieldsConfig(), seed=0, timings=None):
         gif_values_[:, index] = gif_values(fields[index], gif_points)
     tick("gif", start)
 
-    return {
+    result = {
         "meta": meta,
         "layer_names": [l.name for l in layers],
         "layer_categories": [l.category for l in layers],
@@ -160,3 +160,12 @@ def sample_outfit(folder, config=SampleFieldsConfig(), seed=0, timings=None):
         "gif/values": gif_values_,
         "gif/source_layer": np.concatenate(gif_source) if gif_source else np.zeros(0, np.int8),
     }
+    # Rows in a seeded random order (drawn after every sample, which stays the same): any
+    # contiguous run of rows is then a uniform random subset, which the training loader reads
+    # as one slice instead of a scattered selection (docs/shards.md).
+    for group in ("sdf", "surface", "gif"):
+        names = [name for name in DATASETS if name.startswith(group + "/")]
+        order = rng.permutation(len(result[names[0]]))
+        for name in names:
+            result[name] = result[name][order]
+    return result

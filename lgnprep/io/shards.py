@@ -30,10 +30,15 @@ def shard_name(index, count, prefix="fields"):
     return f"{prefix}-{index:05d}-of-{count:05d}.h5"
 
 
+#: Rows per chunk of the sample datasets: a training item's slice of a few thousand rows
+#: decompresses one or two chunks, not the whole outfit.
+ROW_CHUNK = 4096
+
+
 def _chunks(data):
     if data.ndim >= 3:  # images: one view per chunk
         return (1,) + data.shape[1:]
-    return (min(len(data), 16384),) + data.shape[1:]
+    return (min(len(data), ROW_CHUNK),) + data.shape[1:]
 
 
 def _create(group, name, data, compression=COMPRESSION):

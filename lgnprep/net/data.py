@@ -1,15 +1,17 @@
 """A PyTorch Dataset over field and view shards: one item per (outfit, view).
 
 Shards are opened lazily, once per DataLoader worker process. Every item carries the view's
-network inputs and image targets, and a seeded random subset of the outfit's samples with
-per-slot targets (slots: :data:`lgnprep.categories.NET_SLOTS`). Images are in [-1, 1] as the
+network inputs and image targets, and a seeded random subset of the outfit's samples (a
+contiguous run of its shuffled rows) with per-slot targets (slots:
+:data:`lgnprep.categories.NET_SLOTS`). After :func:`prepare`, images are in [-1, 1] as the
 authors' loader normalises them; masks in {0, 1}.
 
-Item keys (``K`` slots, ``H x W`` pixels): ``image (3, H, W)``, ``pgn (3, H, W)`` (the
-segmentation in its colours), ``visible``, ``complete``, ``indicator`` ``(K, H, W)``
-(slot 0, the body: the clothed silhouette for ``visible`` and ``complete``, as the authors'
-body mask), ``normal_front``, ``normal_back`` ``(3, H, W)`` (camera space, 0 outside the
-silhouette), ``calib (4, 4)``, ``present (K,)``, ``sdf_points (P, 3)``, ``sdf_values (P, K)``,
+Item keys (``K`` slots, ``H x W`` pixels; the pixels as stored, uint8, turned into floats by
+:func:`prepare` once per batch): ``image (3, H, W)``, ``segmentation (H, W)`` (``prepare``
+makes ``pgn (3, H, W)``, the segmentation in its colours), ``visible``, ``complete``,
+``indicator`` ``(K, H, W)`` (slot 0, the body: the clothed silhouette for ``visible`` and
+``complete``, as the authors' body mask), ``normal_front``, ``normal_back`` ``(3, H, W)``
+(camera space; ``prepare`` zeroes them outside the silhouette), ``calib (4, 4)``, ``present (K,)``, ``sdf_points (P, 3)``, ``sdf_values (P, K)``,
 ``sdf_gif (P, K)``, ``gif_points (G, 3)``, ``gif_values (G, K)``, ``surface_points (S, 3)``,
 ``surface_normals (S, 3)``, ``surface_slot (S,)``, ``covers`` (slot pairs), ``id``.
 """
@@ -68,52 +70,58 @@ class LayeredDataset(torch.utils.data.Dataset):
         k = len(SLOTS)
         n_sdf, n_gif, n_surface = self.counts
 
-        def pick(n_rows, count):
-            return np.sort(rng.choice(n_rows, size=min(count, n_rows), replace=False))
+        def window(name, count):
+            # the rows are shuffled when written (docs/shards.md): a contiguous run of them is a
+            # uniform random subset, read as one slice (a point selection costs ten times more)
+            n_rows = fields[name].shape[0]
+            n = min(count, n_rows)
+            start = int(rng.integers(0, n_rows - n + 1))
+            return slice(start, start + n)
 
-        rows = pick(fields["sdf/points"].shape[0], n_sdf)
-        sdf_values = np.zeros((len(rows), k), np.float32)
-        sdf_gif = np.zeros((len(rows), k), np.float32)
-        sdf_values[:, slot] = fields["sdf/values"][rows]
-        sdf_gif[:, slot] = fields["sdf/gif"][rows]
-        gif_rows = pick(fields["gif/points"].shape[0], n_gif)
-        gif_values = np.zeros((len(gif_rows), k), np.float32)
-        gif_values[:, slot] = fields["gif/values"][gif_rows]
-        surface_rows = pick(fields["surface/points"].shape[0], n_surface)
+        def padded(name, rows, dtype=np.float32):
+            values = fields[name][rows]
+            out = np.zeros((len(values), k), dtype)
+            out[:, slot] = values
+            return out
+
+        rows = window("sdf/points", n_sdf)
+        gif_rows = window("gif/points", n_gif)
+        surface_rows = window("surface/points", n_surface)
         return {
             "sdf_points": torch.from_numpy(fields["sdf/points"][rows]),
-            "sdf_values": torch.from_numpy(sdf_values),
-            "sdf_gif": torch.from_numpy(sdf_gif),
+            "sdf_values": torch.from_numpy(padded("sdf/values", rows)),
+            "sdf_gif": torch.from_numpy(padded("sdf/gif", rows)),
             "gif_points": torch.from_numpy(fields["gif/points"][gif_rows]),
-            "gif_values": torch.from_numpy(gif_values),
+            "gif_values": torch.from_numpy(padded("gif/values", gif_rows)),
             "surface_points": torch.from_numpy(fields["surface/points"][surface_rows]),
             "surface_normals": torch.from_numpy(fields["surface/normals"][surface_rows]),
             "surface_slot": torch.from_numpy(slot[fields["surface/layer"][surface_rows]].astype(np.int64)),
         }
 
     def _images(self, views, view, slot):
+        """The view's pixels as stored (uint8): :func:`prepare` turns them into the network's
+        floats where the batch is used (on the GPU when there is one)."""
         k = len(SLOTS)
-        segmentation = views["segmentation"][view]
         complete_layers = views["mask_complete"][view]
         silhouette = complete_layers.any(axis=0)
 
-        def by_slot(masks, body):
-            out = np.zeros((k,) + masks.shape[1:], np.float32)
+        def by_slot(masks):
+            out = np.zeros((k,) + masks.shape[1:], np.uint8)
             out[slot] = masks
-            out[0] = body
-            return out
+            out[0] = silhouette
+            return torch.from_numpy(out)
 
-        normals = [np.where(silhouette[..., None], views[key][view].astype(np.float32) / 127.5 - 1.0, 0.0)
-                   for key in ("normal_front", "normal_back")]
-        image = views["rgb"][view].astype(np.float32) / 127.5 - 1.0
+        def channels_first(image):
+            return torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1)))
+
         return {
-            "image": torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))),
-            "pgn": torch.from_numpy(np.ascontiguousarray(PGN_COLOURS[segmentation].transpose(2, 0, 1))),
-            "visible": torch.from_numpy(by_slot(views["mask_visible"][view], silhouette)),
-            "complete": torch.from_numpy(by_slot(complete_layers, silhouette)),
-            "indicator": torch.from_numpy(by_slot(views["mask_indicator"][view], silhouette)),
-            "normal_front": torch.from_numpy(np.ascontiguousarray(normals[0].transpose(2, 0, 1))),
-            "normal_back": torch.from_numpy(np.ascontiguousarray(normals[1].transpose(2, 0, 1))),
+            "image": channels_first(views["rgb"][view]),
+            "segmentation": torch.from_numpy(views["segmentation"][view]),
+            "visible": by_slot(views["mask_visible"][view]),
+            "complete": by_slot(complete_layers),
+            "indicator": by_slot(views["mask_indicator"][view]),
+            "normal_front": channels_first(views["normal_front"][view]),
+            "normal_back": channels_first(views["normal_back"][view]),
             "calib": torch.from_numpy(views["calib"][view].astype(np.float32)),
         }
 
@@ -143,3 +151,20 @@ def collate(items):
         else:
             batch[key] = torch.stack([item[key] for item in items])
     return batch
+
+
+def prepare(batch, device="cpu"):
+    """A collated batch on ``device`` with the network's inputs and targets as floats: ``image``
+    and the normals in [-1, 1] (normals 0 outside the clothed silhouette), ``pgn (B, 3, H, W)``
+    the segmentation in its colours, masks in {0, 1}. Items carry the stored uint8 pixels (a
+    quarter of the bytes through the loader); the arithmetic happens here, once per batch."""
+    out = {k: (v.to(device) if torch.is_tensor(v) else v) for k, v in batch.items()}
+    for key in ("visible", "complete", "indicator"):
+        out[key] = out[key].float()
+    silhouette = out["complete"][:, :1] > 0
+    out["image"] = out["image"].float() / 127.5 - 1.0
+    for key in ("normal_front", "normal_back"):
+        out[key] = torch.where(silhouette, out[key].float() / 127.5 - 1.0, torch.zeros((), device=out[key].device))
+    palette = torch.from_numpy(PGN_COLOURS).to(out["segmentation"].device)
+    out["pgn"] = palette[out.pop("segmentation").long()].permute(0, 3, 1, 2).contiguous()
+    return out

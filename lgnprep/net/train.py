@@ -30,7 +30,7 @@ from lgnprep.config import Config, load_config
 from lgnprep.errors import LgnprepError
 from lgnprep.io.atomic import atomic_path, write_text
 from lgnprep.net import losses
-from lgnprep.net.data import LayeredDataset, collate, split_outfits
+from lgnprep.net.data import LayeredDataset, collate, prepare, split_outfits
 from lgnprep.net.model import LayeredGarmentNet
 
 COLUMNS = ("step", "phase", "loss", "l_mask", "l_normal", "l_sdf", "l_gif", "l_igr", "l_cov", "seconds")
@@ -44,7 +44,7 @@ def pick_device(name=None):
 
 
 def _to(batch, device):
-    return {k: (v.to(device) if torch.is_tensor(v) else v) for k, v in batch.items()}
+    return prepare(batch, device)
 
 
 def layer_rows(present, garments_only=False):

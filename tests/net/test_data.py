@@ -1,0 +1,104 @@
+"""The training loader: each item's samples are one contiguous run of the shard's shuffled rows,
+and ``prepare`` makes the network's floats from the stored pixels exactly as the stored arrays
+say (read back here through the shard readers, not the loader)."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pyrender", reason="the views need pyrender")
+
+from tests.reference import sleeve_outfit_layers, write_outfit  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def shards(tmp_path_factory):
+    from lgnprep.fields.stage import sample_fields
+    from lgnprep.render.stage import render_views
+
+    root = tmp_path_factory.mktemp("data")
+    write_outfit(root / "outfits", "o0000_rest", sleeve_outfit_layers())
+    sample_fields(root / "outfits", root / "shards", config={
+        "surface_count": 1024, "gif_count": 1024, "boundary_count": 128, "remesh_resolution": 48,
+        "gif_resolution": 24}, log=lambda m: None)
+    render_views(root / "outfits", root / "shards", config={"views": 2, "size": 48}, log=lambda m: None)
+    return root / "shards"
+
+
+def _stored(shards):
+    from lgnprep.fields.sample import DATASETS
+    from lgnprep.io.shards import read_outfit
+    from lgnprep.render.stage import read_views
+
+    fields = read_outfit(sorted(shards.glob("fields-*.h5"))[0], "o0000_rest", DATASETS)
+    views = read_views(sorted(shards.glob("views-*.h5"))[0], "o0000_rest")
+    return fields, views
+
+
+def _run_start(rows, item):
+    """Where ``item`` (rows drawn by the loader) starts as a contiguous run inside ``rows``."""
+    starts = np.flatnonzero((rows == item[0]).all(axis=1))
+    for start in starts:
+        if np.array_equal(rows[start:start + len(item)], item):
+            return int(start)
+    return None
+
+
+def test_rows_are_shuffled_once_for_every_dataset_of_a_group(shards):
+    fields, _ = _stored(shards)
+    source = fields["sdf/source_layer"]
+    assert np.any(np.diff(source) < 0)  # no longer grouped by layer
+    assert np.bincount(source + 1).tolist()[1:] == [1024, 1024, 1024]  # the same samples
+    # the same permutation for points and values: surface points lie on their own layer's zero set
+    body = fields["surface/layer"] == 0
+    assert np.abs(np.linalg.norm(fields["surface/points"][body], axis=1) - 0.12).max() < 2e-3
+
+
+def test_items_are_contiguous_runs_with_their_values_by_slot(shards):
+    from lgnprep.categories import NET_SLOTS
+    from lgnprep.net.data import LayeredDataset
+
+    fields, _ = _stored(shards)
+    dataset = LayeredDataset(shards, sdf_points=500, gif_points=300, surface_points=200, seed=3)
+    item = dataset[0]
+    slots = [NET_SLOTS.index(c) for c in ("body", "shirt", "coat")]
+    start = _run_start(fields["sdf/points"], item["sdf_points"].numpy())
+    assert start is not None
+    rows = slice(start, start + 500)
+    assert np.array_equal(item["sdf_values"].numpy()[:, slots], fields["sdf/values"][rows])
+    assert np.array_equal(item["sdf_gif"].numpy()[:, slots], fields["sdf/gif"][rows])
+    others = [k for k in range(len(NET_SLOTS)) if k not in slots]
+    assert not item["sdf_values"].numpy()[:, others].any()
+    gif_start = _run_start(fields["gif/points"], item["gif_points"].numpy())
+    assert np.array_equal(item["gif_values"].numpy()[:, slots], fields["gif/values"][gif_start:gif_start + 300])
+    surface_start = _run_start(fields["surface/points"], item["surface_points"].numpy())
+    assert np.array_equal(item["surface_normals"].numpy(),
+                          fields["surface/normals"][surface_start:surface_start + 200])
+    # seeded: the same item again, another window in another epoch
+    assert np.array_equal(dataset[0]["sdf_points"].numpy(), item["sdf_points"].numpy())
+    dataset.epoch = 1
+    assert _run_start(fields["sdf/points"], dataset[0]["sdf_points"].numpy()) != start
+
+
+def test_prepare_gives_the_network_floats_of_the_stored_pixels(shards):
+    from lgnprep.categories import LABEL_RGB, NET_SLOTS
+    from lgnprep.net.data import LayeredDataset, collate, prepare
+
+    _, views = _stored(shards)
+    dataset = LayeredDataset(shards, sdf_points=64, gif_points=64, surface_points=64)
+    view = dataset.items[1][1]
+    batch = prepare(collate([dataset[1]]))
+    silhouette = views["mask_complete"][view].any(axis=0)
+    rgb = views["rgb"][view].astype(np.float64)
+    assert np.allclose(batch["image"][0].numpy().transpose(1, 2, 0), rgb / 127.5 - 1, atol=1e-6)
+    front = views["normal_front"][view].astype(np.float64) / 127.5 - 1
+    expected = np.where(silhouette[..., None], front, 0.0)
+    assert np.allclose(batch["normal_front"][0].numpy().transpose(1, 2, 0), expected, atol=1e-6)
+    segmentation = views["segmentation"][view]
+    pgn = batch["pgn"][0].numpy().transpose(1, 2, 0)
+    for label in np.unique(segmentation):
+        colour = np.asarray(LABEL_RGB.get(int(label), (0, 0, 0))) / 127.5 - 1
+        assert np.allclose(pgn[segmentation == label], colour, atol=1e-6)
+    shirt = NET_SLOTS.index("shirt")
+    assert batch["complete"].dtype.is_floating_point
+    assert np.array_equal(batch["complete"][0, shirt].numpy(), views["mask_complete"][view, 1].astype(np.float32))
+    assert np.array_equal(batch["visible"][0, 0].numpy(), silhouette.astype(np.float32))
