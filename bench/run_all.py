@@ -4,7 +4,8 @@
 
 Builds a small library and a few outfits (anny), then runs bench/combine.py, bench/fields.py,
 bench/sample_fields.py, bench/render_views.py, bench/train.py and bench/scaling.py (the
-yardstick, the scaling table written to bench/results.md and .png, the projected paper run)
+yardstick, the scaling table written to bench/results.md and .png, the projected paper run,
+the shard codecs of bench/shard_codecs.py)
 one after another on this machine and prints each one's output and, at the end, the lines
 that carry the headline figures.
 """

@@ -55,7 +55,7 @@ def main():
               f"ours {timings['sdf']:.1f} s: {per_value / ours:.0f}x")
         with tempfile.TemporaryDirectory() as tmp:
             result["seed"] = 0
-            for compression in ("gzip", "lzf"):
+            for compression in ("zstd", "gzip", "lzf"):
                 path = Path(tmp) / f"{compression}.h5"
                 start = time.perf_counter()
                 write_shard(path, [result], {"config_hash": "bench"}, DATASETS, compression=compression)

@@ -96,6 +96,10 @@ def _child(kind, arguments):
                 dataset[int(item)]
                 count += 1
         return {"items_per_second": count / (time.perf_counter() - start), "items": count, "peak_mb": _peak_mb()}
+    if kind == "codecs":
+        from shard_codecs import compare
+
+        return {"rows": compare(arguments["shards"])}
     raise ValueError(kind)
 
 
@@ -196,6 +200,7 @@ def main():
                      log=lambda m: None)
         loader = measure("loader", shards=str(shards), epochs=1 if args.quick else 3)
         print(f"loader at paper sizes: {loader['items_per_second']:.1f} items/s ({loader['items']} items)")
+        codecs = measure("codecs", shards=str(shards))["rows"]
         from lgnprep.outfits.combine import read_seconds
 
         combine_seconds = read_seconds(tmp / "outfits")  # work seconds per outfit, one thread each
@@ -218,7 +223,12 @@ def main():
              "training not included). Per added worker, at that efficiency: "
              + ", ".join(f"{w} workers {outfits * chain * 2 / w / 3600:.1f} h" for w in (3, 4, 8, 16)) + ".",
              f"\nTraining loader at paper sizes (8 views of 512 px, 8000/4000/4000 samples): "
-             f"{loader['items_per_second']:.1f} items/s in one process."]
+             f"{loader['items_per_second']:.1f} items/s in one process.",
+             "\nShard codecs (bench/shard_codecs.py; one outfit, reads of one item, chunk cache off):\n",
+             "| codec | fields MB | views MB | write s | read ms per item | vs gzip |", "|---|---:|---:|---:|---:|---:|"]
+    gzip = next(r for r in codecs if r["codec"] == "gzip")["read_ms"]
+    lines += [f"| {r['codec']}{' (used)' if r['codec'] == 'zstd' else ''} | {r['mb_fields']:.2f} | {r['mb_views']:.2f} | "
+              f"{r['write_s']:.2f} | {r['read_ms']:.1f} | {gzip / r['read_ms']:.2f}x |" for r in codecs]
     with open(args.out, "a") as handle:
         handle.write("\n".join(lines) + "\n")
     print("\n".join(lines))

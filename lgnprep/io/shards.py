@@ -12,16 +12,27 @@ import json
 from pathlib import Path
 
 import h5py
+import hdf5plugin  # registers the Zstandard filter with HDF5 (readers need it too: docs/shards.md)
 import numpy as np
 
 from lgnprep import __version__, conventions
 from lgnprep.errors import LgnprepError, ShardError
 from lgnprep.io.atomic import atomic_path
 
-SCHEMA_VERSION = 1
-#: Compression of every dataset (measured in bench/sample_fields.py: see docs/shards.md).
-COMPRESSION = "gzip"
-COMPRESSION_OPTS = 4
+#: 2: rows of the sample groups in a seeded shuffled order, Zstandard compression (1: rows in
+#: sampling order, gzip). A shard of another version is not complete (it is written again).
+SCHEMA_VERSION = 2
+#: Compression of every dataset: Zstandard level 3, as small as gzip-4 and 3-4x faster to read
+#: and write (measured in bench/shard_codecs.py; docs/shards.md).
+COMPRESSION = "zstd"
+#: Codecs ``write_shard`` knows (the others for the codec bench).
+CODECS = {
+    "zstd": lambda: dict(hdf5plugin.Zstd(clevel=3)),
+    "gzip": lambda: {"compression": "gzip", "compression_opts": 4},
+    "lzf": lambda: {"compression": "lzf"},
+    "lz4": lambda: dict(hdf5plugin.LZ4()),
+    "none": lambda: {},
+}
 #: Errors h5py raises on a damaged file (bad checksum, broken compression, broken metadata).
 READ_ERRORS = (OSError, KeyError, ValueError, RuntimeError)
 
@@ -42,12 +53,14 @@ def _chunks(data):
 
 
 def _create(group, name, data, compression=COMPRESSION):
-    """One dataset: chunked, shuffled, gzip-4, Fletcher-32 (an empty one stores no bytes)."""
+    """One dataset: chunked, byte-shuffled (multi-byte types), compressed, Fletcher-32 (an empty
+    one stores no bytes)."""
     if data.size == 0:
         return group.create_dataset(name, data=data)
-    return group.create_dataset(name, data=data, chunks=_chunks(data), compression=compression,
-                                compression_opts=COMPRESSION_OPTS if compression == "gzip" else None,
-                                shuffle=True, fletcher32=True)
+    if compression not in CODECS:
+        raise LgnprepError(f"unknown shard compression {compression!r} (known: {', '.join(CODECS)})")
+    return group.create_dataset(name, data=data, chunks=_chunks(data), shuffle=data.dtype.itemsize > 1,
+                                fletcher32=True, **CODECS[compression]())
 
 
 def write_shard(path, results, root_attrs, datasets, prefix="", compression=COMPRESSION):
@@ -145,6 +158,8 @@ def shard_is_complete(path, expected_ids, config_hash, datasets, prefix=""):
         with h5py.File(path, "r") as handle:
             if not handle.attrs.get("complete", False) or handle.attrs.get("config_hash") != config_hash:
                 return False
+            if handle.attrs.get("schema_version") != SCHEMA_VERSION:
+                return False
             if json.loads(handle.attrs.get("failed", "{}")):
                 return False
             outfits = handle["outfits"]
@@ -212,6 +227,12 @@ def index_shards(folder):
     folder = Path(folder)
     fields, views = {}, {}
     for path in sorted(folder.glob("fields-*.h5")):
+        with _open(path) as handle:
+            version = handle.attrs.get("schema_version")
+        if version != SCHEMA_VERSION:
+            raise ShardError(f"{path}: field shard of schema {version}, this lgnprep reads schema {SCHEMA_VERSION} "
+                             "(its rows are stored shuffled so that an item reads one slice): run lgnprep "
+                             "sample-fields again into this folder (it rewrites the old shards)")
         for outfit_id in outfit_ids(path):
             fields[outfit_id] = str(path)
     for path in sorted(folder.glob("views-*.h5")):

@@ -6,12 +6,13 @@ contiguous run of its shuffled rows) with per-slot targets (slots:
 :data:`lgnprep.categories.NET_SLOTS`). After :func:`prepare`, images are in [-1, 1] as the
 authors' loader normalises them; masks in {0, 1}.
 
-Item keys (``K`` slots, ``H x W`` pixels; the pixels as stored, uint8, turned into floats by
-:func:`prepare` once per batch): ``image (3, H, W)``, ``segmentation (H, W)`` (``prepare``
-makes ``pgn (3, H, W)``, the segmentation in its colours), ``visible``, ``complete``,
-``indicator`` ``(K, H, W)`` (slot 0, the body: the clothed silhouette for ``visible`` and
-``complete``, as the authors' body mask), ``normal_front``, ``normal_back`` ``(3, H, W)``
-(camera space; ``prepare`` zeroes them outside the silhouette), ``calib (4, 4)``, ``present (K,)``, ``sdf_points (P, 3)``, ``sdf_values (P, K)``,
+Item keys (``K`` slots, ``H x W`` pixels; the pixels as stored, uint8 and channels last, turned
+into channels-first floats by :func:`prepare` once per batch): ``image (H, W, 3)``,
+``segmentation (H, W)`` (``prepare`` makes ``pgn (3, H, W)``, the segmentation in its colours),
+``visible``, ``complete``, ``indicator`` ``(K, H, W)`` (slot 0, the body: the clothed silhouette
+for ``visible`` and ``complete``, as the authors' body mask), ``normal_front``, ``normal_back``
+``(H, W, 3)`` (camera space; ``prepare`` zeroes them outside the silhouette), ``calib (4, 4)``,
+``present (K,)``, ``sdf_points (P, 3)``, ``sdf_values (P, K)``,
 ``sdf_gif (P, K)``, ``gif_points (G, 3)``, ``gif_values (G, K)``, ``surface_points (S, 3)``,
 ``surface_normals (S, 3)``, ``surface_slot (S,)``, ``covers`` (slot pairs), ``id``.
 """
@@ -28,6 +29,15 @@ from lgnprep.io.shards import index_shards
 PGN_COLOURS = np.zeros((256, 3), np.float32)
 for _label, _rgb in LABEL_RGB.items():
     PGN_COLOURS[_label] = np.asarray(_rgb, np.float32) / 127.5 - 1.0
+
+
+#: Outfits whose dataset handles a loader keeps (the oldest is dropped first).
+OPEN_OUTFITS = 256
+#: What an item reads from an outfit's field and view groups.
+FIELD_DATASETS = ("sdf/points", "sdf/values", "sdf/gif", "gif/points", "gif/values", "surface/points",
+                  "surface/normals", "surface/layer")
+VIEW_DATASETS = ("rgb", "segmentation", "mask_visible", "mask_complete", "mask_indicator", "normal_front",
+                 "normal_back", "calib")
 
 
 def split_outfits(outfit_ids, holdout_combinations):
@@ -50,6 +60,7 @@ class LayeredDataset(torch.utils.data.Dataset):
         self.seed = seed
         self.epoch = 0
         self._files = {}
+        self._outfits = {}
 
     def __len__(self):
         return len(self.items)
@@ -58,13 +69,37 @@ class LayeredDataset(torch.utils.data.Dataset):
         import h5py
 
         if path not in self._files:
-            self._files[path] = h5py.File(path, "r")
+            # no chunk cache: in a random order over many outfits a chunk is rarely read twice
+            # soon, and a cache per open dataset would cost memory for every outfit held open
+            self._files[path] = h5py.File(path, "r", rdcc_nbytes=0)
         return self._files[path]
 
     def __getstate__(self):  # DataLoader workers reopen the files themselves
         state = dict(self.__dict__)
         state["_files"] = {}
+        state["_outfits"] = {}
         return state
+
+    def _outfit(self, outfit_id):
+        """The outfit's datasets (h5py handles, looked up once: a lookup costs as much as a
+        small read) and its slots, present flags and covering pairs."""
+        if outfit_id not in self._outfits:
+            if len(self._outfits) >= OPEN_OUTFITS:
+                del self._outfits[next(iter(self._outfits))]  # the oldest
+            fields_path, views_path, _ = self.index[outfit_id]
+            fields = self._file(fields_path)["outfits"][outfit_id]
+            views = self._file(views_path)["outfits"][outfit_id]["views"]
+            slot = np.array([SLOTS.index(c) for c in json.loads(fields.attrs["layer_categories"])])
+            present = np.zeros(len(SLOTS), np.float32)
+            present[slot] = 1
+            self._outfits[outfit_id] = {
+                "fields": {name: fields[name] for name in FIELD_DATASETS},
+                "views": {name: views[name] for name in VIEW_DATASETS},
+                "slot": slot,
+                "present": present,
+                "covers": [(int(slot[j]), int(slot[i])) for j, i in json.loads(fields.attrs["covers"])],
+            }
+        return self._outfits[outfit_id]
 
     def _samples(self, fields, slot, rng):
         k = len(SLOTS)
@@ -111,35 +146,28 @@ class LayeredDataset(torch.utils.data.Dataset):
             out[0] = silhouette
             return torch.from_numpy(out)
 
-        def channels_first(image):
-            return torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1)))
-
         return {
-            "image": channels_first(views["rgb"][view]),
+            "image": torch.from_numpy(views["rgb"][view]),
             "segmentation": torch.from_numpy(views["segmentation"][view]),
             "visible": by_slot(views["mask_visible"][view]),
             "complete": by_slot(complete_layers),
             "indicator": by_slot(views["mask_indicator"][view]),
-            "normal_front": channels_first(views["normal_front"][view]),
-            "normal_back": channels_first(views["normal_back"][view]),
+            "normal_front": torch.from_numpy(views["normal_front"][view]),
+            "normal_back": torch.from_numpy(views["normal_back"][view]),
             "calib": torch.from_numpy(views["calib"][view].astype(np.float32)),
         }
 
     def __getitem__(self, item):
         outfit_id, view = self.items[item]
-        fields_path, views_path, _ = self.index[outfit_id]
-        fields = self._file(fields_path)["outfits"][outfit_id]
-        views = self._file(views_path)["outfits"][outfit_id]["views"]
-        slot = np.array([SLOTS.index(c) for c in json.loads(fields.attrs["layer_categories"])])
-        present = np.zeros(len(SLOTS), np.float32)
-        present[slot] = 1
+        outfit = self._outfit(outfit_id)
+        slot = outfit["slot"]
         rng = np.random.default_rng([self.seed, item, self.epoch])
         return {
             "id": f"{outfit_id}/{view}",
-            **self._images(views, view, slot),
-            "present": torch.from_numpy(present),
-            **self._samples(fields, slot, rng),
-            "covers": [(int(slot[j]), int(slot[i])) for j, i in json.loads(fields.attrs["covers"])],
+            **self._images(outfit["views"], view, slot),
+            "present": torch.from_numpy(outfit["present"].copy()),
+            **self._samples(outfit["fields"], slot, rng),
+            "covers": list(outfit["covers"]),
         }
 
 
@@ -162,9 +190,13 @@ def prepare(batch, device="cpu"):
     for key in ("visible", "complete", "indicator"):
         out[key] = out[key].float()
     silhouette = out["complete"][:, :1] > 0
-    out["image"] = out["image"].float() / 127.5 - 1.0
+
+    def channels_first(pixels):
+        return pixels.permute(0, 3, 1, 2).float() / 127.5 - 1.0
+
+    out["image"] = channels_first(out["image"]).contiguous()
     for key in ("normal_front", "normal_back"):
-        out[key] = torch.where(silhouette, out[key].float() / 127.5 - 1.0, torch.zeros((), device=out[key].device))
+        out[key] = torch.where(silhouette, channels_first(out[key]), torch.zeros((), device=out[key].device))
     palette = torch.from_numpy(PGN_COLOURS).to(out["segmentation"].device)
     out["pgn"] = palette[out.pop("segmentation").long()].permute(0, 3, 1, 2).contiguous()
     return out

@@ -4,6 +4,7 @@ import json
 import shutil
 
 import h5py
+import hdf5plugin
 import numpy as np
 import pytest
 
@@ -65,12 +66,14 @@ def test_shards_have_the_configured_counts_and_schema(serial):
     assert names == [f"fields-0000{k}-of-00003.h5" for k in range(3)]
     assert [r["outfits"] for r in reports] == [2, 2, 1] and not any(r["failed"] for r in reports)
     with h5py.File(out / names[0], "r") as handle:
-        assert handle.attrs["schema_version"] == 1 and handle.attrs["units"] == "m"
+        assert handle.attrs["schema_version"] == 2 and handle.attrs["units"] == "m"
         assert handle.attrs["sdf_sign"] == "negative inside" and handle.attrs["complete"]
         group = handle["outfits/o0000_rest"]
         assert group["sdf/points"].dtype == np.float32 and group["sdf/values"].shape[1] == 3
         assert group["gif/values"].dtype == np.uint8 and group["sdf/source_layer"].dtype == np.int8
-        assert group["sdf/points"].compression == "gzip"
+        plist = group["sdf/points"].id.get_create_plist()
+        filters = [plist.get_filter(i)[0] for i in range(plist.get_nfilters())]
+        assert filters == [h5py.h5z.FILTER_SHUFFLE, hdf5plugin.ZSTD_ID, h5py.h5z.FILTER_FLETCHER32]
     data = read_outfit(out / names[0], "o0000_rest")
     source = data["sdf/source_layer"]
     assert [(source == k).sum() for k in (-1, 0, 1, 2)] == [3 * 512 // 16, 512, 512, 512]

@@ -102,3 +102,27 @@ def test_prepare_gives_the_network_floats_of_the_stored_pixels(shards):
     assert batch["complete"].dtype.is_floating_point
     assert np.array_equal(batch["complete"][0, shirt].numpy(), views["mask_complete"][view, 1].astype(np.float32))
     assert np.array_equal(batch["visible"][0, 0].numpy(), silhouette.astype(np.float32))
+
+
+def test_a_field_shard_of_the_old_schema_is_refused_and_rewritten(shards, tmp_path):
+    """Schema 1 stored rows in sampling order: windows of it would be biased subsets, so the
+    loader refuses it by name, and the stage no longer counts it complete (it is written again)."""
+    import shutil
+
+    import h5py
+
+    from lgnprep.errors import ShardError
+    from lgnprep.fields.sample import DATASETS
+    from lgnprep.io.shards import index_shards, shard_is_complete
+
+    old = tmp_path / "shards"
+    shutil.copytree(shards, old)
+    path = sorted(old.glob("fields-*.h5"))[0]
+    with h5py.File(path, "r") as handle:
+        config_hash = handle.attrs["config_hash"]
+    assert shard_is_complete(path, ["o0000_rest"], config_hash, DATASETS)
+    with h5py.File(path, "a") as handle:
+        handle.attrs["schema_version"] = 1
+    with pytest.raises(ShardError, match=rf"{path.name}: field shard of schema 1.*sample-fields again"):
+        index_shards(old)
+    assert not shard_is_complete(path, ["o0000_rest"], config_hash, DATASETS)
