@@ -131,7 +131,7 @@ def write_results(rows, yard, path_md, path_png, machine):
              "| measurement | setting | seconds | yardsticks | peak MB |", "|---|---|---:|---:|---:|"]
     for row in rows:
         lines.append(f"| {row['what']} | {row['setting']} | {row['seconds']:.2f} | {row['seconds'] / yard:.2f} | "
-                     f"{row.get('peak_mb', float('nan')):.0f} |")
+                     + (f"{row['peak_mb']:.0f} |" if "peak_mb" in row else "(not measured: read from combine_seconds.json) |"))
     path_md.write_text("\n".join(lines) + "\n")
     import matplotlib
 
@@ -205,7 +205,7 @@ def main():
 
         combine_seconds = read_seconds(tmp / "outfits")  # work seconds per outfit, one thread each
         combine_per = sum(combine_seconds.values()) / len(combine_seconds)
-        add("combine per outfit (3 garments)", "1 thread", {"seconds": combine_per})
+        add("combine per outfit (3 garments)", "1 thread, 1 cm garments", {"seconds": combine_per})
         yard_end = measure("yardstick", outfit=str(outfit))["seconds"]
         print(f"yardstick again at the end {yard_end:.2f} s (drift {abs(yard_end - yard) / yard * 100:.0f}%)")
     write_results(rows, yard, args.out, args.out.with_suffix(".png"), machine)
