@@ -61,8 +61,28 @@ class Surface:
     def with_vertices(self, vertices):
         copy = Surface.__new__(Surface)
         copy.__dict__.update(self.__dict__)
+        copy.__dict__.pop("_distance_tree", None)  # built for the old vertices
+        copy.__dict__.pop("_winding", None)
         copy.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
         return copy
+
+    def distance_tree(self):
+        """:class:`~lgnprep.geometry.sdf.DistanceTree` of this surface, built on first use (an
+        inner layer is queried a few times in every iteration of a garment's correction)."""
+        if "_distance_tree" not in self.__dict__:
+            from lgnprep.geometry.sdf import DistanceTree
+
+            self.__dict__["_distance_tree"] = DistanceTree(self.vertices, self.faces)
+        return self.__dict__["_distance_tree"]
+
+    def winding(self, points):
+        """Fast winding numbers at ``points``, the hierarchy built on first use
+        (:class:`~lgnprep.geometry.winding.Winding`: the values of ``igl.fast_winding_number``)."""
+        if "_winding" not in self.__dict__:
+            from lgnprep.geometry.winding import Winding
+
+            self.__dict__["_winding"] = Winding(self.vertices, self.faces)
+        return self.__dict__["_winding"](points)
 
     def face_normals(self):
         tri = self.vertices[self.faces]
@@ -84,10 +104,9 @@ def distance_to(surface, points):
         Unit direction in which the distance grows, at the closest point.
     """
     points = np.ascontiguousarray(points, dtype=np.float64)
-    distance, face, closest, pseudo = igl.signed_distance(
-        points, surface.vertices, surface.faces, igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL
-    )
-    distance = np.asarray(distance, dtype=np.float64).reshape(len(points))
+    if len(points) == 0:
+        return np.zeros(0), np.zeros(0, dtype=bool), np.zeros((0, 3))
+    distance, face, closest, pseudo = surface.distance_tree().query(points)
     offset = points - closest
     length = np.linalg.norm(offset, axis=1)
     normal = np.where(
@@ -115,10 +134,8 @@ def truly_inside(surface, points, distance):
     inside = distance < 0
     if surface.closed or not inside.any():
         return inside
-    from lgnprep.geometry.winding import winding_number
-
     index = np.flatnonzero(inside)
-    inside[index] = winding_number(surface.vertices, surface.faces, points[index]) > 0.5
+    inside[index] = surface.winding(points[index]) > 0.5
     return inside
 
 

@@ -74,3 +74,42 @@ def test_queries_in_spatial_order_give_libigls_values():
     direct, _, nearest, _ = igl.signed_distance(points, vertices, faces,
                                                 igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)
     assert np.array_equal(values, direct) and np.array_equal(closest, nearest)
+
+
+def _probes(vertices, faces, rng):
+    """Points near the surface, exactly at vertices, on edge midpoints and just off face centres:
+    every kind of closest feature."""
+    near = vertices[rng.integers(0, len(vertices), 3000)] + rng.normal(0, 0.01, (3000, 3))
+    at_vertices = vertices[rng.integers(0, len(vertices), 300)]
+    edges = vertices[faces[rng.integers(0, len(faces), 300)][:, :2]].mean(axis=1) + rng.normal(0, 1e-3, (300, 3))
+    centres = vertices[faces[rng.integers(0, len(faces), 300)]].mean(axis=1) + rng.normal(0, 1e-4, (300, 3))
+    far = rng.uniform(-0.5, 0.5, (1000, 3))
+    return np.concatenate([near, at_vertices, edges, centres, far])
+
+
+def test_distance_tree_equals_libigl_signed_distance():
+    """The kept tree gives libigl's distances, faces and closest points bit for bit, and the
+    signs of libigl's pseudonormal test, on a closed sphere and on an open tube (both sides of
+    its wall, its rims), with queries in and out of Morton order (more and fewer than 4,096)."""
+    import igl
+
+    from lgnprep.geometry.sdf import DistanceTree
+
+    rng = np.random.default_rng(11)
+    for vertices, faces in (sphere(radius=0.2, subdivisions=4), open_tube(0.1, 0.4, sections=48, rings=7)):
+        vertices, faces = np.asarray(vertices, np.float64), np.asarray(faces, np.int64)
+        tree = DistanceTree(vertices, faces)
+        for points in (_probes(vertices, faces, rng), _probes(vertices, faces, rng)[:500]):
+            expected, face, closest, _ = igl.signed_distance(
+                points, vertices, faces, igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)
+            distance, our_face, our_closest, normal = tree.query(points)
+            assert np.array_equal(np.abs(distance), np.abs(np.asarray(expected).ravel()))
+            assert np.array_equal(our_face, np.asarray(face).ravel())
+            assert np.array_equal(our_closest, np.asarray(closest))
+            assert np.array_equal(np.sign(distance), np.sign(np.asarray(expected).ravel()))
+            assert np.allclose(np.linalg.norm(normal, axis=1), 1.0)
+    analytic_points = rng.uniform(-0.4, 0.4, (3000, 3))
+    vertices, faces = sphere(radius=0.2, subdivisions=4)
+    distance = DistanceTree(vertices, faces).query(analytic_points)[0]
+    analytic = np.linalg.norm(analytic_points, axis=1) - 0.2
+    assert_close(distance, analytic, _chord_error(vertices, faces, 0.2) + 1e-12, "sphere SDF of the kept tree")
