@@ -204,8 +204,15 @@ def make_body(phenotype=None, pose="rest"):
     model = anny_model()
     faces_full, body_index, body_faces = _topology()
     kwargs = {k: torch.tensor([v], dtype=torch.float64) for k, v in phenotype.items()}
-    with torch.no_grad():
-        posed = model(pose_parameters=_pose_tensors(model, pose), phenotype_kwargs=kwargs)
+    # one torch thread: the sums are then split the same way in every process (a worker limited
+    # to one thread and a main process with all cores gave bodies differing in the last bits)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with torch.no_grad():
+            posed = model(pose_parameters=_pose_tensors(model, pose), phenotype_kwargs=kwargs)
+    finally:
+        torch.set_num_threads(threads)
     rest_bone_poses = posed["rest_bone_poses"][0].numpy()
     bone_poses = posed["bone_poses"][0].numpy()
     transforms = _conjugate(bone_poses @ np.linalg.inv(rest_bone_poses))

@@ -1,9 +1,10 @@
 """``lgnprep combine``: layered outfits on the posed body, corrected and verified.
 
-Plan (main process): draw valid combinations from the library with the rules, make the body in
-each pose, move every garment onto it (MakeHuman garments refitted from their ``.mhclo`` rows,
-others carried along the body's shape change, then posed by their skinning weights). Work (one
-job per outfit, serial or in a process pool): correct intersections inside out
+Plan (main process): draw valid combinations from the library with the rules. Work (one job
+per outfit, serial or in a process pool): make the body in the pose, move every garment onto it
+(MakeHuman garments refitted from their ``.mhclo`` rows, others carried along the body's shape
+change, then posed by their skinning weights; bodies and posed garments cached per process),
+correct intersections inside out
 (:mod:`lgnprep.outfits.correct`), measure every covering pair before and after, and write the
 outfit folder, or a rejection record with its reason. See ``docs/outfits.md``.
 """
@@ -69,18 +70,34 @@ def parse_body_params(text):
     return check_phenotype(values)
 
 
-class BodyCache:
-    """``make_body`` results by (phenotype, pose): each is needed by many garments."""
+class _Bounded:
+    """A dict that forgets its oldest entries past ``size`` (a worker sees thousands of
+    phenotypes in a paper-sized run: its caches must not grow with the run)."""
 
-    def __init__(self):
-        self._bodies = {}
+    def __init__(self, size):
+        self.size, self._items = size, {}
+
+    def get(self, key, make):
+        if key in self._items:
+            self._items[key] = self._items.pop(key)  # most recent last
+        else:
+            if len(self._items) >= self.size:
+                del self._items[next(iter(self._items))]
+            self._items[key] = make()
+        return self._items[key]
+
+
+class BodyCache:
+    """``make_body`` results by (phenotype, pose): each is needed by many garments (the most
+    recent 32 kept)."""
+
+    def __init__(self, size=32):
+        self._bodies = _Bounded(size)
 
     def get(self, phenotype, pose):
         phenotype = check_phenotype(phenotype)
         key = (tuple(sorted(phenotype.items())), pose)
-        if key not in self._bodies:
-            self._bodies[key] = make_body(phenotype, pose)
-        return self._bodies[key]
+        return self._bodies.get(key, lambda: make_body(phenotype, pose))
 
 
 def dress_garment(garment, phenotype, pose, bodies):
@@ -111,19 +128,31 @@ def dress_garment(garment, phenotype, pose, bodies):
 
 
 class PosedGarments:
-    """Garments dressed on a body in a pose, untangled: ``(skinned, posed, untangle report)``
-    by (garment, phenotype, pose), computed once (many outfits share a garment)."""
+    """Garments dressed on a body in a pose, untangled: ``(skinned, untangle report)`` by
+    (garment, phenotype, pose), computed once while kept (many outfits share a garment; the
+    most recent 64 kept)."""
 
-    def __init__(self, bodies):
+    def __init__(self, bodies, size=64):
         self.bodies = bodies
-        self._posed = {}
+        self._posed = _Bounded(size)
 
     def get(self, garment, phenotype, pose):
         key = (garment.id, tuple(sorted(check_phenotype(phenotype).items())), pose)
-        if key not in self._posed:
+
+        def make():
             skinned = dress_garment(garment, phenotype, pose, self.bodies)
-            self._posed[key] = (skinned, untangle(skinned, garment.faces))
-        return self._posed[key]
+            return skinned, untangle(skinned, garment.faces)
+
+        return self._posed.get(key, make)
+
+
+class Posing:
+    """What posing an outfit needs, cached: bodies, posed garments, hair meshes."""
+
+    def __init__(self):
+        self.bodies = BodyCache()
+        self.garments = PosedGarments(self.bodies)
+        self.hairs = _Bounded(8)
 
 
 def outfit_appearance(seed):
@@ -132,8 +161,10 @@ def outfit_appearance(seed):
     return {"skin_rgb": [float(c) for c in skin_tone(rng)], "hair": sample_hair(rng), "lights": sample_lights(rng)}
 
 
-def plan(library, poses, count, seed, body_params="default", rules_path=None, log=print):
-    """Every outfit job: combinations drawn from the library, each in each of ``poses``."""
+def plan_specs(library, poses, count, seed, body_params="default", rules_path=None, log=print):
+    """Every outfit to make, not yet posed: combinations drawn from the library with the rules,
+    each in each of ``poses``, with its phenotype, appearance and garments (light: the posing is
+    done by the worker that makes the outfit, :func:`pose_job`)."""
     rules = load_rules(rules_path)
     available = pose_names()
     if isinstance(poses, int):
@@ -148,10 +179,7 @@ def plan(library, poses, count, seed, body_params="default", rules_path=None, lo
         garment = load_garment(folder)
         garments[garment.id] = garment
     drawn = sample_outfits([g.meta for g in garments.values()], rules, count, np.random.default_rng(seed))
-    bodies = BodyCache()
-    posed = PosedGarments(bodies)
-    hairs = {}
-    jobs = []
+    specs = []
     for index, (combination, chosen) in enumerate(drawn):
         outfit_seed = derive_seed(seed, f"outfit-{index}")
         if body_params == "random":
@@ -161,41 +189,60 @@ def plan(library, poses, count, seed, body_params="default", rules_path=None, lo
         else:
             phenotype = body_params
         appearance = outfit_appearance(derive_seed(outfit_seed, "appearance"))
-        key = (tuple(sorted(check_phenotype(phenotype).items())), appearance["hair"]["style"])
-        if key not in hairs:
-            hairs[key] = hair_mesh(bodies.get(phenotype, "rest"), appearance["hair"]["style"])
+        worn = [garments[meta["id"]] for meta in chosen]
         for pose in poses:
-            body = bodies.get(phenotype, pose)
-            layers = [{
-                "category": BODY, "name": BODY, "source": "anny", "sha256": None,
-                "vertices": body.vertices, "faces": body.faces,
-            }]
-            for meta in chosen:
-                garment = garments[meta["id"]]
-                skinned, tangle = posed.get(garment, phenotype, pose)
-                layers.append({
-                    "category": garment.category, "name": garment.id,
-                    "variant": variant_of(garment.meta),
-                    "source": f"{garment.id} ({garment.meta['source']})",
-                    "licence": garment.meta.get("licence"),
-                    "library_path": str(garment.path), "sha256": garment.meta["sha256"],
-                    "vertices": tangle.vertices, "faces": garment.faces, "skinned": skinned,
-                    "uv": garment.uv, "fabric": garment.fabric,
-                    "posing": {"skinned_self_intersecting_faces": tangle.faces_before,
-                               "posed_self_intersecting_faces": tangle.faces_after,
-                               "posing_untangle_rounds": tangle.rounds,
-                               "posing_untangled_vertices": tangle.moved_vertices},
-                })
-            jobs.append({
+            specs.append({
                 "id": f"o{index:04d}_{pose}", "combination": combination.name, "pose": pose,
-                "covers": [list(pair) for pair in combination.covers], "seed": seed,
-                "outfit_seed": outfit_seed,
-                "body": {"model": "anny", **body.metadata, "phenotype": body.phenotype},
-                "layers": layers, "appearance": appearance,
-                "hair": (pose_hair(hairs[key][0], bodies.get(phenotype, "rest"), body), hairs[key][1]),
+                "covers": [list(pair) for pair in combination.covers], "seed": seed, "outfit_seed": outfit_seed,
+                "phenotype": phenotype, "appearance": appearance, "garments": worn,
+                "garment_faces": sum(len(g.faces) for g in worn),
             })
-    log(f"planned {len(jobs)} outfits: {len(drawn)} combinations x {len(poses)} poses ({', '.join(poses)})")
-    return jobs
+    log(f"planned {len(specs)} outfits: {len(drawn)} combinations x {len(poses)} poses ({', '.join(poses)})")
+    return specs
+
+
+def pose_job(spec, posing):
+    """The outfit of ``spec`` on its posed body: the body in the pose, every garment moved onto
+    it (MakeHuman garments refitted from their ``.mhclo`` rows, others carried along the body's
+    shape change, then posed by their skinning weights) and untangled. ``posing``: a
+    :class:`Posing` (its caches are shared by the outfits one process makes)."""
+    phenotype, pose, appearance = spec["phenotype"], spec["pose"], spec["appearance"]
+    bodies = posing.bodies
+    key = (tuple(sorted(check_phenotype(phenotype).items())), appearance["hair"]["style"])
+    hair = posing.hairs.get(key, lambda: hair_mesh(bodies.get(phenotype, "rest"), appearance["hair"]["style"]))
+    body = bodies.get(phenotype, pose)
+    layers = [{
+        "category": BODY, "name": BODY, "source": "anny", "sha256": None,
+        "vertices": body.vertices, "faces": body.faces,
+    }]
+    for garment in spec["garments"]:
+        skinned, tangle = posing.garments.get(garment, phenotype, pose)
+        layers.append({
+            "category": garment.category, "name": garment.id,
+            "variant": variant_of(garment.meta),
+            "source": f"{garment.id} ({garment.meta['source']})",
+            "licence": garment.meta.get("licence"),
+            "library_path": str(garment.path), "sha256": garment.meta["sha256"],
+            "vertices": tangle.vertices, "faces": garment.faces, "skinned": skinned,
+            "uv": garment.uv, "fabric": garment.fabric,
+            "posing": {"skinned_self_intersecting_faces": tangle.faces_before,
+                       "posed_self_intersecting_faces": tangle.faces_after,
+                       "posing_untangle_rounds": tangle.rounds,
+                       "posing_untangled_vertices": tangle.moved_vertices},
+        })
+    return {
+        "id": spec["id"], "combination": spec["combination"], "pose": pose, "covers": spec["covers"],
+        "seed": spec["seed"], "outfit_seed": spec["outfit_seed"],
+        "body": {"model": "anny", **body.metadata, "phenotype": body.phenotype},
+        "layers": layers, "appearance": appearance,
+        "hair": (pose_hair(hair[0], bodies.get(phenotype, "rest"), body), hair[1]),
+    }
+
+
+def plan(library, poses, count, seed, body_params="default", rules_path=None, log=print):
+    """Every outfit job, posed (:func:`plan_specs` then :func:`pose_job` in this process)."""
+    posing = Posing()
+    return [pose_job(spec, posing) for spec in plan_specs(library, poses, count, seed, body_params, rules_path, log)]
 
 
 # ------------------------------------------------------------------------------------- work
@@ -368,6 +415,23 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
     return dict(record, seconds=time.perf_counter() - start)
 
 
+#: The posing caches of this process (a worker's, or the main process's when serial).
+_POSING = None
+
+
+def run_spec(spec, out, **options):
+    """Worker: pose one outfit (:func:`pose_job`, with this process's caches), then
+    :func:`run_job`; its seconds include the posing."""
+    global _POSING
+    start = time.perf_counter()
+    if _POSING is None:
+        _POSING = Posing()
+    job = pose_job(spec, _POSING)
+    posed = time.perf_counter() - start
+    record = run_job(job, out, **options)
+    return dict(record, seconds=record["seconds"] + posed)
+
+
 def write_preview(path, job, vertices):
     """Front and side view of the outfit: the body in its skin tone with its hair, garments in
     their fabrics (or their category colours)."""
@@ -414,7 +478,8 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     config = CombineConfig.from_dict({**base, **options}, "combine")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = plan(library, config.poses, config.count, seed, parse_body_params(config.body_params), config.rules, log)
+    jobs = plan_specs(library, config.poses, config.count, seed, parse_body_params(config.body_params),
+                      config.rules, log)
     write_text(out / CONFIG_FILE, yaml.safe_dump({"combine": config.as_dict(), "seed": seed,
                                                  "garments": str(library)}, sort_keys=False))
     records = {}
@@ -430,8 +495,8 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     progress = Progress(len(todo), "outfits")
     with make_executor(workers, threads=threads) as executor:
         # the largest outfits first (garment faces), so that no worker is left with a big one at the end
-        futures = [executor.submit(run_job, job, out, **options)
-                   for job in sorted(todo, key=lambda j: -sum(len(layer["faces"]) for layer in j["layers"][1:]))]
+        futures = [executor.submit(run_spec, job, out, **options)
+                   for job in sorted(todo, key=lambda j: -j["garment_faces"])]
         for future in as_completed(futures):
             record = future.result()
             records[record["id"]] = record
