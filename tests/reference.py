@@ -80,3 +80,15 @@ def sleeve_outfit_layers():
     shirt_v, shirt_f = open_tube(0.15, 0.5, 64, 24)
     coat_v, coat_f = open_tube(0.19, 0.3, 64, 16)
     return [("body", *sphere(0.12, 4)), ("shirt", shirt_v, shirt_f), ("coat", coat_v + [0.0, -0.05, 0.0], coat_f)]
+
+
+def sleeve_shards(root, fields_config, views_config):
+    """The sleeve outfit (:func:`sleeve_outfit_layers`) written under ``root/outfits`` and its
+    field and view shards under ``root/shards`` (configs as given); returns ``root/shards``."""
+    from lgnprep.fields.stage import sample_fields
+    from lgnprep.render.stage import render_views
+
+    write_outfit(root / "outfits", "o0000_rest", sleeve_outfit_layers())
+    sample_fields(root / "outfits", root / "shards", config=fields_config, log=lambda m: None)
+    render_views(root / "outfits", root / "shards", config=views_config, log=lambda m: None)
+    return root / "shards"

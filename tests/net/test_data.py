@@ -7,21 +7,14 @@ import pytest
 
 pytest.importorskip("pyrender", reason="the views need pyrender")
 
-from tests.reference import sleeve_outfit_layers, write_outfit  # noqa: E402
+from tests.reference import sleeve_shards  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def shards(tmp_path_factory):
-    from lgnprep.fields.stage import sample_fields
-    from lgnprep.render.stage import render_views
-
-    root = tmp_path_factory.mktemp("data")
-    write_outfit(root / "outfits", "o0000_rest", sleeve_outfit_layers())
-    sample_fields(root / "outfits", root / "shards", config={
+    return sleeve_shards(tmp_path_factory.mktemp("data"), {
         "surface_count": 1024, "gif_count": 1024, "boundary_count": 128, "remesh_resolution": 48,
-        "gif_resolution": 24}, log=lambda m: None)
-    render_views(root / "outfits", root / "shards", config={"views": 2, "size": 48}, log=lambda m: None)
-    return root / "shards"
+        "gif_resolution": 24}, {"views": 2, "size": 48})
 
 
 def _stored(shards):

@@ -8,22 +8,16 @@ import yaml
 
 pytest.importorskip("pyrender", reason="the views need pyrender")
 
-from tests.reference import sleeve_outfit_layers, write_outfit  # noqa: E402
+from tests.reference import sleeve_shards  # noqa: E402
 
 STEPS = {"masks": 200, "fields": 200, "cov": 20}
 
 
 @pytest.fixture(scope="module")
 def shards(tmp_path_factory):
-    from lgnprep.fields.stage import sample_fields
-    from lgnprep.render.stage import render_views
-
     root = tmp_path_factory.mktemp("net")
-    write_outfit(root / "outfits", "o0000_rest", sleeve_outfit_layers())
-    sample_fields(root / "outfits", root / "shards", config={
-        "surface_count": 2048, "gif_count": 2048, "boundary_count": 256, "remesh_resolution": 64,
-        "gif_resolution": 32}, log=lambda m: None)
-    render_views(root / "outfits", root / "shards", config={"views": 2, "size": 64}, log=lambda m: None)
+    sleeve_shards(root, {"surface_count": 2048, "gif_count": 2048, "boundary_count": 256, "remesh_resolution": 64,
+                         "gif_resolution": 32}, {"views": 2, "size": 64})
     return root
 
 
