@@ -58,3 +58,32 @@ def offscreen_renderer(width, height):
             hint = f"apt-get install {OSMESA_PACKAGES} and pip install --no-deps 'PyOpenGL>=3.1.7'"
         raise LgnprepError(f"cannot open a headless OpenGL context with {platform!r} "
                            f"({type(error).__name__}: {error}): {hint}")
+
+
+#: Samples per pixel of the framebuffer pyrender renders into (it asks for 4, hard-coded).
+_SAMPLES = {"value": 4}
+
+
+def set_samples(renderer, samples):
+    """Render the next images of ``renderer`` (an OffscreenRenderer) with ``samples`` samples per
+    pixel: 0 takes one sample at every pixel centre (the camera model's rays: what the masks,
+    depths and normal maps are defined by, and 2-4x cheaper in software), 4 is pyrender's
+    anti-aliasing (kept for the RGB image). pyrender 0.1.45 fixes 4 in its framebuffer set-up:
+    its storage call is wrapped once, and the framebuffer is made again when the count changes.
+    """
+    import pyrender.renderer as module
+
+    if not getattr(module, "_lgnprep_samples", False):
+        original = module.glRenderbufferStorageMultisample
+
+        def storage(target, _samples, internal_format, width, height):
+            return original(target, _SAMPLES["value"], internal_format, width, height)
+
+        module.glRenderbufferStorageMultisample = storage
+        module._lgnprep_samples = True
+    if getattr(renderer, "_lgnprep_samples", None) != samples:
+        _SAMPLES["value"] = samples
+        inner = renderer._renderer
+        if inner._main_fb is not None:
+            inner._delete_main_framebuffer()
+        renderer._lgnprep_samples = samples

@@ -212,7 +212,12 @@ class OutfitScene:
         for node in self.lit + self.flat + ([self.hair] if self.hair is not None else []):
             node.mesh.is_visible = node in nodes
 
-    def render(self, pose, flags=None):
+    def render(self, pose, flags=None, samples=0):
+        """One image; ``samples`` per pixel: 0 is one at the pixel centre (geometry passes),
+        4 anti-aliases (the RGB image): :func:`lgnprep.render.gl.set_samples`."""
+        from lgnprep.render.gl import set_samples
+
+        set_samples(self.renderer, samples)
         self.scene.set_pose(self.camera, pose)
         if flags is None:
             return self.renderer.render(self.scene)
@@ -300,7 +305,7 @@ class OutfitScene:
         """Lit render: textures, the outfit's lights fixed in the world, its ambient light."""
         self.show(self.lit)
         self.scene.ambient_light = self.ambient
-        rgb, _ = self.render(pose)
+        rgb, _ = self.render(pose, samples=4)
         return np.where(silhouette[..., None], rgb[..., :3], 0)
 
 

@@ -56,7 +56,9 @@ def test_sphere_normals_and_depth_match_the_analytic_ones(ball):
         rho = np.hypot(x, y) / RADIUS
         inside = rho < 0.9
         silhouette = np.isfinite(views["depth"][v])  # where a surface was rasterized
-        assert silhouette[inside].all() and not silhouette[rho > 1.05].any()
+        # one sample at each pixel centre (lgnprep.render.gl.set_samples): the silhouette is the
+        # sphere's polygon (inside the true sphere) seen along the pixel-centre rays
+        assert silhouette[rho < 0.99].all() and not silhouette[rho > 1.0].any()
         complete = views["mask_complete"][v, 0]  # that, and the wireframe's pixels: at most a pixel more
         assert (complete >= silhouette).all() and not complete[rho > 1.05].any()
         z = np.sqrt(np.clip(1 - rho ** 2, 0, None))
@@ -67,12 +69,9 @@ def test_sphere_normals_and_depth_match_the_analytic_ones(ball):
         assert np.abs(back[inside] - expected_back[inside]).max() < 0.04
         lengths = np.linalg.norm(front[silhouette], axis=-1)
         assert np.abs(lengths - 1).max() < 0.01
-        # depth: z grows away from the camera, 0 at the centre plane: the front cap is at -R sqrt(1-rho^2).
-        # The renderer multisamples: a pixel's depth is one sample's, up to 0.71 pixel off its centre,
-        # so the error bound grows with the slope of the surface.
-        pixel = 2 * half / SIZE
-        slope = rho / np.maximum(z, 1e-9)
-        bound = 1e-3 + 0.71 * pixel * slope
+        # depth: z grows away from the camera, 0 at the centre plane: the front cap is at -R sqrt(1-rho^2),
+        # sampled at the pixel centre: off only by the polygon's chord error and the 24-bit depth buffer
+        bound = 1e-3
         assert (np.abs(views["depth"][v] + RADIUS * z) <= bound)[inside].all()
         assert np.isinf(views["depth"][v][~silhouette]).all()
 
