@@ -30,7 +30,7 @@ inputs:
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247
     licence: same as lgnprep
   - path: pipelines/demo.yaml
-    sha256: e83be798c2960e09bdb82b5a656da730f1998db0da18f404fb1a7f29092dc5f6
+    sha256: 4ca90567703290a4563e40f7f17f32c475b425726d39eeceda5e389c35a0544d
     licence: same as lgnprep
   - path: lgnprep/presets/tiny.yaml
     sha256: 8401e6e4d49bb826c7de244d900a30bf664b0a3e432bf932c096fbf4e3118b9d

@@ -1,4 +1,9 @@
 # The README demo: the whole chain on 2 CPU cores in minutes (lgnprep run pipelines/demo.yaml).
+# Measured on the project's 2-core machine: 6 min 47 s end to end (training 4.6 min); held-out
+# combination (body, dress, coat) reconstructed from its front view with Chamfer 5.9 / 3.6 / 3.6 cm.
+# With 3 combinations and a third of the steps it took 2.5 min, and the held-out layers were
+# 3.8 / 4.9 / 12.0 / 23.2 cm (body, shirt, pant, coat): the time the faster stages free goes to
+# more combinations and steps.
 # Each section is what the stage command reads with --config.
 seed: 0
 workers: 2
@@ -7,7 +12,7 @@ garments:
   spacing: 0.015
 combine:
   poses: [rest, t_pose]
-  count: 3
+  count: 6
   clearance: 0.003
   body_params: random   # an anny phenotype drawn per combination (recorded in outfit.json)
 sample_fields:
@@ -43,9 +48,9 @@ train:
   checkpoint_every: 100
   igr_weight: 0.1
   phases:
-    - {name: masks, steps: 200}
-    - {name: fields, steps: 200}
-    - {name: cov, steps: 40}
+    - {name: masks, steps: 600}
+    - {name: fields, steps: 900}
+    - {name: cov, steps: 120}
 infer:
   resolution: 64
   epsilon: 0.001
