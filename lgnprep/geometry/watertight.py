@@ -373,9 +373,9 @@ def watertight(
     out_v, out_f, _, _ = igl.remove_unreferenced(out_v, out_f)
     out_v = np.asarray(out_v, dtype=np.float64)
     out_f = np.ascontiguousarray(out_f, dtype=np.int64)
-    topo = mesh_topology(out_f, len(out_v))
-    manifold, status = is_manifold(out_v, out_f)
-    if not (topo.is_closed and topo.is_edge_manifold and manifold):
+    manifold, status = is_manifold(out_v, out_f)  # closed, oriented, edge- and vertex-manifold
+    if not manifold:
+        topo = mesh_topology(out_f, len(out_v))  # for the message
         raise MeshError(
             f"marching cubes gave a surface that is not a closed 2-manifold ({status}, "
             f"{topo.boundary_edges} boundary edges, {topo.non_manifold_edges} non-manifold edges)"
