@@ -181,9 +181,14 @@ def crossing_edges(edges_of, faces_of, ray_engine=None):
 
     engine = ray_engine or trimesh.Trimesh(faces_of.vertices, faces_of.faces, process=False).ray
     start = edges_of.vertices[edges_of.edges[:, 0]]
-    vector = edges_of.vertices[edges_of.edges[:, 1]] - start
+    end = edges_of.vertices[edges_of.edges[:, 1]]
+    vector = end - start
     length = np.linalg.norm(vector, axis=1)
-    ok = length > 0
+    # an edge wholly outside the other mesh's bounding box crosses none of its faces: its ray's
+    # hits all lie beyond the edge's end, which the test below drops anyway (same result, fewer rays)
+    low, high = faces_of.vertices.min(axis=0), faces_of.vertices.max(axis=0)
+    apart = ((np.maximum(start, end) < low) | (np.minimum(start, end) > high)).any(axis=1)
+    ok = (length > 0) & ~apart
     index = np.flatnonzero(ok)
     if len(index) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
