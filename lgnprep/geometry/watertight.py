@@ -89,16 +89,19 @@ def make_grid(vertices, resolution, block, padding):
     return Grid(origin=origin, spacing=spacing, shape=tuple(int(c) + 1 for c in cells))
 
 
-def _cells_touching_triangles(vertices, faces, grid, size, n_cells):
-    """Mask ``(prod(n_cells),) bool`` of the cells of ``size`` fine cells that overlap the
-    bounding box of some triangle (indexed ``x + nx (y + ny z)``)."""
+def _small_triangles(vertices, faces, max_edge):
+    """Corners ``(F', 3, 3)`` of the mesh's triangles split until no edge exceeds ``max_edge``."""
     tri = trimesh.Trimesh(vertices, faces, process=False)
-    max_edge = 0.9 * size * grid.spacing
     if tri.edges_unique_length.max() > max_edge:
-        sub_v, sub_f = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=max_edge)
-    else:
-        sub_v, sub_f = vertices, faces
-    corners = (sub_v[sub_f] - grid.origin) / (grid.spacing * size)  # (F, 3, 3) in cell units
+        vertices, faces = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=max_edge)
+    return vertices[faces]
+
+
+def _cells_touching_triangles(corners, grid, size, n_cells):
+    """Mask ``(prod(n_cells),) bool`` of the cells of ``size`` fine cells that overlap the
+    bounding box of some triangle (``corners (F, 3, 3)``, edges shorter than a cell; indexed
+    ``x + nx (y + ny z)``)."""
+    corners = (corners - grid.origin) / (grid.spacing * size)  # in cell units
     lo = np.clip(np.floor(corners.min(axis=1)).astype(np.int64), 0, n_cells - 1)
     hi = np.clip(np.floor(corners.max(axis=1)).astype(np.int64), 0, n_cells - 1)
     mask = np.zeros(int(np.prod(n_cells)), dtype=bool)
@@ -161,6 +164,8 @@ def sparse_crossing_cells(vertices, faces, grid, block, exact=False, dilate_abov
         Winding numbers computed.
     """
     cache = _WindingCache(vertices, faces, grid, exact)
+    # triangles smaller than the smallest cell tested (2 fine cells), split once for every level
+    small = _small_triangles(vertices, faces, 0.9 * 2 * grid.spacing)
     node_cells = np.array(grid.shape) - 1
     size = block
     n_cells = node_cells // size
@@ -173,7 +178,7 @@ def sparse_crossing_cells(vertices, faces, grid, block, exact=False, dilate_abov
         if size == 1:
             return cells[straddle], values[straddle], cache.evaluations
         cell_key = cells[:, 0] + n_cells[0] * (cells[:, 1] + n_cells[1] * cells[:, 2])
-        touching = _cells_touching_triangles(vertices, faces, grid, size, n_cells)[cell_key]
+        touching = _cells_touching_triangles(small, grid, size, n_cells)[cell_key]
         # A level set can dip into a cell between its corners (the flat dome of a cap over an
         # opening): keep cells whose corners come closer to 0.5 than W varies across them.
         near = np.abs(values).min(axis=1) <= high - low
