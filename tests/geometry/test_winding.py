@@ -92,9 +92,11 @@ def test_cached_hierarchy_gives_libigls_values_in_any_order():
     assert np.array_equal(winding(points), winding_number(vertices, faces, points))
     assert np.array_equal(winding(points[:100]), winding_number(vertices, faces, points[:100]))
     assert np.array_equal(winding(points, reorder=False), winding_number(vertices, faces, points))
-    # (libigl's exact sums differ in the last bits from call to call: its threads' order)
+    # libigl's exact sums differ from call to call in the order its threads add ~4,000 solid
+    # angles: measured up to 2.8e-13 here and above 1e-12 on the CI machine; 1e-10 bounds any
+    # order's rounding (N eps sum|terms|) and is seven orders below the GIF's FINE_MARGIN
     assert np.allclose(winding(points, exact=True), winding_number(vertices, faces, points, exact=True),
-                       rtol=0, atol=1e-12)
+                       rtol=0, atol=1e-10)
     order = spatial_order(points)
     assert sorted(order.tolist()) == list(range(len(points)))  # a permutation
     steps = np.linalg.norm(np.diff(points[order], axis=0), axis=1)
