@@ -24,6 +24,7 @@ import torch
 
 from lgnprep.categories import LABEL_RGB, NET_SLOTS as SLOTS
 from lgnprep.io.shards import index_shards
+from lgnprep.run.bounded import Bounded
 
 #: Segmentation label -> colour in [-1, 1], as the PGN image the mask generators read.
 PGN_COLOURS = np.zeros((256, 3), np.float32)
@@ -31,7 +32,7 @@ for _label, _rgb in LABEL_RGB.items():
     PGN_COLOURS[_label] = np.asarray(_rgb, np.float32) / 127.5 - 1.0
 
 
-#: Outfits whose dataset handles a loader keeps (the oldest is dropped first).
+#: Outfits whose dataset handles a loader keeps (the least recently used is dropped first).
 OPEN_OUTFITS = 256
 #: What an item reads from an outfit's field and view groups.
 FIELD_DATASETS = ("sdf/points", "sdf/values", "sdf/gif", "gif/points", "gif/values", "surface/points",
@@ -60,7 +61,7 @@ class LayeredDataset(torch.utils.data.Dataset):
         self.seed = seed
         self.epoch = 0
         self._files = {}
-        self._outfits = {}
+        self._outfits = Bounded(OPEN_OUTFITS)
 
     def __len__(self):
         return len(self.items)
@@ -77,29 +78,28 @@ class LayeredDataset(torch.utils.data.Dataset):
     def __getstate__(self):  # DataLoader workers reopen the files themselves
         state = dict(self.__dict__)
         state["_files"] = {}
-        state["_outfits"] = {}
+        state["_outfits"] = Bounded(OPEN_OUTFITS)
         return state
 
     def _outfit(self, outfit_id):
         """The outfit's datasets (h5py handles, looked up once: a lookup costs as much as a
         small read) and its slots, present flags and covering pairs."""
-        if outfit_id not in self._outfits:
-            if len(self._outfits) >= OPEN_OUTFITS:
-                del self._outfits[next(iter(self._outfits))]  # the oldest
+        def make():
             fields_path, views_path, _ = self.index[outfit_id]
             fields = self._file(fields_path)["outfits"][outfit_id]
             views = self._file(views_path)["outfits"][outfit_id]["views"]
             slot = np.array([SLOTS.index(c) for c in json.loads(fields.attrs["layer_categories"])])
             present = np.zeros(len(SLOTS), np.float32)
             present[slot] = 1
-            self._outfits[outfit_id] = {
+            return {
                 "fields": {name: fields[name] for name in FIELD_DATASETS},
                 "views": {name: views[name] for name in VIEW_DATASETS},
                 "slot": slot,
                 "present": present,
                 "covers": [(int(slot[j]), int(slot[i])) for j, i in json.loads(fields.attrs["covers"])],
             }
-        return self._outfits[outfit_id]
+
+        return self._outfits.get(outfit_id, make)
 
     def _samples(self, fields, slot, rng):
         k = len(SLOTS)

@@ -37,6 +37,7 @@ from lgnprep.io.atomic import atomic_folder, write_text
 from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration
 from lgnprep.outfits.folder import HAIR, mesh_name, uv_name, write_outfit
 from lgnprep.outfits.rules import load_rules, sample_outfits
+from lgnprep.run.bounded import Bounded
 from lgnprep.run.executors import make_executor
 from lgnprep.run.progress import Progress
 from lgnprep.run.seeds import derive_seed
@@ -70,29 +71,12 @@ def parse_body_params(text):
     return check_phenotype(values)
 
 
-class _Bounded:
-    """A dict that forgets its oldest entries past ``size`` (a worker sees thousands of
-    phenotypes in a paper-sized run: its caches must not grow with the run)."""
-
-    def __init__(self, size):
-        self.size, self._items = size, {}
-
-    def get(self, key, make):
-        if key in self._items:
-            self._items[key] = self._items.pop(key)  # most recent last
-        else:
-            if len(self._items) >= self.size:
-                del self._items[next(iter(self._items))]
-            self._items[key] = make()
-        return self._items[key]
-
-
 class BodyCache:
     """``make_body`` results by (phenotype, pose): each is needed by many garments (the most
     recent 32 kept)."""
 
     def __init__(self, size=32):
-        self._bodies = _Bounded(size)
+        self._bodies = Bounded(size)
 
     def get(self, phenotype, pose):
         phenotype = check_phenotype(phenotype)
@@ -134,7 +118,7 @@ class PosedGarments:
 
     def __init__(self, bodies, size=64):
         self.bodies = bodies
-        self._posed = _Bounded(size)
+        self._posed = Bounded(size)
 
     def get(self, garment, phenotype, pose):
         key = (garment.id, tuple(sorted(check_phenotype(phenotype).items())), pose)
@@ -152,7 +136,7 @@ class Posing:
     def __init__(self):
         self.bodies = BodyCache()
         self.garments = PosedGarments(self.bodies)
-        self.hairs = _Bounded(8)
+        self.hairs = Bounded(8)
 
 
 def outfit_appearance(seed):
