@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import igl
 import manifold3d
+import numba
 import numpy as np
 import trimesh
 
@@ -33,6 +34,7 @@ CUBE_CORNERS = np.array(
 _NEIGHBOURS = np.stack(
     np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1], indexing="ij"), axis=-1
 ).reshape(-1, 3)
+_CORNERS = CUBE_CORNERS  # the compiled kernels' copy (a global array: frozen at compile time)
 
 
 @dataclass
@@ -97,48 +99,200 @@ def _small_triangles(vertices, faces, max_edge):
     return vertices[faces]
 
 
-def _cells_touching_triangles(corners, grid, size, n_cells):
-    """Mask ``(prod(n_cells),) bool`` of the cells of ``size`` fine cells that overlap the
-    bounding box of some triangle (``corners (F, 3, 3)``, edges shorter than a cell; indexed
-    ``x + nx (y + ny z)``)."""
-    corners = (corners - grid.origin) / (grid.spacing * size)  # in cell units
-    lo = np.clip(np.floor(corners.min(axis=1)).astype(np.int64), 0, n_cells - 1)
-    hi = np.clip(np.floor(corners.max(axis=1)).astype(np.int64), 0, n_cells - 1)
-    mask = np.zeros(int(np.prod(n_cells)), dtype=bool)
-    for offset in CUBE_CORNERS:  # triangles are smaller than a cell: at most 2 cells per axis
-        cell = np.minimum(lo + offset, hi)
-        mask[cell[:, 0] + n_cells[0] * (cell[:, 1] + n_cells[1] * cell[:, 2])] = True
+# --- The refinement's bookkeeping, compiled (numba): one pass over the cells per level instead of
+# a dozen numpy passes over (M, 8) arrays. Integer and comparison logic only, on the same float64
+# values: the same cells, in the same order, as the numpy formulation it replaced (docs/speed.md;
+# the refinement still equals the dense grid: tests/geometry/test_watertight.py).
+
+@numba.njit(cache=True, nogil=True)
+def _touching_mask(scaled, n0, n1, n2):
+    """Cells (of the level's size) overlapping the bounding box of a triangle, triangles given
+    as corners ``scaled (F, 3, 3)`` in that level's cell units (edges shorter than a cell, so at
+    most 2 cells per axis); indexed ``x + n0 (y + n1 z)``."""
+    mask = np.zeros(n0 * n1 * n2, dtype=np.bool_)
+    limit = (n0 - 1, n1 - 1, n2 - 1)
+    lo = np.empty(3, dtype=np.int64)
+    hi = np.empty(3, dtype=np.int64)
+    for t in range(scaled.shape[0]):
+        for a in range(3):
+            low = min(scaled[t, 0, a], scaled[t, 1, a], scaled[t, 2, a])
+            high = max(scaled[t, 0, a], scaled[t, 1, a], scaled[t, 2, a])
+            lo[a] = min(max(np.int64(np.floor(low)), 0), limit[a])
+            hi[a] = min(max(np.int64(np.floor(high)), 0), limit[a])
+        for c in range(8):
+            x = min(lo[0] + _CORNERS[c, 0], hi[0])
+            y = min(lo[1] + _CORNERS[c, 1], hi[1])
+            z = min(lo[2] + _CORNERS[c, 2], hi[2])
+            mask[x + n0 * (y + n1 * z)] = True
     return mask
+
+
+@numba.njit(cache=True, nogil=True)
+def _unknown_corners(cells, size, nx, ny, known, wanted):
+    """Mark in ``wanted`` the corner nodes of ``cells`` (of ``size`` fine cells) not yet
+    ``known``; returns how many were marked."""
+    count = 0
+    for i in range(cells.shape[0]):
+        for c in range(8):
+            key = ((cells[i, 0] + _CORNERS[c, 0]) * size
+                   + nx * ((cells[i, 1] + _CORNERS[c, 1]) * size + ny * (cells[i, 2] + _CORNERS[c, 2]) * size))
+            if not known[key] and not wanted[key]:
+                wanted[key] = True
+                count += 1
+    return count
+
+
+@numba.njit(cache=True, nogil=True)
+def _node_positions(keys, nx, ny, origin, spacing):
+    out = np.empty((keys.shape[0], 3), dtype=np.float64)
+    for i in range(keys.shape[0]):
+        k = keys[i]
+        out[i, 0] = origin[0] + (k % nx) * spacing
+        out[i, 1] = origin[1] + ((k // nx) % ny) * spacing
+        out[i, 2] = origin[2] + (k // (nx * ny)) * spacing
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _corner_field(cells, size, nx, ny, field):
+    """``(M, 8)`` field values at the corners of ``cells``, in CUBE_CORNERS order."""
+    out = np.empty((cells.shape[0], 8), dtype=np.float64)
+    for i in range(cells.shape[0]):
+        for c in range(8):
+            key = ((cells[i, 0] + _CORNERS[c, 0]) * size
+                   + nx * ((cells[i, 1] + _CORNERS[c, 1]) * size + ny * (cells[i, 2] + _CORNERS[c, 2]) * size))
+            out[i, c] = field[key]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _classify(values, cells, n0, n1, touching):
+    """Per cell: 1 if its corners straddle 0 (strictly), 2 if it is kept without straddling
+    (touches a triangle, or its corners come closer to 0 than the field varies across it)."""
+    out = np.zeros(cells.shape[0], dtype=np.int8)
+    for i in range(cells.shape[0]):
+        low = values[i, 0]
+        high = values[i, 0]
+        nearest = abs(values[i, 0])
+        for c in range(1, 8):
+            v = values[i, c]
+            low = min(low, v)
+            high = max(high, v)
+            nearest = min(nearest, abs(v))
+        if low < 0 and high > 0:
+            out[i] = 1
+        elif nearest <= high - low or touching[cells[i, 0] + n0 * (cells[i, 1] + n1 * cells[i, 2])]:
+            out[i] = 2
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _straddling(values):
+    """Per cell: its corner values ``(M, 8)`` straddle 0 (strictly)."""
+    out = np.zeros(values.shape[0], dtype=np.bool_)
+    for i in range(values.shape[0]):
+        low = values[i, 0]
+        high = values[i, 0]
+        for c in range(1, 8):
+            low = min(low, values[i, c])
+            high = max(high, values[i, c])
+        out[i] = low < 0 and high > 0
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _grown(cells, keep, n0, n1, n2):
+    """The kept cells and their 26 neighbours inside the grid, as a mask over the level's cells."""
+    mask = np.zeros(n0 * n1 * n2, dtype=np.bool_)
+    for i in range(cells.shape[0]):
+        if keep[i] == 0:
+            continue
+        for dz in range(-1, 2):
+            z = cells[i, 2] + dz
+            if z < 0 or z >= n2:
+                continue
+            for dy in range(-1, 2):
+                y = cells[i, 1] + dy
+                if y < 0 or y >= n1:
+                    continue
+                for dx in range(-1, 2):
+                    x = cells[i, 0] + dx
+                    if 0 <= x < n0:
+                        mask[x + n0 * (y + n1 * z)] = True
+    return mask
+
+
+@numba.njit(cache=True, nogil=True)
+def _children(parents):
+    """The 8 half-size cells of each parent cell, in CUBE_CORNERS order."""
+    out = np.empty((parents.shape[0] * 8, 3), dtype=np.int64)
+    for i in range(parents.shape[0]):
+        for c in range(8):
+            for a in range(3):
+                out[8 * i + c, a] = parents[i, a] * 2 + _CORNERS[c, a]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _cells_from_keys(keys, n0, n1):
+    out = np.empty((keys.shape[0], 3), dtype=np.int64)
+    for i in range(keys.shape[0]):
+        out[i, 0] = keys[i] % n0
+        out[i, 1] = (keys[i] // n0) % n1
+        out[i, 2] = keys[i] // (n0 * n1)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _cube_indices(cells, nx, ny, index_of):
+    """Corner node keys of the fine cells, numbered in sorted key order (libigl's sparse
+    marching cubes input): ``(M, 8)`` indices and the sorted keys."""
+    used = 0
+    for i in range(cells.shape[0]):
+        for c in range(8):
+            key = (cells[i, 0] + _CORNERS[c, 0]) + nx * ((cells[i, 1] + _CORNERS[c, 1]) + ny * (cells[i, 2] + _CORNERS[c, 2]))
+            if index_of[key] < 0:
+                index_of[key] = 0
+                used += 1
+    keys = np.empty(used, dtype=np.int64)
+    n = 0
+    for key in range(index_of.shape[0]):
+        if index_of[key] == 0:
+            index_of[key] = n
+            keys[n] = key
+            n += 1
+    cube = np.empty((cells.shape[0], 8), dtype=np.int64)
+    for i in range(cells.shape[0]):
+        for c in range(8):
+            key = (cells[i, 0] + _CORNERS[c, 0]) + nx * ((cells[i, 1] + _CORNERS[c, 1]) + ny * (cells[i, 2] + _CORNERS[c, 2]))
+            cube[i, c] = index_of[key]
+    return cube, keys
 
 
 class _WindingCache:
     """Winding numbers at fine-grid nodes, computed once each (a dense array over the grid's
-    nodes: a lookup, no sorting)."""
+    nodes: a lookup, no sorting), kept as the marching-cubes field ``0.5 - W``."""
 
     def __init__(self, vertices, faces, grid, exact):
         self.winding = Winding(vertices, faces, exact)
         self.grid = grid
         size = int(np.prod(grid.shape))
         self.known = np.zeros(size, dtype=bool)
-        self.values = np.empty(size, dtype=np.float64)
+        self.wanted = np.zeros(size, dtype=bool)
+        self.field = np.empty(size, dtype=np.float64)
         self.evaluations = 0
 
-    def __call__(self, keys):
-        """Winding numbers at node keys (any shape, repeats allowed)."""
-        missing = keys[~self.known[keys]]
-        if len(missing):
-            wanted = np.zeros_like(self.known)
-            wanted[missing] = True
-            new = np.flatnonzero(wanted)  # sorted, unique: grid order, coherent for the tree
-            self.values[new] = self.winding(self.grid.node_position(new), reorder=False)
+    def corner_field(self, cells, size):
+        """``0.5 - W`` at the corners of ``cells (M, 3)`` of ``size`` fine cells, ``(M, 8)``."""
+        nx, ny, _ = self.grid.shape
+        if _unknown_corners(cells, size, nx, ny, self.known, self.wanted):
+            new = np.flatnonzero(self.wanted)  # sorted: grid order, coherent for the tree
+            self.wanted[new] = False
+            positions = _node_positions(new, nx, ny, self.grid.origin.astype(np.float64), float(self.grid.spacing))
+            self.field[new] = _occupancy_field(self.winding(positions, reorder=False))
             self.known[new] = True
             self.evaluations += len(new)
-        return self.values[keys]
-
-
-def _cells_of(keys, n_cells):
-    return np.stack([keys % n_cells[0], (keys // n_cells[0]) % n_cells[1], keys // (n_cells[0] * n_cells[1])],
-                    axis=1)
+        return _corner_field(cells, size, nx, ny, self.field)
 
 
 def _occupancy_field(w):
@@ -169,29 +323,23 @@ def sparse_crossing_cells(vertices, faces, grid, block, exact=False, dilate_abov
     node_cells = np.array(grid.shape) - 1
     size = block
     n_cells = node_cells // size
-    cells = _cells_of(np.arange(int(np.prod(n_cells)), dtype=np.int64), n_cells)
+    cells = _cells_from_keys(np.arange(int(np.prod(n_cells)), dtype=np.int64), n_cells[0], n_cells[1])
     while True:
-        corner_nodes = (cells[:, None, :] + CUBE_CORNERS[None]) * size  # (M, 8, 3)
-        values = _occupancy_field(cache(grid.node_key(corner_nodes)))  # (M, 8)
-        low, high = values.min(axis=1), values.max(axis=1)
-        straddle = (low < 0) & (high > 0)
+        values = cache.corner_field(cells, size)  # (M, 8)
         if size == 1:
+            straddle = _straddling(values)
             return cells[straddle], values[straddle], cache.evaluations
-        cell_key = cells[:, 0] + n_cells[0] * (cells[:, 1] + n_cells[1] * cells[:, 2])
-        touching = _cells_touching_triangles(small, grid, size, n_cells)[cell_key]
+        touching = _touching_mask((small - grid.origin) / (grid.spacing * size), *n_cells)
         # A level set can dip into a cell between its corners (the flat dome of a cap over an
         # opening): keep cells whose corners come closer to 0.5 than W varies across them.
-        near = np.abs(values).min(axis=1) <= high - low
-        keep = cells[straddle | near | touching]
+        keep = _classify(values, cells, n_cells[0], n_cells[1], touching)
         if size > dilate_above:
-            grown = (keep[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3)
-            grown = grown[((grown >= 0) & (grown < n_cells)).all(axis=1)]
-            mask = np.zeros(int(np.prod(n_cells)), dtype=bool)
-            mask[grown[:, 0] + n_cells[0] * (grown[:, 1] + n_cells[1] * grown[:, 2])] = True
-            keep = _cells_of(np.flatnonzero(mask), n_cells)
+            keep = _cells_from_keys(np.flatnonzero(_grown(cells, keep, *n_cells)), n_cells[0], n_cells[1])
+        else:
+            keep = cells[keep > 0]
         size //= 2
         n_cells = node_cells // size
-        cells = (keep[:, None, :] * 2 + CUBE_CORNERS[None]).reshape(-1, 3)
+        cells = _children(keep)
 
 
 def dense_crossing_cells(vertices, faces, grid, exact=False):
@@ -217,10 +365,10 @@ def _marching_cubes(grid, cells, values):
     edge_ends : (V, 2, 3) float64
         The grid edge each vertex lies on (its two end nodes).
     """
-    keys = grid.node_key(cells[:, None, :] + CUBE_CORNERS[None])  # (M, 8)
-    unique, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
-    cube_index = inverse.reshape(keys.shape).astype(np.int64)
-    node_values = values.reshape(-1)[first]
+    nx, ny, _ = grid.shape
+    cube_index, unique = _cube_indices(cells, nx, ny, np.full(int(np.prod(grid.shape)), -1, dtype=np.int32))
+    node_values = np.empty(len(unique))
+    node_values[cube_index.reshape(-1)] = values.reshape(-1)
     positions = grid.node_position(unique)
     verts, tris, edge_to_vertex = igl.marching_cubes(node_values, positions, cube_index, 0.0)
     edge_keys = np.fromiter(edge_to_vertex.keys(), dtype=np.int64, count=len(edge_to_vertex))

@@ -94,3 +94,32 @@ def test_rejects_bad_parameters():
         watertight(vertices, faces, block=6)
     with pytest.raises(ValueError, match="resolution must be at least"):
         watertight(vertices, faces, resolution=10)
+
+
+def test_touching_mask_marks_every_cell_a_small_triangle_box_overlaps():
+    from lgnprep.geometry.watertight import _touching_mask
+
+    rng = np.random.default_rng(4)
+    n = (7, 5, 6)
+    base = rng.random((300, 1, 3)) * np.array(n)
+    scaled = base + rng.uniform(-0.45, 0.45, (300, 3, 3))  # edges below one cell
+    mask = _touching_mask(scaled, *n)
+    expected = np.zeros(n[::-1], dtype=bool)  # (z, y, x)
+    for tri in scaled:
+        lo = np.clip(np.floor(tri.min(axis=0)).astype(int), 0, np.array(n) - 1)
+        hi = np.clip(np.floor(tri.max(axis=0)).astype(int), 0, np.array(n) - 1)
+        expected[lo[2]:hi[2] + 1, lo[1]:hi[1] + 1, lo[0]:hi[0] + 1] = True
+    assert np.array_equal(mask, expected.reshape(-1))
+
+
+def test_cube_indices_number_corner_nodes_in_sorted_order():
+    from lgnprep.geometry.watertight import Grid, _cube_indices
+
+    grid = Grid(origin=np.zeros(3), spacing=1.0, shape=(6, 5, 4))
+    rng = np.random.default_rng(1)
+    cells = rng.integers(0, [5, 4, 3], (40, 3))
+    keys = grid.node_key(cells[:, None, :] + CUBE_CORNERS[None])
+    cube, unique = _cube_indices(cells, 6, 5, np.full(6 * 5 * 4, -1, dtype=np.int32))
+    expected_unique, inverse = np.unique(keys, return_inverse=True)
+    assert np.array_equal(unique, expected_unique)
+    assert np.array_equal(cube, inverse.reshape(keys.shape))
