@@ -1,4 +1,4 @@
-"""Orthographic previews of meshes: flat-shaded triangles drawn back to front (matplotlib).
+"""Orthographic previews of meshes: flat-shaded triangles, z-buffered, laid out with matplotlib.
 
 Good enough to look at garments, bodies and outfits without an OpenGL stack.
 """
@@ -8,7 +8,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.collections import PolyCollection  # noqa: E402
 
 from lgnprep.io.atomic import atomic_path  # noqa: E402
 
@@ -21,30 +20,35 @@ VIEWS = {
 LIGHT = np.array([0.3, 0.5, 1.0]) / np.linalg.norm([0.3, 0.5, 1.0])
 
 
-def draw_meshes(ax, meshes, view="front"):
+def draw_meshes(ax, meshes, view="front", pixels=480):
     """Draw ``[(vertices (V, 3), faces (F, 3), rgb), ...]`` on ``ax`` from a named view; ``rgb``
-    is one colour ``(3,)`` or one per face ``(F, 3)``."""
+    is one colour ``(3,)`` or one per face ``(F, 3)``. Flat-shaded (two-sided: open garments),
+    rasterised with a z-buffer (:mod:`lgnprep.viz.raster`) at ``pixels`` along the longer side."""
+    from lgnprep.viz.raster import rasterize
+
     (h, hs), (v, vs), (d, ds) = VIEWS[view]
-    polygons, colours, depths = [], [], []
+    corners, depths, colours = [], [], []
     for vertices, faces, rgb in meshes:
-        tri = vertices[faces]  # (F, 3, 3)
+        tri = np.asarray(vertices, dtype=float)[faces]  # (F, 3, 3)
         normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-20)
         view_normal = np.stack([normal[:, h] * hs, normal[:, v] * vs, normal[:, d] * ds], axis=1)
-        shade = 0.25 + 0.75 * np.abs(view_normal @ LIGHT)  # two-sided: open garments
-        polygons.append(np.stack([tri[..., h] * hs, tri[..., v] * vs], axis=-1))
+        shade = 0.25 + 0.75 * np.abs(view_normal @ LIGHT)
+        corners.append(np.stack([tri[..., h] * hs, tri[..., v] * vs], axis=-1))
         base = np.asarray(rgb, dtype=float)
         colours.append(shade[:, None] * (base if base.ndim == 2 else base[None]))
-        depths.append(tri[..., d].mean(axis=1) * ds)
-    polygons, colours, depths = (np.concatenate(x) for x in (polygons, colours, depths))
-    order = np.argsort(depths, kind="stable")  # far first
-    ax.add_collection(
-        PolyCollection(polygons[order], facecolors=np.clip(colours[order], 0, 1), edgecolors="none")
-    )
-    corners = polygons.reshape(-1, 2)
-    pad = 0.03 * np.ptp(corners, axis=0).max()
-    ax.set_xlim(corners[:, 0].min() - pad, corners[:, 0].max() + pad)
-    ax.set_ylim(corners[:, 1].min() - pad, corners[:, 1].max() + pad)
+        depths.append(tri[..., d] * ds)
+    corners, depths, colours = (np.concatenate(x) for x in (corners, depths, colours))
+    flat = corners.reshape(-1, 2)
+    low, high = flat.min(axis=0), flat.max(axis=0)
+    pad = 0.03 * (high - low).max()
+    low, high = low - pad, high + pad
+    scale = pixels / (high - low).max()
+    width, height = (np.ceil((high - low) * scale).astype(int) + 1).tolist()
+    xy = np.stack([(corners[..., 0] - low[0]) * scale, (high[1] - corners[..., 1]) * scale], axis=-1)
+    image, _ = rasterize(xy, depths, np.clip(colours, 0, 1), width, height)
+    ax.imshow(image, extent=(low[0], low[0] + width / scale, high[1] - height / scale, high[1]),
+              interpolation="antialiased")
     ax.set_aspect("equal")
     ax.set_axis_off()
 
