@@ -63,6 +63,7 @@ class Surface:
         copy.__dict__.update(self.__dict__)
         copy.__dict__.pop("_distance_tree", None)  # built for the old vertices
         copy.__dict__.pop("_winding", None)
+        copy.__dict__.pop("_ray_engine", None)
         copy.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
         return copy
 
@@ -74,6 +75,14 @@ class Surface:
 
             self.__dict__["_distance_tree"] = DistanceTree(self.vertices, self.faces)
         return self.__dict__["_distance_tree"]
+
+    def ray_engine(self):
+        """trimesh's embree intersector of this surface, built on first use."""
+        if "_ray_engine" not in self.__dict__:
+            import trimesh
+
+            self.__dict__["_ray_engine"] = trimesh.Trimesh(self.vertices, self.faces, process=False).ray
+        return self.__dict__["_ray_engine"]
 
     def winding(self, points):
         """Fast winding numbers at ``points``, the hierarchy built on first use
@@ -121,6 +130,29 @@ def distance_to(surface, points):
     on_vertex = (bary > 1 - _BOUNDARY_TOL) & surface.boundary_vertex[surface.faces[face]]
     covered = ~(on_edge | on_vertex).any(axis=1)
     return distance, covered, normal
+
+
+class _Remembered:
+    """:func:`distance_to` one surface from a point set that mostly stays put between calls (a
+    garment under correction: vertices farther than ``rings`` edges from every conflict never
+    move): only the rows whose point changed, bit for bit, are queried again. Each point's
+    result does not depend on the others queried with it, so the values are the same."""
+
+    def __init__(self, surface):
+        self.surface = surface
+        self.points = None
+
+    def __call__(self, points):
+        if self.points is None or self.points.shape != points.shape:
+            self.points = points.copy()
+            self.result = distance_to(self.surface, points)
+        else:
+            changed = np.flatnonzero((points != self.points).any(axis=1))
+            if len(changed):
+                for stored, new in zip(self.result, distance_to(self.surface, points[changed])):
+                    stored[changed] = new
+                self.points[changed] = points[changed]
+        return tuple(array.copy() for array in self.result)
 
 
 def truly_inside(surface, points, distance):
@@ -177,9 +209,7 @@ def crossing_edges(edges_of, faces_of, ray_engine=None):
     location : (K, 3) float64
         Where.
     """
-    import trimesh
-
-    engine = ray_engine or trimesh.Trimesh(faces_of.vertices, faces_of.faces, process=False).ray
+    engine = ray_engine or faces_of.ray_engine()
     start = edges_of.vertices[edges_of.edges[:, 0]]
     end = edges_of.vertices[edges_of.edges[:, 1]]
     vector = end - start
@@ -298,20 +328,19 @@ def correct_layer(outer, inners, clearance, max_iterations=60, rings=6, max_step
     Returns a :class:`Correction`; ``converged`` is True when an iteration found nothing left
     to push.
     """
-    import trimesh
-
     vertices = outer.vertices.copy()
     n = len(vertices)
     average = _smoothing_operator(outer.faces, n)
     converged = False
     iterations = 0
+    distances = [_Remembered(inner) for inner in inners]
     for iterations in range(1, max_iterations + 1):
         current = outer.with_vertices(vertices)
-        engine = trimesh.Trimesh(vertices, outer.faces, process=False).ray
+        engine = current.ray_engine()
         amount = np.zeros(n)
         direction = np.zeros((n, 3))
-        for inner in inners:
-            d, covered, normal = distance_to(inner, vertices)
+        for inner, distance in zip(inners, distances):
+            d, covered, normal = distance(vertices)
             near = covered & (d < CLEAR_FRACTION * clearance)
             near &= (d >= 0) | truly_inside(inner, vertices, d)
             need = np.flatnonzero(near)
