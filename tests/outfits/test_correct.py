@@ -87,3 +87,22 @@ def test_hand_beside_a_garment_is_not_penetration():
     inner = Surface(ball_v + [0.15, 0.0, 0.0], ball_f, closed=True)  # beside the tube, outside
     report = penetration(outer, inner)
     assert report.crossings == 0 and report.penetration_m == 0
+
+
+@pytest.mark.parametrize("closed", [True, False], ids=["body", "garment"])
+def test_remembered_distances_equal_fresh_queries(closed):
+    from lgnprep.outfits.correct import _Remembered, distance_to
+
+    vertices, faces = sphere(radius=0.2, subdivisions=3) if closed else open_tube(sections=32, rings=6)
+    surface = Surface(vertices, faces, closed=closed)
+    rng = np.random.default_rng(2)
+    points = rng.uniform(-0.3, 0.3, (5000, 3))
+    remembered = _Remembered(surface)
+    for _ in range(3):
+        got = remembered(points)
+        for a, b in zip(got, distance_to(surface, points)):
+            assert np.array_equal(a, b)
+        got[0][:] = 0  # the caller may write into what it gets
+        moved = rng.random(len(points)) < 0.1
+        points = points.copy()
+        points[moved] += rng.normal(0, 0.01, (moved.sum(), 3))
