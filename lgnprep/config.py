@@ -190,6 +190,9 @@ class RenderViewsConfig(_Section):
     size: int = 512
     margin: float = 0.05  # fraction of the half-extent left around the outfit
     colour_jitter: float = 0.15
+    # RGB with pyrender's 4x multisampling (about 2.7x the RGB pass's cost in software GL); off,
+    # the RGB takes one sample at each pixel centre, the rays its masks and labels come from
+    antialias: bool = False
 
     def check(self, where):
         _positive(where, views=self.views, size=self.size)

@@ -172,6 +172,7 @@ class OutfitScene:
 
         self.pyrender = pyrender = pyrender_module()
         self.layers, self.size = layers, config.size
+        self.rgb_samples = 4 if config.antialias else 0
         center, self.half = frame if frame is not None else fit_frame(layers, config.margin)
         self.center = np.asarray(center, dtype=np.float64)
         self.views, self.distance = cameras(self.center, self.half, config.views)
@@ -302,10 +303,11 @@ class OutfitScene:
         return segmentation
 
     def rgb_pass(self, pose, silhouette):
-        """Lit render: textures, the outfit's lights fixed in the world, its ambient light."""
+        """Lit render: textures, the outfit's lights fixed in the world, its ambient light; one
+        sample per pixel centre unless the config asks to anti-alias."""
         self.show(self.lit)
         self.scene.ambient_light = self.ambient
-        rgb, _ = self.render(pose, samples=4)
+        rgb, _ = self.render(pose, samples=self.rgb_samples)
         return np.where(silhouette[..., None], rgb[..., :3], 0)
 
 
