@@ -22,6 +22,7 @@ import trimesh
 
 from lgnprep.errors import GeometryError, MeshError
 from lgnprep.geometry._validate import as_mesh
+from lgnprep.geometry.rays import segment_hits
 from lgnprep.geometry.topology import face_components, mesh_topology
 from lgnprep.geometry.winding import Winding, winding_number
 
@@ -408,9 +409,7 @@ def snap_to_cloth(mc_vertices, edge_ends, vertices, faces, margin=1e-3):
     length = np.linalg.norm(span, axis=1)
     direction = span / length[:, None]
     cloth = trimesh.Trimesh(vertices, faces, process=False)
-    _, ray_index, tri_index = RayMeshIntersector(cloth).intersects_location(
-        start, direction, multiple_hits=True
-    )
+    tri_index, ray_index, _ = segment_hits(RayMeshIntersector(cloth), start, direction, length)
     # Exact float64 ray parameter on the hit triangle's plane (embree works in float32).
     a = vertices[faces[tri_index, 0]]
     normal = np.cross(vertices[faces[tri_index, 1]] - a, vertices[faces[tri_index, 2]] - a)

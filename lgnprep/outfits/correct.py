@@ -18,6 +18,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
+from lgnprep.geometry.rays import segment_hits
 from lgnprep.geometry.triangles import barycentric
 from lgnprep.geometry.topology import edge_incidence
 
@@ -190,35 +191,6 @@ def push_direction(surface, points, fallback, step):
     return np.where(norm > 0.3, gradient / np.maximum(norm, 1e-300), fallback)
 
 
-#: Slack of the ray length handed to embree (float32, in its scaled units) over the edge's
-#: length: the hits within the edge's length in float64 are all within it.
-_RAY_SLACK = 1e-3
-
-
-def _first_hits(engine, origins, directions, lengths):
-    """``engine.intersects_id(origins, directions, multiple_hits=False, return_locations=True)``
-    of trimesh's embree intersector, with the rays ending just past ``lengths``: embree stops
-    looking beyond them, and trimesh computes no locations for hits beyond them. Where the first
-    hit lies within a ray's length it is the same face at the same float64 location as
-    trimesh's unbounded first hit (the crossing test drops the others anyway); trimesh's
-    unbounded call is used where its intersector lacks the internals relied on."""
-    import trimesh
-
-    wrap = getattr(engine, "_scene", None)
-    if not all(hasattr(wrap, name) for name in ("run", "scale")):
-        return engine.intersects_id(origins, directions, multiple_hits=False, return_locations=True)
-    origins = np.array(origins, dtype=np.float64)
-    directions = trimesh.util.unitize(np.array(directions, dtype=np.float64))
-    far = (np.asarray(lengths, dtype=np.float64) * wrap.scale * (1 + 1e-5) + _RAY_SLACK).astype(np.float32)
-    query = np.asarray(wrap.run(origins, directions, dists=far))
-    ray = np.flatnonzero(query != -1)
-    face = query[ray].astype(np.int64)
-    location, valid = trimesh.intersections.planes_lines(
-        plane_origins=engine.mesh.triangles[face, 0, :], plane_normals=engine.mesh.face_normals[face],
-        line_origins=origins[ray], line_directions=directions[ray])
-    return face[valid], ray[valid], location
-
-
 def crossing_edges(edges_of, faces_of, ray_engine=None):
     """Edges of one mesh that pass through a face of another (embree ray casts).
 
@@ -251,7 +223,8 @@ def crossing_edges(edges_of, faces_of, ray_engine=None):
     index = np.flatnonzero(ok)
     if len(index) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
-    face, ray, location = _first_hits(engine, start[index], vector[index] / length[index, None], length[index])
+    face, ray, location = segment_hits(engine, start[index], vector[index] / length[index, None], length[index],
+                                       multiple_hits=False)
     ray = index[np.asarray(ray, dtype=np.int64)]
     hit = np.linalg.norm(location - start[ray], axis=1) < length[ray]
     order = np.argsort(ray[hit], kind="stable")

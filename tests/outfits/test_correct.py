@@ -106,29 +106,3 @@ def test_remembered_distances_equal_fresh_queries(closed):
         moved = rng.random(len(points)) < 0.1
         points = points.copy()
         points[moved] += rng.normal(0, 0.01, (moved.sum(), 3))
-
-
-def test_bounded_first_hits_equal_trimeshs_within_the_ray_length():
-    import trimesh
-
-    from lgnprep.outfits.correct import _first_hits
-
-    vertices, faces = open_tube(sections=40, rings=8)
-    engine = trimesh.Trimesh(vertices, faces, process=False).ray
-    rng = np.random.default_rng(5)
-    origins = rng.uniform(-0.3, 0.3, (4000, 3))
-    directions = rng.normal(size=(4000, 3))
-    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    lengths = rng.uniform(0.0, 0.4, 4000)
-    face, ray, location = _first_hits(engine, origins, directions, lengths)
-    ref_face, ref_ray, ref_location = engine.intersects_id(origins, directions, multiple_hits=False,
-                                                           return_locations=True)
-
-    def within(f, r, loc):
-        keep = np.linalg.norm(loc - origins[r], axis=1) < lengths[r]
-        return f[keep], r[keep], loc[keep]
-
-    got, expected = within(face, ray, location), within(ref_face, ref_ray, ref_location)
-    assert len(expected[0]) > 100  # rays that do cross within their length
-    for a, b in zip(got, expected):
-        assert np.array_equal(a, b)
