@@ -82,6 +82,7 @@ class GarmentField:
 
     def gif_level_set(self, padding, resolution):
         """The GIF's 0.5 level set on a grid over the garment's bounds padded by ``padding``
-        metres: ``(vertices (V, 3) float64, faces (F, 3) int64)`` (:func:`~lgnprep.geometry.gif.gif_level_set`)."""
+        metres: ``(vertices (V, 3) float64, faces (F, 3) int64)`` (:func:`~lgnprep.geometry.gif.gif_level_set`,
+        refined coarse to fine: the dense grid's mesh)."""
         bounds = (self.vertices.min(axis=0) - padding, self.vertices.max(axis=0) + padding)
-        return gif_level_set(self.winding, bounds, resolution, self.w_h, self.delta)
+        return gif_level_set(self.winding, bounds, resolution, self.w_h, self.delta, mesh=(self.vertices, self.faces))

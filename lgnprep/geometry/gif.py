@@ -48,7 +48,7 @@ def gif(w, w_h=W_H, delta=GIF_DELTA):
     return (open_region(w, w_h) - delta > 0).astype(np.uint8)
 
 
-def gif_level_set(winding, bounds, resolution, w_h=W_H, delta=GIF_DELTA):
+def gif_level_set(winding, bounds, resolution, w_h=W_H, delta=GIF_DELTA, mesh=None, block=8):
     """The GIF's 0.5 level set (``h'(W) = delta``) as a triangle mesh, by marching cubes.
 
     Parameters
@@ -62,6 +62,12 @@ def gif_level_set(winding, bounds, resolution, w_h=W_H, delta=GIF_DELTA):
         Grid nodes along the box's longest side (cubic cells).
     w_h, delta : float
         Constants of SPEC.md.
+    mesh : (vertices, faces), optional
+        The garment. Given, the grid is refined coarse to fine from cells of ``block`` cells
+        (:func:`lgnprep.geometry.watertight.refine_level_set`: the field jumps only across the
+        cloth) instead of evaluated at every node; the cells marching cubes meets are taken in
+        the dense grid's order, so the mesh is the dense one, array for array
+        (``tests/geometry/test_gif.py``), from a fraction of the winding numbers.
 
     Returns
     -------
@@ -73,6 +79,19 @@ def gif_level_set(winding, bounds, resolution, w_h=W_H, delta=GIF_DELTA):
     low, high = (np.asarray(b, dtype=np.float64) for b in bounds)
     step = (high - low).max() / (resolution - 1)
     shape = np.maximum(np.ceil((high - low) / step).astype(int) + 1, 2)
+    if mesh is not None:
+        from lgnprep.geometry.watertight import Grid, _marching_cubes, refine_level_set
+
+        cells = shape - 1
+        grid = Grid(origin=low, spacing=float(step), shape=tuple(int(n) + 1 for n in -(-cells // block) * block))
+        found, values, _ = refine_level_set(winding, lambda w: open_region(w, w_h) - delta, *mesh, grid, block)
+        inside = (found < cells).all(axis=1)  # the padding beyond the dense grid is not meshed
+        found, values = found[inside], values[inside]
+        order = np.argsort(grid.node_key(found), kind="stable")  # the dense grid's cube order
+        if len(found) == 0:
+            return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+        vertices, faces, _ = _marching_cubes(grid, found[order], values[order])
+        return vertices, faces
     axes = [low[k] + step * np.arange(shape[k]) for k in range(3)]
     z, y, x = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")  # x varies fastest, as igl wants
     grid = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)

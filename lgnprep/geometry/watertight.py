@@ -189,7 +189,8 @@ def _classify(values, cells, n0, n1, touching):
 
 @numba.njit(cache=True, nogil=True)
 def _straddling(values):
-    """Per cell: its corner values ``(M, 8)`` straddle 0 (strictly)."""
+    """Per cell: some corner value ``(M, 8)`` is ``<= 0`` and some ``> 0`` (libigl's marching
+    cubes classes; the occupancy field is never exactly 0, so for it this is a strict straddle)."""
     out = np.zeros(values.shape[0], dtype=np.bool_)
     for i in range(values.shape[0]):
         low = values[i, 0]
@@ -197,7 +198,7 @@ def _straddling(values):
         for c in range(1, 8):
             low = min(low, values[i, c])
             high = max(high, values[i, c])
-        out[i] = low < 0 and high > 0
+        out[i] = low <= 0 and high > 0
     return out
 
 
@@ -270,13 +271,15 @@ def _cube_indices(cells, nx, ny, index_of):
     return cube, keys
 
 
-class _WindingCache:
-    """Winding numbers at fine-grid nodes, computed once each (a dense array over the grid's
-    nodes: a lookup, no sorting), kept as the marching-cubes field ``0.5 - W``."""
+class _NodeField:
+    """A field of the winding number at fine-grid nodes, computed once per node (a dense array
+    over the grid's nodes: a lookup, no sorting).
 
-    def __init__(self, vertices, faces, grid, exact):
-        self.winding = Winding(vertices, faces, exact)
-        self.grid = grid
+    ``winding``: ``(N, 3) -> (N,)`` winding numbers (called with grid-ordered points, coherent
+    for the tree); ``transform``: winding numbers -> the field whose zero level set is wanted."""
+
+    def __init__(self, winding, grid, transform):
+        self.winding, self.grid, self.transform = winding, grid, transform
         size = int(np.prod(grid.shape))
         self.known = np.zeros(size, dtype=bool)
         self.wanted = np.zeros(size, dtype=bool)
@@ -284,13 +287,13 @@ class _WindingCache:
         self.evaluations = 0
 
     def corner_field(self, cells, size):
-        """``0.5 - W`` at the corners of ``cells (M, 3)`` of ``size`` fine cells, ``(M, 8)``."""
+        """The field at the corners of ``cells (M, 3)`` of ``size`` fine cells, ``(M, 8)``."""
         nx, ny, _ = self.grid.shape
         if _unknown_corners(cells, size, nx, ny, self.known, self.wanted):
             new = np.flatnonzero(self.wanted)  # sorted: grid order, coherent for the tree
             self.wanted[new] = False
             positions = _node_positions(new, nx, ny, self.grid.origin.astype(np.float64), float(self.grid.spacing))
-            self.field[new] = _occupancy_field(self.winding(positions, reorder=False))
+            self.field[new] = self.transform(self.winding(positions))
             self.known[new] = True
             self.evaluations += len(new)
         return _corner_field(cells, size, nx, ny, self.field)
@@ -318,7 +321,21 @@ def sparse_crossing_cells(vertices, faces, grid, block, exact=False, dilate_abov
     evaluations : int
         Winding numbers computed.
     """
-    cache = _WindingCache(vertices, faces, grid, exact)
+    winding = Winding(vertices, faces, exact)
+    return refine_level_set(lambda p: winding(p, reorder=False), _occupancy_field, vertices, faces, grid,
+                            block, dilate_above)
+
+
+def refine_level_set(winding, transform, vertices, faces, grid, block, dilate_above=2):
+    """Fine cells of ``grid`` that marching cubes turns into triangles for the zero level set of
+    ``transform(W)``, found coarse to fine (:func:`sparse_crossing_cells`; the field may jump
+    where W does, across the cloth ``vertices, faces``, and is smooth elsewhere).
+
+    ``winding``: ``(N, 3) -> (N,)`` winding numbers of the mesh. A fine cell is returned when
+    some corner value is ``<= 0`` and some ``> 0`` (libigl's classification), in refinement
+    order. Returns ``(cells (M, 3), corner values (M, 8), evaluations)``.
+    """
+    cache = _NodeField(winding, grid, transform)
     # triangles smaller than the smallest cell tested (2 fine cells), split once for every level
     small = _small_triangles(vertices, faces, 0.9 * 2 * grid.spacing)
     node_cells = np.array(grid.shape) - 1
@@ -332,7 +349,7 @@ def sparse_crossing_cells(vertices, faces, grid, block, exact=False, dilate_abov
             return cells[straddle], values[straddle], cache.evaluations
         touching = _touching_mask((small - grid.origin) / (grid.spacing * size), *n_cells)
         # A level set can dip into a cell between its corners (the flat dome of a cap over an
-        # opening): keep cells whose corners come closer to 0.5 than W varies across them.
+        # opening): keep cells whose corners come closer to 0 than the field varies across them.
         keep = _classify(values, cells, n_cells[0], n_cells[1], touching)
         if size > dilate_above:
             keep = _cells_from_keys(np.flatnonzero(_grown(cells, keep, *n_cells)), n_cells[0], n_cells[1])

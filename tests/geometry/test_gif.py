@@ -43,3 +43,17 @@ def test_other_constants():
     assert open_region(np.array([0.5]), w_h=0.6)[0] == pytest.approx(-0.05)
     with pytest.raises(ValueError, match=r"w_h must lie in \(0.5, 1\)"):
         open_region(np.array([0.5]), w_h=0.4)
+
+
+@pytest.mark.parametrize("spacing", [0.02, 0.03], ids=["fine", "coarse"])
+def test_refined_gif_level_set_is_the_dense_grids_mesh(spacing):
+    from lgnprep.geometry.garment import GarmentField
+    from lgnprep.geometry.gif import gif_level_set
+    from lgnprep.geometry.shapes import demo_tshirt
+
+    field = GarmentField(*demo_tshirt(spacing=spacing))
+    bounds = (field.vertices.min(axis=0) - 0.2, field.vertices.max(axis=0) + 0.2)
+    dense = gif_level_set(field.winding, bounds, 64)
+    refined = gif_level_set(field.winding, bounds, 64, mesh=(field.vertices, field.faces))
+    assert len(dense[1]) > 1000
+    assert np.array_equal(dense[0], refined[0]) and np.array_equal(dense[1], refined[1])
