@@ -36,6 +36,10 @@ _NEIGHBOURS = np.stack(
     np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1], indexing="ij"), axis=-1
 ).reshape(-1, 3)
 _CORNERS = CUBE_CORNERS  # the compiled kernels' copy (a global array: frozen at compile time)
+#: Cells are grown by this (in cell units) for the triangle-touching test, so that float64
+#: rounding in the separating-axis test (about 1e-11 at 256 cells) never drops a cell a
+#: triangle meets.
+TOUCH_SLACK = 1e-6
 
 
 @dataclass
@@ -92,39 +96,66 @@ def make_grid(vertices, resolution, block, padding):
     return Grid(origin=origin, spacing=spacing, shape=tuple(int(c) + 1 for c in cells))
 
 
-def _small_triangles(vertices, faces, max_edge):
-    """Corners ``(F', 3, 3)`` of the mesh's triangles split until no edge exceeds ``max_edge``."""
-    tri = trimesh.Trimesh(vertices, faces, process=False)
-    if tri.edges_unique_length.max() > max_edge:
-        vertices, faces = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=max_edge)
-    return vertices[faces]
-
-
 # --- The refinement's bookkeeping, compiled (numba): one pass over the cells per level instead of
 # a dozen numpy passes over (M, 8) arrays. Integer and comparison logic only, on the same float64
 # values: the same cells, in the same order, as the numpy formulation it replaced (docs/speed.md;
 # the refinement still equals the dense grid: tests/geometry/test_watertight.py).
 
 @numba.njit(cache=True, nogil=True)
-def _touching_mask(scaled, n0, n1, n2):
-    """Cells (of the level's size) overlapping the bounding box of a triangle, triangles given
-    as corners ``scaled (F, 3, 3)`` in that level's cell units (edges shorter than a cell, so at
-    most 2 cells per axis); indexed ``x + n0 (y + n1 z)``."""
+def _axis_separates(ax, ay, az, v0, v1, v2, half):
+    """The axis ``a`` separates the triangle (corners relative to the box centre) from the box."""
+    p0 = ax * v0[0] + ay * v0[1] + az * v0[2]
+    p1 = ax * v1[0] + ay * v1[1] + az * v1[2]
+    p2 = ax * v2[0] + ay * v2[1] + az * v2[2]
+    radius = half * (abs(ax) + abs(ay) + abs(az))
+    return min(p0, p1, p2) > radius or max(p0, p1, p2) < -radius
+
+
+@numba.njit(cache=True, nogil=True)
+def _triangle_meets_box(tri, centre, half):
+    """Separating-axis test of a triangle ``(3, 3)`` against the cube ``centre +- half``."""
+    v0 = tri[0] - centre
+    v1 = tri[1] - centre
+    v2 = tri[2] - centre
+    edges = (v1 - v0, v2 - v1, v0 - v2)
+    for e in edges:  # the 9 cross products of the box axes with the triangle's edges
+        if _axis_separates(0.0, -e[2], e[1], v0, v1, v2, half):
+            return False
+        if _axis_separates(e[2], 0.0, -e[0], v0, v1, v2, half):
+            return False
+        if _axis_separates(-e[1], e[0], 0.0, v0, v1, v2, half):
+            return False
+    e0, e1 = edges[0], edges[1]
+    nx = e0[1] * e1[2] - e0[2] * e1[1]
+    ny = e0[2] * e1[0] - e0[0] * e1[2]
+    nz = e0[0] * e1[1] - e0[1] * e1[0]
+    return not _axis_separates(nx, ny, nz, v0, v1, v2, half)  # the triangle's plane
+
+
+@numba.njit(cache=True, nogil=True)
+def _touching_mask(scaled, n0, n1, n2, slack):
+    """Cells (of the level's size) that a triangle meets, triangles as corners ``scaled (F, 3, 3)``
+    in that level's cell units; each cell grown by ``slack`` (rounding); ``x + n0 (y + n1 z)``."""
     mask = np.zeros(n0 * n1 * n2, dtype=np.bool_)
     limit = (n0 - 1, n1 - 1, n2 - 1)
     lo = np.empty(3, dtype=np.int64)
     hi = np.empty(3, dtype=np.int64)
+    centre = np.empty(3)
     for t in range(scaled.shape[0]):
         for a in range(3):
-            low = min(scaled[t, 0, a], scaled[t, 1, a], scaled[t, 2, a])
-            high = max(scaled[t, 0, a], scaled[t, 1, a], scaled[t, 2, a])
+            low = min(scaled[t, 0, a], scaled[t, 1, a], scaled[t, 2, a]) - slack
+            high = max(scaled[t, 0, a], scaled[t, 1, a], scaled[t, 2, a]) + slack
             lo[a] = min(max(np.int64(np.floor(low)), 0), limit[a])
             hi[a] = min(max(np.int64(np.floor(high)), 0), limit[a])
-        for c in range(8):
-            x = min(lo[0] + _CORNERS[c, 0], hi[0])
-            y = min(lo[1] + _CORNERS[c, 1], hi[1])
-            z = min(lo[2] + _CORNERS[c, 2], hi[2])
-            mask[x + n0 * (y + n1 * z)] = True
+        for z in range(lo[2], hi[2] + 1):
+            for y in range(lo[1], hi[1] + 1):
+                for x in range(lo[0], hi[0] + 1):
+                    key = x + n0 * (y + n1 * z)
+                    if mask[key]:
+                        continue
+                    centre[0], centre[1], centre[2] = x + 0.5, y + 0.5, z + 0.5
+                    if _triangle_meets_box(scaled[t], centre, 0.5 + slack):
+                        mask[key] = True
     return mask
 
 
@@ -336,8 +367,7 @@ def refine_level_set(winding, transform, vertices, faces, grid, block, dilate_ab
     order. Returns ``(cells (M, 3), corner values (M, 8), evaluations)``.
     """
     cache = _NodeField(winding, grid, transform)
-    # triangles smaller than the smallest cell tested (2 fine cells), split once for every level
-    small = _small_triangles(vertices, faces, 0.9 * 2 * grid.spacing)
+    corners = np.asarray(vertices, dtype=np.float64)[faces]  # (F, 3, 3)
     node_cells = np.array(grid.shape) - 1
     size = block
     n_cells = node_cells // size
@@ -347,7 +377,7 @@ def refine_level_set(winding, transform, vertices, faces, grid, block, dilate_ab
         if size == 1:
             straddle = _straddling(values)
             return cells[straddle], values[straddle], cache.evaluations
-        touching = _touching_mask((small - grid.origin) / (grid.spacing * size), *n_cells)
+        touching = _touching_mask((corners - grid.origin) / (grid.spacing * size), *n_cells, TOUCH_SLACK)
         # A level set can dip into a cell between its corners (the flat dome of a cap over an
         # opening): keep cells whose corners come closer to 0 than the field varies across them.
         keep = _classify(values, cells, n_cells[0], n_cells[1], touching)

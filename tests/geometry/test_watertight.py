@@ -96,20 +96,43 @@ def test_rejects_bad_parameters():
         watertight(vertices, faces, resolution=10)
 
 
-def test_touching_mask_marks_every_cell_a_small_triangle_box_overlaps():
-    from lgnprep.geometry.watertight import _touching_mask
+def test_touching_mask_of_a_flat_triangle_is_the_cells_it_covers():
+    from lgnprep.geometry.watertight import TOUCH_SLACK, _touching_mask
+
+    # the triangle x, y >= 0.2, x + y <= 3.7 in the plane z = 2.5 meets cell (i, j, 2) iff i + j <= 3
+    n = (6, 6, 5)
+    triangle = np.array([[[0.2, 0.2, 2.5], [3.5, 0.2, 2.5], [0.2, 3.5, 2.5]]])
+    mask = _touching_mask(triangle, *n, TOUCH_SLACK).reshape(n[::-1])  # (z, y, x)
+    i, j = np.meshgrid(np.arange(6), np.arange(6), indexing="xy")
+    expected = np.zeros(n[::-1], dtype=bool)
+    expected[2] = i + j <= 3
+    assert np.array_equal(mask, expected)
+
+
+def test_touching_mask_never_misses_a_cell_a_triangle_passes_through():
+    from lgnprep.geometry.watertight import TOUCH_SLACK, _touching_mask
 
     rng = np.random.default_rng(4)
-    n = (7, 5, 6)
-    base = rng.random((300, 1, 3)) * np.array(n)
-    scaled = base + rng.uniform(-0.45, 0.45, (300, 3, 3))  # edges below one cell
-    mask = _touching_mask(scaled, *n)
-    expected = np.zeros(n[::-1], dtype=bool)  # (z, y, x)
-    for tri in scaled:
-        lo = np.clip(np.floor(tri.min(axis=0)).astype(int), 0, np.array(n) - 1)
-        hi = np.clip(np.floor(tri.max(axis=0)).astype(int), 0, np.array(n) - 1)
-        expected[lo[2]:hi[2] + 1, lo[1]:hi[1] + 1, lo[0]:hi[0] + 1] = True
-    assert np.array_equal(mask, expected.reshape(-1))
+    n = np.array([9, 7, 8])
+    corners = rng.uniform(0, 1, (200, 1, 3)) * n + rng.normal(0, 1.5, (200, 3, 3))
+    mask = _touching_mask(corners, *n, TOUCH_SLACK)
+    # points on the triangles (barycentric samples) lie in cells that must be marked
+    u, v = rng.random((2, 200, 400))
+    flip = u + v > 1
+    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
+    points = corners[:, :1] + u[..., None] * (corners[:, 1:2] - corners[:, :1]) + v[..., None] * (corners[:, 2:] - corners[:, :1])
+    cell = np.floor(points.reshape(-1, 3)).astype(int)
+    inside = ((cell >= 0) & (cell < n)).all(axis=1)
+    cell = cell[inside]
+    assert mask[cell[:, 0] + n[0] * (cell[:, 1] + n[1] * cell[:, 2])].all()
+    # and only cells within the triangles' bounding boxes
+    boxes = np.zeros(n[::-1], dtype=bool)
+    for tri in corners:
+        lo = np.clip(np.floor(tri.min(axis=0) - TOUCH_SLACK).astype(int), 0, n - 1)
+        hi = np.clip(np.floor(tri.max(axis=0) + TOUCH_SLACK).astype(int), 0, n - 1)
+        boxes[lo[2]:hi[2] + 1, lo[1]:hi[1] + 1, lo[0]:hi[0] + 1] = True
+    assert not (mask & ~boxes.reshape(-1)).any()
+    assert mask.sum() < boxes.sum()  # tighter than the boxes
 
 
 def test_cube_indices_number_corner_nodes_in_sorted_order():
