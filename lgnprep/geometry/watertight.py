@@ -32,9 +32,6 @@ CUBE_CORNERS = np.array(
     [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]],
     dtype=np.int64,
 )
-_NEIGHBOURS = np.stack(
-    np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1], indexing="ij"), axis=-1
-).reshape(-1, 3)
 _CORNERS = CUBE_CORNERS  # the compiled kernels' copy (a global array: frozen at compile time)
 #: Cells are grown by this (in cell units) for the triangle-touching test, so that float64
 #: rounding in the separating-axis test (about 1e-11 at 256 cells) never drops a cell a
