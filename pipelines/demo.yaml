@@ -1,6 +1,7 @@
 # The README demo: the whole chain on 2 CPU cores in minutes (lgnprep run pipelines/demo.yaml).
-# Measured on the project's 2-core machine: 6 min 47 s end to end (training 4.6 min); held-out
-# combination (body, dress, coat) reconstructed from its front view with Chamfer 5.9 / 3.6 / 3.6 cm.
+# Measured on the project's 2-core machine: 5 min 26 s end to end (training 3.8 min; 6 min 47 s
+# before the speed-ups of docs/speed.md); held-out combination (body, dress, coat) reconstructed
+# from its front view with Chamfer 6.2 / 3.6 / 3.4 cm.
 # With 3 combinations and a third of the steps it took 2.5 min, and the held-out layers were
 # 3.8 / 4.9 / 12.0 / 23.2 cm (body, shirt, pant, coat): the time the faster stages free goes to
 # more combinations and steps.
