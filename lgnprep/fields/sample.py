@@ -36,10 +36,16 @@ DATASETS = ("sdf/points", "sdf/values", "sdf/gif", "sdf/source_layer", "surface/
 #: within this margin of a GIF threshold they are evaluated again at accuracy scale 4...
 EXACT_MARGIN = 0.02
 #: ...which is within ~1.5e-4 of exact (measured, tests/geometry/test_winding.py): within this
-#: margin of a threshold the exact sum decides.
+#: margin of a threshold they are evaluated a third time at accuracy scale 8...
 FINE_MARGIN = 1e-3
 #: libigl's accuracy scale of the second pass.
 FINE_ACCURACY = 4.0
+#: ...which is within ~3.3e-5 of exact (measured: tests/geometry/test_winding.py holds it below a
+#: fifth of this; below 7e-6 on the GIF samples of 1-cm garments): within this margin of a
+#: threshold the exact sum decides.
+FINEST_MARGIN = 2e-4
+#: libigl's accuracy scale of the third pass (5 us a point on a 1-cm garment; exact: 35-110 us).
+FINEST_ACCURACY = 8.0
 
 
 def _near_thresholds(w, field, margin):
@@ -55,18 +61,20 @@ def gif_values(field, points):
 
     The GIF samples crowd around its 0.5 level set, where a fast-winding error of a few 1e-3
     flips the value (measured: 2.8% of the GIF samples of a tube). Points whose fast W lies
-    within ``EXACT_MARGIN`` of a threshold are evaluated again at the finer accuracy scale, and
-    those of them within ``FINE_MARGIN`` exactly: each margin is at least 5x the largest error
-    measured for its evaluation, as the single margin was before (same values, a twentieth of
-    the exact sums).
+    within ``EXACT_MARGIN`` of a threshold are evaluated again at the finer accuracy scale 4,
+    those of them within ``FINE_MARGIN`` at scale 8, and those within ``FINEST_MARGIN``
+    exactly: each margin is at least 5x the largest error measured for its evaluation, as the
+    single margin was before (same values, about a hundredth of the exact sums).
     """
     w = field.winding(points)
-    near = np.flatnonzero(_near_thresholds(w, field, EXACT_MARGIN))
-    if len(near) and not field.exact:
-        w[near] = field.winding(points[near], exact=False, accuracy=FINE_ACCURACY)
-        closest = near[_near_thresholds(w[near], field, FINE_MARGIN)]
-        if len(closest):
-            w[closest] = field.winding(points[closest], exact=True)
+    if field.exact:
+        return gif(w, field.w_h, field.delta)
+    near = np.arange(len(points))
+    for margin, accuracy in ((EXACT_MARGIN, FINE_ACCURACY), (FINE_MARGIN, FINEST_ACCURACY), (FINEST_MARGIN, None)):
+        near = near[_near_thresholds(w[near], field, margin)]
+        if len(near) == 0:
+            break
+        w[near] = field.winding(points[near], exact=accuracy is None, accuracy=accuracy or FINE_ACCURACY)
     return gif(w, field.w_h, field.delta)
 
 

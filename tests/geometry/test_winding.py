@@ -104,9 +104,9 @@ def test_cached_hierarchy_gives_libigls_values_in_any_order():
 
 
 def test_finer_accuracy_error_is_within_a_fifth_of_the_gif_fine_margin():
-    """The GIF's second pass (accuracy scale 4) must be well inside FINE_MARGIN of exact, as the
-    first (scale 2) is inside EXACT_MARGIN, on the points that reach it."""
-    from lgnprep.fields.sample import EXACT_MARGIN, FINE_ACCURACY, FINE_MARGIN
+    """The GIF's second pass (accuracy scale 4) must be well inside FINE_MARGIN of exact, its third
+    (scale 8) well inside FINEST_MARGIN, as the first (scale 2) is inside EXACT_MARGIN."""
+    from lgnprep.fields.sample import EXACT_MARGIN, FINE_ACCURACY, FINE_MARGIN, FINEST_ACCURACY, FINEST_MARGIN
     from lgnprep.geometry.winding import Winding
 
     vertices, faces = demo_tshirt(spacing=0.02)
@@ -117,4 +117,6 @@ def test_finer_accuracy_error_is_within_a_fifth_of_the_gif_fine_margin():
     exact = winding_number(vertices, faces, points, exact=True)
     coarse = np.abs(winding(points) - exact).max()
     fine = np.abs(winding(points, accuracy=FINE_ACCURACY) - exact).max()
+    finest = np.abs(winding(points, accuracy=FINEST_ACCURACY) - exact).max()
     assert coarse < EXACT_MARGIN / 4 and fine < FINE_MARGIN / 5 and fine < coarse / 10
+    assert finest < FINEST_MARGIN / 5 and finest < fine / 5
