@@ -146,3 +146,15 @@ def test_cube_indices_number_corner_nodes_in_sorted_order():
     expected_unique, inverse = np.unique(keys, return_inverse=True)
     assert np.array_equal(unique, expected_unique)
     assert np.array_equal(cube, inverse.reshape(keys.shape))
+
+
+@pytest.mark.parametrize("name", ["da_tshirt.obj", "da_polo.obj", "da_dress_shortsleeve.obj"])
+def test_sparse_refinement_equals_dense_grid_on_real_garments(name):
+    from lgnprep.io import load_mesh
+    from tests.reference import realdata_dir
+
+    mesh = load_mesh(realdata_dir() / name, units="cm")
+    sparse_v, _, sparse_info = watertight(mesh.vertices, mesh.faces, resolution=96, return_info=True)
+    dense_v, _, dense_info = watertight(mesh.vertices, mesh.faces, resolution=96, dense=True, return_info=True)
+    assert sparse_info.cells == dense_info.cells
+    assert _vertex_set(sparse_v) == _vertex_set(dense_v)
