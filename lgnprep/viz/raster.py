@@ -48,6 +48,8 @@ def rasterize(xy, depth, colour, width, height, background=1.0):
     """
     image = np.full((height, width, 3), background, dtype=np.float32)
     zbuffer = np.full((height, width), -np.inf)
-    _fill(np.ascontiguousarray(xy, dtype=np.float64), np.ascontiguousarray(depth, dtype=np.float64),
-          np.ascontiguousarray(colour, dtype=np.float32), image, zbuffer)
+    xy, depth, colour = (np.asarray(a, dtype=np.float64) for a in (xy, depth, colour))
+    finite = np.isfinite(xy).all(axis=(1, 2)) & np.isfinite(depth).all(axis=1)  # a NaN corner draws nothing
+    _fill(np.ascontiguousarray(xy[finite]), np.ascontiguousarray(depth[finite]),
+          np.ascontiguousarray(colour[finite], dtype=np.float32), image, zbuffer)
     return image, np.isfinite(zbuffer)

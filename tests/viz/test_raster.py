@@ -27,3 +27,12 @@ def test_the_nearer_triangle_wins_whatever_the_drawing_order():
         image, _ = rasterize(xy, depth, colours[order], 12, 12)
         assert np.array_equal(image[4, 4], [1, 0, 0])  # both cover it: the near one shows
         assert np.array_equal(image[8, 8], [0, 0, 1])  # only the far one
+
+
+def test_a_triangle_with_a_nan_corner_draws_nothing():
+    xy, depth = _rectangle(1, 1, 6, 6, 0.0)
+    xy[0, 1, 0] = np.nan
+    _, covered = rasterize(xy, depth, np.ones((2, 3)) * 0.5, 8, 8)
+    only_second, _ = _rectangle(1, 1, 6, 6, 0.0)
+    _, expected = rasterize(only_second[1:], depth[1:], np.ones((1, 3)) * 0.5, 8, 8)
+    assert np.array_equal(covered, expected) and covered.any()
