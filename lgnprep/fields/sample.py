@@ -70,11 +70,13 @@ def gif_values(field, points):
     if field.exact:
         return gif(w, field.w_h, field.delta)
     near = np.arange(len(points))
-    for margin, accuracy in ((EXACT_MARGIN, FINE_ACCURACY), (FINE_MARGIN, FINEST_ACCURACY), (FINEST_MARGIN, None)):
+    passes = ((EXACT_MARGIN, {"accuracy": FINE_ACCURACY}), (FINE_MARGIN, {"accuracy": FINEST_ACCURACY}),
+              (FINEST_MARGIN, {"exact": True}))
+    for margin, evaluation in passes:
         near = near[_near_thresholds(w[near], field, margin)]
         if len(near) == 0:
             break
-        w[near] = field.winding(points[near], exact=accuracy is None, accuracy=accuracy or FINE_ACCURACY)
+        w[near] = field.winding(points[near], **evaluation)
     return gif(w, field.w_h, field.delta)
 
 

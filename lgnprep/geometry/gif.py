@@ -87,9 +87,9 @@ def gif_level_set(winding, bounds, resolution, w_h=W_H, delta=GIF_DELTA, mesh=No
         found, values, _ = refine_level_set(winding, lambda w: open_region(w, w_h) - delta, *mesh, grid, block)
         inside = (found < cells).all(axis=1)  # the padding beyond the dense grid is not meshed
         found, values = found[inside], values[inside]
-        order = np.argsort(grid.node_key(found), kind="stable")  # the dense grid's cube order
         if len(found) == 0:
             return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+        order = np.argsort(grid.node_key(found), kind="stable")  # the dense grid's cube order
         vertices, faces, _ = _marching_cubes(grid, found[order], values[order])
         return vertices, faces
     axes = [low[k] + step * np.arange(shape[k]) for k in range(3)]

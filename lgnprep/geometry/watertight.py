@@ -94,9 +94,17 @@ def make_grid(vertices, resolution, block, padding):
 
 
 # --- The refinement's bookkeeping, compiled (numba): one pass over the cells per level instead of
-# a dozen numpy passes over (M, 8) arrays. Integer and comparison logic only, on the same float64
-# values: the same cells, in the same order, as the numpy formulation it replaced (docs/speed.md;
-# the refinement still equals the dense grid: tests/geometry/test_watertight.py).
+# a dozen numpy passes over (M, 8) arrays, on the same float64 values: the same cells, in the
+# same order, as the numpy formulation it replaced (docs/speed.md; the refinement still equals
+# the dense grid: tests/geometry/test_watertight.py).
+
+@numba.njit(cache=True, nogil=True)
+def _corner_key(cells, i, c, size, nx, ny):
+    """Node key ``x + nx (y + ny z)`` of corner ``c`` (CUBE_CORNERS) of cell ``i`` of ``size``
+    fine cells."""
+    return ((cells[i, 0] + _CORNERS[c, 0]) * size
+            + nx * ((cells[i, 1] + _CORNERS[c, 1]) * size + ny * (cells[i, 2] + _CORNERS[c, 2]) * size))
+
 
 @numba.njit(cache=True, nogil=True)
 def _axis_separates(ax, ay, az, v0, v1, v2, half):
@@ -163,8 +171,7 @@ def _unknown_corners(cells, size, nx, ny, known, wanted):
     count = 0
     for i in range(cells.shape[0]):
         for c in range(8):
-            key = ((cells[i, 0] + _CORNERS[c, 0]) * size
-                   + nx * ((cells[i, 1] + _CORNERS[c, 1]) * size + ny * (cells[i, 2] + _CORNERS[c, 2]) * size))
+            key = _corner_key(cells, i, c, size, nx, ny)
             if not known[key] and not wanted[key]:
                 wanted[key] = True
                 count += 1
@@ -188,8 +195,7 @@ def _corner_field(cells, size, nx, ny, field):
     out = np.empty((cells.shape[0], 8), dtype=np.float64)
     for i in range(cells.shape[0]):
         for c in range(8):
-            key = ((cells[i, 0] + _CORNERS[c, 0]) * size
-                   + nx * ((cells[i, 1] + _CORNERS[c, 1]) * size + ny * (cells[i, 2] + _CORNERS[c, 2]) * size))
+            key = _corner_key(cells, i, c, size, nx, ny)
             out[i, c] = field[key]
     return out
 
@@ -280,7 +286,7 @@ def _cube_indices(cells, nx, ny, index_of):
     used = 0
     for i in range(cells.shape[0]):
         for c in range(8):
-            key = (cells[i, 0] + _CORNERS[c, 0]) + nx * ((cells[i, 1] + _CORNERS[c, 1]) + ny * (cells[i, 2] + _CORNERS[c, 2]))
+            key = _corner_key(cells, i, c, 1, nx, ny)
             if index_of[key] < 0:
                 index_of[key] = 0
                 used += 1
@@ -294,7 +300,7 @@ def _cube_indices(cells, nx, ny, index_of):
     cube = np.empty((cells.shape[0], 8), dtype=np.int64)
     for i in range(cells.shape[0]):
         for c in range(8):
-            key = (cells[i, 0] + _CORNERS[c, 0]) + nx * ((cells[i, 1] + _CORNERS[c, 1]) + ny * (cells[i, 2] + _CORNERS[c, 2]))
+            key = _corner_key(cells, i, c, 1, nx, ny)
             cube[i, c] = index_of[key]
     return cube, keys
 

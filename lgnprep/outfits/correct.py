@@ -30,6 +30,10 @@ CLEAR_FRACTION = 0.9
 _BOUNDARY_TOL = 1e-6
 
 
+#: What a Surface builds on first use for its vertices (dropped by ``with_vertices``).
+_CACHED = ("_distance_tree", "_ray_engine", "_winding")
+
+
 @dataclass
 class Surface:
     """A layer's triangle mesh with the connectivity the correction needs.
@@ -62,37 +66,35 @@ class Surface:
     def with_vertices(self, vertices):
         copy = Surface.__new__(Surface)
         copy.__dict__.update(self.__dict__)
-        copy.__dict__.pop("_distance_tree", None)  # built for the old vertices
-        copy.__dict__.pop("_winding", None)
-        copy.__dict__.pop("_ray_engine", None)
+        for key in _CACHED:  # built for the old vertices
+            copy.__dict__.pop(key, None)
         copy.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
         return copy
+
+    def _cached(self, key, make):
+        if key not in self.__dict__:
+            self.__dict__[key] = make()
+        return self.__dict__[key]
 
     def distance_tree(self):
         """:class:`~lgnprep.geometry.sdf.DistanceTree` of this surface, built on first use (an
         inner layer is queried a few times in every iteration of a garment's correction)."""
-        if "_distance_tree" not in self.__dict__:
-            from lgnprep.geometry.sdf import DistanceTree
+        from lgnprep.geometry.sdf import DistanceTree
 
-            self.__dict__["_distance_tree"] = DistanceTree(self.vertices, self.faces)
-        return self.__dict__["_distance_tree"]
+        return self._cached("_distance_tree", lambda: DistanceTree(self.vertices, self.faces))
 
     def ray_engine(self):
         """trimesh's embree intersector of this surface, built on first use."""
-        if "_ray_engine" not in self.__dict__:
-            import trimesh
+        import trimesh
 
-            self.__dict__["_ray_engine"] = trimesh.Trimesh(self.vertices, self.faces, process=False).ray
-        return self.__dict__["_ray_engine"]
+        return self._cached("_ray_engine", lambda: trimesh.Trimesh(self.vertices, self.faces, process=False).ray)
 
     def winding(self, points):
         """Fast winding numbers at ``points``, the hierarchy built on first use
         (:class:`~lgnprep.geometry.winding.Winding`: the values of ``igl.fast_winding_number``)."""
-        if "_winding" not in self.__dict__:
-            from lgnprep.geometry.winding import Winding
+        from lgnprep.geometry.winding import Winding
 
-            self.__dict__["_winding"] = Winding(self.vertices, self.faces)
-        return self.__dict__["_winding"](points)
+        return self._cached("_winding", lambda: Winding(self.vertices, self.faces))(points)
 
     def face_normals(self):
         tri = self.vertices[self.faces]
