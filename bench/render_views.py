@@ -60,7 +60,7 @@ def main():
     start = time.perf_counter()
     views = render_outfit(args.outfit, RenderConfig(views=args.views, size=args.size), seed=0, timings=timings)
     total = time.perf_counter() - start
-    print(f"pyrender: {total:.1f} s for {args.views} views at {args.size} px, all passes: "
+    print(f"render-views: {total:.1f} s for {args.views} views at {args.size} px, all passes: "
           + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()))
     _, layers = load_outfit(args.outfit)
     ray_t = {"masks": 0.0, "normals": 0.0}
@@ -70,9 +70,9 @@ def main():
         for key in ray_t:
             ray_t[key] += t[key]
         agree += [(m == views["mask_complete"][v, k]).mean() for k, m in enumerate(masks)]
-    print(f"embree ray casting: complete masks {ray_t['masks']:.1f} s vs pyrender depth passes "
+    print(f"embree ray casting: complete masks {ray_t['masks']:.1f} s vs the rasterised depth passes "
           f"{timings['depth']:.1f} s ({ray_t['masks'] / timings['depth']:.1f}x); front+back normals "
-          f"{ray_t['normals']:.1f} s vs pyrender {timings['normals']:.1f} s "
+          f"{ray_t['normals']:.1f} s vs the rasterised normals {timings['normals']:.1f} s "
           f"({ray_t['normals'] / timings['normals']:.1f}x); masks agree on {np.mean(agree) * 100:.2f}% of pixels")
 
 

@@ -58,10 +58,10 @@ class GarmentField:
     def _winding(self):
         return Winding(self.vertices, self.faces, self.exact)
 
-    def winding(self, points, exact=None, accuracy=Winding.ACCURACY):
+    def winding(self, points, exact=None, accuracy=Winding.ACCURACY, reorder=True):
         """Winding number ``(N,) float64`` at ``points (N, 3)`` (:class:`~lgnprep.geometry.winding.Winding`:
-        its fast-winding hierarchy is built once per garment)."""
-        return self._winding(points, exact, accuracy)
+        its fast-winding hierarchy is built once per garment; ``reorder``: see there)."""
+        return self._winding(points, exact, accuracy, reorder)
 
     def occupancy(self, points):
         """Winding occupancy ``W - 0.5``, ``(N,) float64``."""
@@ -71,9 +71,10 @@ class GarmentField:
         """``h' = W (W - w_h)``, ``(N,) float64``."""
         return open_region(self.winding(points), self.w_h)
 
-    def gif(self, points):
-        """Garment Indication Field, ``(N,) uint8``."""
-        return gif(self.winding(points), self.w_h, self.delta)
+    def gif(self, points, reorder=True):
+        """Garment Indication Field, ``(N,) uint8``; ``reorder=False`` for points already in a
+        coherent order (the pixels of an image, row by row): the same values, queried faster."""
+        return gif(self.winding(points, reorder=reorder), self.w_h, self.delta)
 
     def sdf(self, points):
         """Ground-truth signed distance to the watertight surface, negative inside, ``(N,)``."""

@@ -13,12 +13,14 @@ top: the matrix includes the Y flip) and ``z`` (metres, 0 at the centre plane) g
 distance from the camera. ``depth`` stores that ``z`` of the nearest surface (``inf`` on the
 background).
 
-Passes, per view (see ``docs/shards.md``):
+Passes, per view (see ``docs/shards.md``). The geometric ones are rasterised on the CPU at the
+pixel centres (:mod:`lgnprep.geometry.raster`: exact float64 rays of the camera model, every
+triangle double-sided); only the lit RGB image goes through OpenGL (pyrender, headless).
 
-* per layer, alone: a depth render from the camera and from the opposite camera (mirrored) —
-  the layer's front and back surfaces, either side of the cloth (double-sided: an open
-  garment's inside shows through its openings); ``mask_complete`` = front depth found, or the
-  layer's wireframe drawn there (cloth seen edge-on, thinner than a pixel);
+* per layer, alone: its nearest and farthest surface on every pixel's ray — the layer's front
+  and back, either side of the cloth (an open garment's inside shows through its openings);
+  ``mask_complete`` = a front surface found, or one of the layer's edges drawn there (cloth
+  seen edge-on, thinner than a pixel);
 * ``mask_visible``: the layer whose front depth is nearest; their union is the silhouette;
 * ``mask_indicator``: the layer's GIF (SPEC.md) at the midpoint between its front and back
   surface along the pixel's ray — the garment's region "seen from the camera", 0 in the plugs
@@ -32,12 +34,14 @@ Passes, per view (see ``docs/shards.md``):
 
 import time
 
+import numba
 import numpy as np
 
 from lgnprep.categories import LABEL_RGB, LABELS, preview_rgb
 from lgnprep.config import RenderViewsConfig
 from lgnprep.geometry.garment import GarmentField
 from lgnprep.outfits.folder import load_appearance, load_outfit
+from lgnprep.geometry.raster import edge_pixels, interpolate, nearest_and_farthest
 
 #: The render-views section of the config (``lgnprep.config.RenderViewsConfig``).
 RenderConfig = RenderViewsConfig
@@ -65,15 +69,6 @@ def cameras(center, half, views):
         calib[:3, 3] = -calib[:3, :3] @ center
         out.append((angle, pose, calib))
     return out, distance
-
-
-def _linear_depth(raw, near, far):
-    """pyrender 0.1.45 linearizes every depth buffer with the perspective formula; undo it."""
-    found = raw > 0
-    z_ndc = np.zeros_like(raw, dtype=np.float64)
-    z_ndc[found] = (far + near - 2.0 * near * far / raw[found]) / (far - near)
-    distance = near + (z_ndc + 1.0) / 2.0 * (far - near)
-    return np.where(found, distance, np.inf)
 
 
 def _jitter(rgb, rng, amount):
@@ -112,15 +107,6 @@ def _vertex_normals(vertices, faces):
     return np.asarray(trimesh.Trimesh(vertices, faces, process=False).vertex_normals)
 
 
-def _flat_primitive(pyrender, vertices, faces):
-    """Normal-coloured, unlit, double-sided: the depth, mask and normal passes."""
-    normals = _vertex_normals(vertices, faces)
-    encoded = np.concatenate([(normals + 1) / 2, np.ones((len(normals), 1))], axis=1).astype(np.float32)
-    return pyrender.Primitive(positions=vertices.astype(np.float32), normals=normals.astype(np.float32),
-                              color_0=encoded, indices=faces.astype(np.uint32),
-                              material=pyrender.MetallicRoughnessMaterial(doubleSided=True))
-
-
 def _lit_primitive(pyrender, vertices, faces, rgb=None, fabric=None, uv=None, roughness=0.8):
     """A lit, double-sided surface: its fabric texture (per face corner, tiles of ``TILE_M``
     metres) or one colour; smooth normals."""
@@ -155,10 +141,29 @@ def _light_pose(direction):
     return pose
 
 
+class _Surface:
+    """One layer as the rasteriser sees it: vertices, faces (the body's hair first, so that it
+    wins a tie with the scalp), smooth vertex normals per face corner, and how many of the faces
+    are hair."""
+
+    def __init__(self, vertices, faces, hair=None):
+        parts = ([(hair["vertices"], hair["faces"])] if hair is not None else []) + [(vertices, faces)]
+        stacked, triangles, normals, offset = [], [], [], 0
+        for v, f in parts:
+            v, f = np.asarray(v, dtype=np.float64), np.asarray(f, dtype=np.int64)
+            stacked.append(v)
+            triangles.append(f + offset)
+            normals.append(_vertex_normals(v, f)[f])  # (F, 3, 3)
+            offset += len(v)
+        self.vertices, self.faces = np.concatenate(stacked), np.concatenate(triangles)
+        self.corner_normals = np.concatenate(normals)
+        self.hair_faces = len(hair["faces"]) if hair is not None else 0
+
+
 class OutfitScene:
-    """One outfit in a pyrender scene: per layer a lit mesh and a flat normal-coloured mesh (the
-    body's with its hair), an orthographic camera, the outfit's lights, an offscreen renderer of
-    ``size`` pixels.
+    """One outfit seen by ``views`` orthographic cameras of ``size`` pixels: per layer the
+    triangles the geometric passes rasterise (the body's with its hair), and a pyrender scene of
+    the lit meshes, with the outfit's lights, for the RGB image.
 
     ``frame``: ``(center (3,), half)`` of the cameras; by default :func:`fit_frame`.
     ``appearance``: :func:`lgnprep.outfits.folder.load_appearance`; without one (an analytic
@@ -170,19 +175,19 @@ class OutfitScene:
         from lgnprep.appearance.lighting import sample_lights
         from lgnprep.render.gl import offscreen_renderer, pyrender_module
 
-        self.pyrender = pyrender = pyrender_module()
+        pyrender = pyrender_module()
         self.layers, self.size = layers, config.size
         self.rgb_samples = 4 if config.antialias else 0
         center, self.half = frame if frame is not None else fit_frame(layers, config.margin)
         self.center = np.asarray(center, dtype=np.float64)
         self.views, self.distance = cameras(self.center, self.half, config.views)
-        self.near, self.far = self.distance - 2 * self.half, self.distance + 2 * self.half
-        self.scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.0, 0.0, 0.0])
+        near, far = self.distance - 2 * self.half, self.distance + 2 * self.half
         if appearance is None:
             appearance = {"skin_rgb": skin_tone(rng), "lights": sample_lights(rng), "hair": None,
                           "fabrics": [None] * len(layers), "uv": [None] * len(layers)}
-        hair = appearance["hair"]
-        self.lit, self.flat, self.hair = [], [], None
+        rig, hair = appearance["lights"], appearance["hair"]
+        self.scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=np.asarray(rig["ambient"], float))
+        self.surfaces = []
         for k, layer in enumerate(layers):
             if k == 0:
                 colour = np.asarray(appearance["skin_rgb"], dtype=float)
@@ -190,71 +195,56 @@ class OutfitScene:
                 colour = _jitter(np.asarray(preview_rgb(layer.category), dtype=float), rng, config.colour_jitter)
             lit = [_lit_primitive(pyrender, layer.vertices, layer.faces, colour, appearance["fabrics"][k],
                                   appearance["uv"][k], roughness=0.6 if k == 0 else 0.8)]
-            flat = [_flat_primitive(pyrender, layer.vertices, layer.faces)]
             if k == 0 and hair is not None:  # the hair is drawn with the body
                 lit.append(_lit_primitive(pyrender, hair["vertices"], hair["faces"], hair["rgb"], roughness=0.5))
-                flat.append(_flat_primitive(pyrender, hair["vertices"], hair["faces"]))
-                self.hair = self.scene.add(pyrender.Mesh([_flat_primitive(pyrender, hair["vertices"], hair["faces"])]))
-            self.lit.append(self.scene.add(pyrender.Mesh(lit)))
-            self.flat.append(self.scene.add(pyrender.Mesh(flat)))
-        camera = pyrender.OrthographicCamera(xmag=self.half, ymag=self.half, znear=self.near, zfar=self.far)
+            self.scene.add(pyrender.Mesh(lit))
+            self.surfaces.append(_Surface(layer.vertices, layer.faces, hair if k == 0 else None))
+        camera = pyrender.OrthographicCamera(xmag=self.half, ymag=self.half, znear=near, zfar=far)
         self.camera = self.scene.add(camera)
-        rig = appearance["lights"]
         for light in rig["lights"]:
             self.scene.add(pyrender.DirectionalLight(color=np.asarray(light["rgb"]), intensity=light["intensity"]),
                            pose=_light_pose(light["direction"]))
-        self.ambient = np.asarray(rig["ambient"], dtype=float)
+        self.corner_normals = np.concatenate([surface.corner_normals for surface in self.surfaces])
         self.renderer = offscreen_renderer(self.size, self.size)
         pixel = (np.arange(self.size) + 0.5) / self.size * 2 - 1  # pixel centres in [-1, 1]
         self.x_cam = pixel * self.half  # (W,) camera x of each column
         self.y_cam = -pixel * self.half  # (H,) camera y of each row
 
-    def show(self, nodes):
-        for node in self.lit + self.flat + ([self.hair] if self.hair is not None else []):
-            node.mesh.is_visible = node in nodes
-
-    def render(self, pose, flags=None, samples=0):
-        """One image; ``samples`` per pixel: 0 is one at the pixel centre (geometry passes),
-        4 anti-aliases (the RGB image): :func:`lgnprep.render.gl.set_samples`."""
-        from lgnprep.render.gl import set_samples
-
-        set_samples(self.renderer, samples)
-        self.scene.set_pose(self.camera, pose)
-        if flags is None:
-            return self.renderer.render(self.scene)
-        return self.renderer.render(self.scene, flags=flags)
-
-    def back_pose(self, pose):
-        """The opposite camera: it sees the far side; its images are mirrored left-right."""
-        back = pose.copy()
-        back[:3, 0], back[:3, 2] = -pose[:3, 0], -pose[:3, 2]
-        back[:3, 3] = self.center - self.distance * pose[:3, 2]
-        return back
-
     def close(self):
         self.renderer.delete()
+
+    def project(self, vertices, pose):
+        """``(xy (V, 2), depth (V,))``: pixel coordinates (x right, y down, pixel centres at
+        ``+ 0.5``) and distance from the camera of ``pose`` (the module docstring's model)."""
+        offset = vertices - self.center
+        scale = self.size / 2
+        x = (offset @ pose[:3, 0] / self.half + 1) * scale
+        y = (1 - offset @ pose[:3, 1] / self.half) * scale
+        return np.stack([x, y], axis=1), self.distance - offset @ pose[:3, 2]
 
     # ---------------------------------------------------------------- passes of one view
 
     def depth_pass(self, pose):
-        """Per layer alone, front and back depth (distance from this camera, ``(L, H, W)``), and
-        where its wireframe is drawn (``(L, H, W)`` bool: lines are rasterized even where the
-        cloth is seen edge-on, thinner than a pixel, and no filled triangle covers a pixel).
-
-        Rendered with the double-sided flat material, not ``DEPTH_ONLY``: pyrender's depth-only
-        mode ignores materials and culls back faces, so it loses the inside of an open garment
-        seen through its openings (the inner wall of a sleeve in a diagonal view).
-        """
-        flags = self.pyrender.RenderFlags.FLAT
-        back_pose = self.back_pose(pose)
-        front, back, edges = [], [], []
-        for node in self.flat:
-            self.show([node])
-            front.append(_linear_depth(self.render(pose, flags)[1], self.near, self.far))
-            edges.append(self.render(pose, flags | self.pyrender.RenderFlags.ALL_WIREFRAME)[1] > 0)
-            mirrored = _linear_depth(self.render(back_pose, flags)[1], self.near, self.far)[:, ::-1]
-            back.append(2 * self.distance - mirrored)
-        return np.stack(front), np.stack(back), np.stack(edges)
+        """Per layer alone: its front and back depth (distance from this camera, ``(L, H, W)``,
+        ``inf`` / ``-inf`` where the layer is not on the ray), where its edges are drawn
+        (``(L, H, W)`` bool: cloth seen edge-on, thinner than a pixel, covers no pixel centre),
+        and the triangles of its front and back (``(L, H, W)`` int, -1 for none), numbered in
+        the outfit's triangles (every layer's in turn), whose corners in pixels are returned
+        too (``(F, 3, 2)``)."""
+        size, layers = self.size, len(self.surfaces)
+        front, back = np.full((layers, size, size), np.inf), np.full((layers, size, size), -np.inf)
+        front_face, back_face = np.full((2, layers, size, size), -1, np.int64)
+        edges = np.zeros((layers, size, size), bool)
+        corners, first = [], 0
+        for k, surface in enumerate(self.surfaces):
+            xy, depth = self.project(surface.vertices, pose)
+            triangles = xy[surface.faces]  # (F, 3, 2)
+            nearest_and_farthest(triangles, depth[surface.faces], size, size, first,
+                                 out=(front[k], back[k], front_face[k], back_face[k]))
+            edges[k] = edge_pixels(triangles, size, size)
+            corners.append(triangles)
+            first += len(triangles)
+        return front, back, edges, front_face, back_face, np.concatenate(corners)
 
     def indicator_pass(self, pose, front, back, complete, fields):
         """Each garment's GIF at the midpoint of its front and back surface on every pixel's ray."""
@@ -269,26 +259,22 @@ class OutfitScene:
             middle = (front[index][rows, cols] + back[index][rows, cols]) / 2
             points = (eye[None] + self.x_cam[cols, None] * right + self.y_cam[rows, None] * up
                       - middle[:, None] * back_axis)
-            indicator[index][rows, cols] = fields[index].gif(points) == 1
+            indicator[index][rows, cols] = fields[index].gif(points, reorder=False) == 1  # rows: coherent
         return indicator
 
-    def normal_pass(self, pose, silhouette):
-        """Front and back camera-space normal maps, uint8 encoded."""
-        flags = self.pyrender.RenderFlags.FLAT
+    def normal_pass(self, pose, faces, layer, corners, silhouette):
+        """A camera-space normal map, uint8 encoded: on every pixel of ``silhouette`` the smooth
+        normal of triangle ``faces[layer[r, c], r, c]`` (``faces``, ``corners``:
+        :meth:`depth_pass`'s)."""
+        chosen = np.take_along_axis(faces, layer[None], axis=0)[0]
+        world = interpolate(corners, self.corner_normals, np.where(silhouette, chosen, -1))
         rotation = np.stack([pose[:3, 0], pose[:3, 1], pose[:3, 2]])  # world -> camera
-        self.show(self.flat)
-        colour, _ = self.render(pose, flags)
-        colour_back, _ = self.render(self.back_pose(pose), flags)
-        return (_camera_normals(colour, rotation, silhouette),
-                _camera_normals(colour_back[:, ::-1], rotation, silhouette))
+        return _camera_normals(world, rotation, silhouette)
 
-    def hair_pass(self, pose, body_front):
-        """Where the hair is the body's nearest surface: ``(H, W)`` bool."""
-        if self.hair is None:
-            return np.zeros(body_front.shape, bool)
-        self.show([self.hair])
-        hair = _linear_depth(self.render(pose, self.pyrender.RenderFlags.FLAT)[1], self.near, self.far)
-        return np.isfinite(hair) & (hair <= body_front + 1e-6)
+    def hair_pass(self, front_face):
+        """Where the hair is the body's nearest surface: ``(H, W)`` bool (``front_face``: the
+        body's front triangles, :meth:`depth_pass`; the hair's come first)."""
+        return (front_face >= 0) & (front_face < self.surfaces[0].hair_faces)
 
     def segmentation(self, nearest, silhouette, visible, hair):
         """The visible layer's label; the body split into hair, face (its top eighth) and skin."""
@@ -303,11 +289,14 @@ class OutfitScene:
         return segmentation
 
     def rgb_pass(self, pose, silhouette):
-        """Lit render: textures, the outfit's lights fixed in the world, its ambient light; one
-        sample per pixel centre unless the config asks to anti-alias."""
-        self.show(self.lit)
-        self.scene.ambient_light = self.ambient
-        rgb, _ = self.render(pose, samples=self.rgb_samples)
+        """Lit render (OpenGL): textures, the outfit's lights fixed in the world, its ambient
+        light; one sample per pixel centre unless the config asks to anti-alias
+        (:func:`lgnprep.render.gl.set_samples`)."""
+        from lgnprep.render.gl import set_samples
+
+        set_samples(self.renderer, self.rgb_samples)
+        self.scene.set_pose(self.camera, pose)
+        rgb, _ = self.renderer.render(self.scene)
         return np.where(silhouette[..., None], rgb[..., :3], 0)
 
 
@@ -341,9 +330,10 @@ def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None, fram
         for v, (angle, pose, calib) in enumerate(scene.views):
             out["calib"][v], out["azimuth_deg"][v] = calib, angle
             start = time.perf_counter()
-            front, back, edges = scene.depth_pass(pose)
+            front, back, edges, front_face, back_face, corners = scene.depth_pass(pose)
             covered = np.isfinite(front)
-            nearest = np.argmin(np.where(covered, front, np.inf), axis=0)
+            nearest = np.argmin(front, axis=0)  # inf where uncovered: the first layer, masked below
+            farthest = np.argmax(back, axis=0)
             silhouette = covered.any(axis=0)
             visible = covered & (np.arange(len(layers))[:, None, None] == nearest[None]) & silhouette[None]
             out["mask_complete"][v], out["mask_visible"][v] = covered | edges, visible
@@ -354,11 +344,10 @@ def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None, fram
             out["mask_indicator"][v, 0] = out["mask_complete"][v, 0]  # the body's GIF is 1 everywhere
             tick("indicator", start)
             start = time.perf_counter()
-            out["normal_front"][v], out["normal_back"][v] = scene.normal_pass(pose, silhouette)
+            out["normal_front"][v] = scene.normal_pass(pose, front_face, nearest, corners, silhouette)
+            out["normal_back"][v] = scene.normal_pass(pose, back_face, farthest, corners, silhouette)
+            hair = scene.hair_pass(front_face[0])
             tick("normals", start)
-            start = time.perf_counter()
-            hair = scene.hair_pass(pose, front[0])
-            tick("hair", start)
             out["segmentation"][v] = scene.segmentation(nearest, silhouette, visible, hair)
             start = time.perf_counter()
             out["rgb"][v] = scene.rgb_pass(pose, silhouette)
@@ -369,13 +358,26 @@ def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None, fram
             "layer_categories": [l.category for l in layers], **out}
 
 
-def _camera_normals(colour, rotation, mask):
-    """Decode world normals from a FLAT render, rotate them into the camera frame, re-encode."""
-    world = colour[..., :3].astype(np.float64) / 127.5 - 1.0
-    camera = world @ rotation.T
-    camera /= np.maximum(np.linalg.norm(camera, axis=-1, keepdims=True), 1e-12)
-    encoded = np.clip(np.round((camera + 1) * 127.5), 0, 255).astype(np.uint8)
-    return np.where(mask[..., None], encoded, 0)
+@numba.njit(cache=True, nogil=True)
+def _encode_normals(world, rotation, mask, out):
+    height, width = mask.shape
+    for row in range(height):
+        for col in range(width):
+            if not mask[row, col]:
+                continue
+            camera = rotation @ world[row, col]
+            length = max(np.sqrt(camera[0] ** 2 + camera[1] ** 2 + camera[2] ** 2), 1e-12)
+            for k in range(3):
+                out[row, col, k] = min(max(np.round((camera[k] / length + 1) * 127.5), 0), 255)
+
+
+def _camera_normals(world, rotation, mask):
+    """World normals ``(H, W, 3)`` rotated into the camera frame, normalised, encoded
+    ``uint8 = round((n + 1) * 127.5)``; 0 outside ``mask``."""
+    out = np.zeros(world.shape, np.uint8)
+    _encode_normals(np.ascontiguousarray(world, dtype=np.float64), np.ascontiguousarray(rotation, dtype=np.float64),
+                    np.ascontiguousarray(mask), out)
+    return out
 
 
 def decode_normals(encoded):

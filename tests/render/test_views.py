@@ -201,3 +201,57 @@ def test_complete_masks_hold_a_sleeve_seen_through_its_openings(tmp_path):
         row = np.floor((projected[:, 1] + 1) * SIZE / 2).astype(int)
         grown = scipy.ndimage.binary_dilation(views["mask_complete"][k, 1], np.ones((3, 3), bool))
         assert grown[row, col].all(), (k, 1 - grown[row, col].mean())
+
+
+def _gl_layer_depths(layers, config):
+    """The reference: OpenGL (pyrender, one sample per pixel centre) renders of each layer alone,
+    double-sided, from every camera: its front depth and where its wireframe is drawn."""
+    from lgnprep.render.gl import offscreen_renderer, pyrender_module, set_samples
+    from lgnprep.render.views import cameras, fit_frame
+
+    pyrender = pyrender_module()
+    center, half = fit_frame(layers, config.margin)
+    views, distance = cameras(center, half, config.views)
+    near, far = distance - 2 * half, distance + 2 * half
+    renderer = offscreen_renderer(config.size, config.size)
+    set_samples(renderer, 0)
+    front, wire = np.zeros((2, len(views), len(layers), config.size, config.size))
+    try:
+        for k, layer in enumerate(layers):
+            scene = pyrender.Scene()
+            material = pyrender.MetallicRoughnessMaterial(doubleSided=True)
+            scene.add(pyrender.Mesh([pyrender.Primitive(positions=layer.vertices.astype(np.float32),
+                                                        indices=layer.faces.astype(np.uint32), material=material)]))
+            camera = scene.add(pyrender.OrthographicCamera(xmag=half, ymag=half, znear=near, zfar=far))
+            for v, (_, pose, _) in enumerate(views):
+                scene.set_pose(camera, pose)
+                raw = renderer.render(scene, flags=pyrender.RenderFlags.FLAT)[1]
+                # pyrender linearizes every depth buffer with the perspective formula: undo it
+                z_ndc = (far + near - 2.0 * near * far / np.where(raw > 0, raw, 1.0)) / (far - near)
+                front[v, k] = np.where(raw > 0, near + (z_ndc + 1.0) / 2.0 * (far - near), np.inf)
+                wire[v, k] = renderer.render(scene, flags=pyrender.RenderFlags.FLAT
+                                             | pyrender.RenderFlags.ALL_WIREFRAME)[1] > 0
+    finally:
+        renderer.delete()
+    return front, wire.astype(bool), distance
+
+
+def test_the_rasterised_passes_agree_with_opengl(layered, layered_views):
+    """The CPU rasteriser samples the camera model's rays exactly; OpenGL (float32 vertices, a
+    24-bit depth buffer, its own edge rules) at one sample per pixel centre is the reference:
+    coverage equal but at a few edge pixels, depths within 1e-5 m (docs/shards.md)."""
+    from lgnprep.outfits.folder import load_outfit
+
+    _, layers = load_outfit(layered / "o0000_rest")
+    config = RenderConfig(views=4, size=SIZE)
+    front, wire, distance = _gl_layer_depths(layers, config)
+    views = layered_views
+    covered = np.isfinite(front)
+    gl_complete = covered | wire
+    differ = (gl_complete != views["mask_complete"]).mean()
+    assert differ < 1e-3, differ  # measured here (llvmpipe): 0
+    silhouette = covered.any(axis=1)
+    assert (silhouette != np.isfinite(views["depth"])).mean() < 1e-3
+    both = silhouette & np.isfinite(views["depth"])
+    gap = np.abs(front.min(axis=1)[both] - distance - views["depth"][both])
+    assert np.quantile(gap, 0.999) < 1e-5 and np.median(gap) < 1e-6, (np.quantile(gap, 0.999), np.median(gap))
