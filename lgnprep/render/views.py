@@ -331,13 +331,10 @@ def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None, fram
             out["calib"][v], out["azimuth_deg"][v] = calib, angle
             start = time.perf_counter()
             front, back, edges, front_face, back_face, corners = scene.depth_pass(pose)
-            covered = np.isfinite(front)
-            nearest = np.argmin(front, axis=0)  # inf where uncovered: the first layer, masked below
-            farthest = np.argmax(back, axis=0)
-            silhouette = covered.any(axis=0)
-            visible = covered & (np.arange(len(layers))[:, None, None] == nearest[None]) & silhouette[None]
-            out["mask_complete"][v], out["mask_visible"][v] = covered | edges, visible
-            out["depth"][v] = np.where(silhouette, front.min(axis=0) - scene.distance, np.inf)
+            nearest, farthest = _layers_on_rays(front, back, edges, scene.distance, out["mask_complete"][v],
+                                                out["mask_visible"][v], out["depth"][v])
+            silhouette = nearest >= 0
+            covered, visible = np.isfinite(front), out["mask_visible"][v]
             tick("depth", start)
             start = time.perf_counter()
             out["mask_indicator"][v] = scene.indicator_pass(pose, front, back, covered, fields)
@@ -356,6 +353,32 @@ def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None, fram
         scene.close()
     return {"meta": meta, "layer_names": [l.name for l in layers],
             "layer_categories": [l.category for l in layers], **out}
+
+
+@numba.njit(cache=True, nogil=True)
+def _layers_on_rays(front, back, edges, distance, complete, visible, depth):
+    """Per pixel, from the layers' front and back depths ``(L, H, W)``: the nearest and the
+    farthest layer (``(H, W)`` int, -1 off the silhouette; the first of equal depths), and in
+    place the complete masks (front found or an edge drawn), the visible masks (the nearest
+    layer's) and the depth of the nearest surface from the centre plane (``inf`` off it)."""
+    layers, height, width = front.shape
+    nearest = np.full((height, width), -1, np.int64)
+    farthest = np.full((height, width), -1, np.int64)
+    for row in range(height):
+        for col in range(width):
+            near, far = -1, -1
+            for k in range(layers):
+                found = front[k, row, col] < np.inf
+                complete[k, row, col] = found or edges[k, row, col]
+                if found and (near < 0 or front[k, row, col] < front[near, row, col]):
+                    near = k
+                if back[k, row, col] > -np.inf and (far < 0 or back[k, row, col] > back[far, row, col]):
+                    far = k
+            nearest[row, col], farthest[row, col] = near, far
+            if near >= 0:
+                visible[near, row, col] = True
+                depth[row, col] = front[near, row, col] - distance
+    return nearest, farthest
 
 
 @numba.njit(cache=True, nogil=True)

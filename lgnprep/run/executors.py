@@ -16,8 +16,10 @@ from lgnprep.errors import LgnprepError
 
 #: The thread pools a worker's libraries size from the environment: libigl (winding numbers,
 #: distances), OpenMP (embree, pymeshlab), the BLAS behind numpy, and PyTorch's.
+#: Thread-pool sizes read from the environment: libigl, OpenMP, BLAS, numexpr, and Mesa's
+#: llvmpipe (the software OpenGL of the RGB image).
 THREAD_VARIABLES = ("IGL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                    "NUMEXPR_NUM_THREADS")
+                    "NUMEXPR_NUM_THREADS", "LP_NUM_THREADS")
 
 
 def cores():
