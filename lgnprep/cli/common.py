@@ -88,6 +88,17 @@ def config_line(config):
     return f"config: {config.source}" + ("" if config.source != "defaults" else " (no lgnprep.yaml here)")
 
 
+def shards_written(reports):
+    """``"N shards written this run"``, and how many are incomplete (an outfit of theirs failed)."""
+    incomplete = [r for r in reports if r["failed"]]
+    line = f"{len(reports) - len(incomplete)} shards written this run"
+    if incomplete:
+        failed = sum(len(r["failed"]) for r in incomplete)
+        line += (f", {len(incomplete)} incomplete ({failed} outfit{'s' if failed > 1 else ''} failed: "
+                 "a rerun redoes them)")
+    return line
+
+
 def report(read, wrote, resolved):
     """The three lines every stage command ends with."""
     log(f"read: {read}")

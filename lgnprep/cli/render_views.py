@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
-from lgnprep.cli.common import (add_outfits_to_shards, add_runner_flags, config_line, log, report, resolve, threads,
-                                runner_options)
+from lgnprep.cli.common import (add_outfits_to_shards, add_runner_flags, config_line, log, report, resolve,
+                                runner_options, shards_written, threads)
 from lgnprep.config import RenderViewsConfig, override
 
 
@@ -32,7 +32,7 @@ def run(args):
                            outfits_per_shard=runner.outfits_per_shard, png=args.png, threads=threads(args, config),
                            log=log)
     report(f"{args.outfits}/; {config_line(config)}",
-           f"{args.out}/{VIEWS.name}-*.h5 ({len(reports)} shards written this run)"
+           f"{args.out}/{VIEWS.name}-*.h5 ({shards_written(reports)})"
            + (f", PNGs under {args.png}" if args.png else ""),
            args.out / f"{VIEWS.name}_config.json")
     return 1 if any(r["failed"] for r in reports) else 0

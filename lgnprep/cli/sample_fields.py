@@ -1,7 +1,7 @@
 """``lgnprep sample-fields [OUTFITS]``: ground-truth SDF and GIF samples into HDF5 shards."""
 
-from lgnprep.cli.common import (add_outfits_to_shards, add_runner_flags, config_line, log, report, resolve, threads,
-                                runner_options)
+from lgnprep.cli.common import (add_outfits_to_shards, add_runner_flags, config_line, log, report, resolve,
+                                runner_options, shards_written, threads)
 from lgnprep.config import SampleFieldsConfig, override
 
 #: Config keys with a flag of their own.
@@ -33,6 +33,6 @@ def run(args):
                             scheduler=runner.scheduler, local_cluster=runner.local_cluster, shard=runner.shard,
                             outfits_per_shard=runner.outfits_per_shard, threads=threads(args, config), log=log)
     report(f"{args.outfits}/; {config_line(config)}",
-           f"{args.out}/{FIELDS.name}-*.h5 ({len(reports)} shards written this run)",
+           f"{args.out}/{FIELDS.name}-*.h5 ({shards_written(reports)})",
            args.out / f"{FIELDS.name}_config.json")
     return 1 if any(r["failed"] for r in reports) else 0

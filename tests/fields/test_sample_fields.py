@@ -149,6 +149,9 @@ def test_failure_then_resume_gives_the_uninterrupted_shards(outfits, serial, tmp
     assert {k for r in reports for k in r["failed"]} == {"o0002_rest"}
     assert any("outfit o0002_rest failed" in line and "outfit.json" in line for line in lines)
     assert outfit_ids(shards / "fields-00001-of-00003.h5") == ["o0003_rest"]
+    from lgnprep.cli.common import shards_written
+
+    assert shards_written(reports) == "2 shards written this run, 1 incomplete (1 outfit failed: a rerun redoes them)"
     meta_path.write_text(good)
     before = {p.name: p.stat().st_mtime_ns for p in shards.glob("fields-*.h5")}
     lines = []
