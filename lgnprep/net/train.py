@@ -167,7 +167,8 @@ def loss_figure(metrics_path, png_path):
     for key in COLUMNS[2:-1]:
         values = np.array([float(r[key]) for r in rows])
         if np.any(values > 0):
-            ax.plot(steps, np.maximum(values, 1e-8), label=key, linewidth=1)
+            # a loss a phase does not compute is 0: a gap in the line, not a drop to the axis floor
+            ax.plot(steps, np.where(values > 0, values, np.nan), label=key, linewidth=1)
     for phase in PHASES:
         first = [int(r["step"]) for r in rows if r["phase"] == phase]
         if first:

@@ -31,7 +31,7 @@ _BOUNDARY_TOL = 1e-6
 
 
 #: What a Surface builds on first use for its vertices (dropped by ``with_vertices``).
-_CACHED = ("_distance_tree", "_ray_engine", "_winding")
+_CACHED = ("_distance_tree", "_ray_engine", "_winding", "_segments")
 
 
 @dataclass
@@ -95,6 +95,18 @@ class Surface:
         from lgnprep.geometry.winding import Winding
 
         return self._cached("_winding", lambda: Winding(self.vertices, self.faces))(points)
+
+    def segments(self):
+        """Every edge as a segment: ``(start (E, 3), end (E, 3), unit direction (E, 3), length
+        (E,))``, built on first use (an inner layer's edges are tested against the garment in
+        every iteration of its correction)."""
+
+        def make():
+            start, end = self.vertices[self.edges[:, 0]], self.vertices[self.edges[:, 1]]
+            length = np.linalg.norm(end - start, axis=1)
+            return start, end, (end - start) / np.maximum(length, 1e-300)[:, None], length
+
+        return self._cached("_segments", make)
 
     def face_normals(self):
         tri = self.vertices[self.faces]
@@ -213,10 +225,7 @@ def crossing_edges(edges_of, faces_of, ray_engine=None):
         Where.
     """
     engine = ray_engine or faces_of.ray_engine()
-    start = edges_of.vertices[edges_of.edges[:, 0]]
-    end = edges_of.vertices[edges_of.edges[:, 1]]
-    vector = end - start
-    length = np.linalg.norm(vector, axis=1)
+    start, end, direction, length = edges_of.segments()
     # an edge wholly outside the other mesh's bounding box crosses none of its faces: its ray's
     # hits all lie beyond the edge's end, which the test below drops anyway (same result, fewer rays)
     low, high = faces_of.vertices.min(axis=0), faces_of.vertices.max(axis=0)
@@ -225,8 +234,7 @@ def crossing_edges(edges_of, faces_of, ray_engine=None):
     index = np.flatnonzero(ok)
     if len(index) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
-    face, ray, location = segment_hits(engine, start[index], vector[index] / length[index, None], length[index],
-                                       multiple_hits=False)
+    face, ray, location = segment_hits(engine, start[index], direction[index], length[index], multiple_hits=False)
     ray = index[np.asarray(ray, dtype=np.int64)]
     hit = np.linalg.norm(location - start[ray], axis=1) < length[ray]
     order = np.argsort(ray[hit], kind="stable")
