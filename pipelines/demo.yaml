@@ -1,10 +1,9 @@
 # The README demo: the whole chain on 2 CPU cores in minutes (lgnprep run pipelines/demo.yaml).
-# Measured on the project's 2-core machine: 5 min 26 s end to end (training 3.8 min; 6 min 47 s
-# before the speed-ups of docs/speed.md); held-out combination (body, dress, coat) reconstructed
-# from its front view with Chamfer 6.2 / 3.6 / 3.4 cm.
-# With 3 combinations and a third of the steps it took 2.5 min, and the held-out layers were
-# 3.8 / 4.9 / 12.0 / 23.2 cm (body, shirt, pant, coat): the time the faster stages free goes to
-# more combinations and steps.
+# Measured on the project's 2-core machine: 5 min 44 s end to end (training 4.4 min); held-out
+# combination (body, dress, coat) reconstructed from its front view with Chamfer 4.7 / 2.9 / 2.6 cm.
+# Views of 128 px: at 96 px (5 min 26 s) the same run gave 6.2 / 3.6 / 3.4 cm, at 160 px (8 min 40 s)
+# 4.9 / 3.4 / 3.0 cm; 1,500 fields steps instead of 900 at 128 px gave 6.1 / 3.8 / 3.8 cm (the five
+# trained combinations are overfitted), docs/speed.md.
 # Each section is what the stage command reads with --config.
 seed: 0
 workers: 2
@@ -24,7 +23,7 @@ sample_fields:
   gif_resolution: 48
 render_views:
   views: 8
-  size: 96
+  size: 128
 model:
   width: 16
   stacks: 1
