@@ -32,11 +32,12 @@ def _cover(xy, depth, first, near, near_face, far, far_face):
         if area == 0.0 or not (np.isfinite(area) and np.isfinite(depth[t, 0]) and np.isfinite(depth[t, 1])
                                and np.isfinite(depth[t, 2])):
             continue  # flat to the rays, or a non-finite corner: nothing
-        # columns whose centre c + 0.5 lies in [min x, max x], rows likewise
-        lo_x = max(int(np.ceil(min(x0, x1, x2) - 0.5)), 0)
-        hi_x = min(int(np.floor(max(x0, x1, x2) - 0.5)), width - 1)
-        lo_y = max(int(np.ceil(min(y0, y1, y2) - 0.5)), 0)
-        hi_y = min(int(np.floor(max(y0, y1, y2) - 0.5)), height - 1)
+        # columns whose centre c + 0.5 lies in [min x, max x], rows likewise (clamped to the
+        # image before the conversion to int, so that far-off corners cannot overflow it)
+        lo_x = max(int(np.ceil(max(min(x0, x1, x2) - 0.5, -1.0))), 0)
+        hi_x = min(int(np.floor(min(max(x0, x1, x2) - 0.5, float(width)))), width - 1)
+        lo_y = max(int(np.ceil(max(min(y0, y1, y2) - 0.5, -1.0))), 0)
+        hi_y = min(int(np.floor(min(max(y0, y1, y2) - 0.5, float(height)))), height - 1)
         for row in range(lo_y, hi_y + 1):
             py = row + 0.5
             for col in range(lo_x, hi_x + 1):
@@ -146,23 +147,21 @@ def _segments(xy, hit):
             if abs(bx - ax) >= abs(by - ay):  # x-major: one pixel per column centre crossed
                 if ax > bx:
                     ax, ay, bx, by = bx, by, ax, ay
-                lo = max(int(np.ceil(ax - 0.5)), 0)
-                hi = min(int(np.ceil(bx - 0.5)) - 1, width - 1)  # centres in [ax, bx)
+                lo = max(int(np.ceil(max(ax - 0.5, -1.0))), 0)
+                hi = min(int(np.ceil(min(bx - 0.5, float(width)))) - 1, width - 1)  # centres in [ax, bx)
                 for col in range(lo, hi + 1):
                     y = ay + (col + 0.5 - ax) * (by - ay) / (bx - ax)
-                    row = int(np.floor(y))
-                    if 0 <= row < height:
-                        hit[row, col] = True
+                    if 0.0 <= y < height:  # in floats first: no int conversion of a far-off y
+                        hit[int(y), col] = True
             else:
                 if ay > by:
                     ax, ay, bx, by = bx, by, ax, ay
-                lo = max(int(np.ceil(ay - 0.5)), 0)
-                hi = min(int(np.ceil(by - 0.5)) - 1, height - 1)
+                lo = max(int(np.ceil(max(ay - 0.5, -1.0))), 0)
+                hi = min(int(np.ceil(min(by - 0.5, float(height)))) - 1, height - 1)
                 for row in range(lo, hi + 1):
                     x = ax + (row + 0.5 - ay) * (bx - ax) / (by - ay)
-                    col = int(np.floor(x))
-                    if 0 <= col < width:
-                        hit[row, col] = True
+                    if 0.0 <= x < width:
+                        hit[row, int(x)] = True
 
 
 def edge_pixels(xy, width, height):

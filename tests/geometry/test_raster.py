@@ -81,6 +81,9 @@ def test_flat_and_non_finite_triangles_cover_nothing():
     assert (nearest_and_farthest(flat, np.zeros((1, 3)), W, H)[2] < 0).all()
     nan = np.array([[[1.0, 1.0], [30.0, 2.0], [np.nan, 25.0]]])
     assert (nearest_and_farthest(nan, np.zeros((1, 3)), W, H)[2] < 0).all()
+    huge = np.array([[[-1e30, -1e30], [1e30, -1e30], [0.0, 1e30]]])  # far-off corners: clamped, whole image
+    assert (nearest_and_farthest(huge, np.zeros((1, 3)), W, H)[2] == 0).all()
+    assert not edge_pixels(huge, W, H).any()  # its edges pass far outside the image
     with pytest.raises(ValueError, match=r"\(F, 3, 2\)"):
         nearest_and_farthest(np.zeros((2, 3)), np.zeros((2, 3)), W, H)
 
