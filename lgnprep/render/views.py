@@ -160,6 +160,34 @@ class _Surface:
         self.hair_faces = len(hair["faces"]) if hair is not None else 0
 
 
+def _ordered_scene(pyrender, **kwargs):
+    """A pyrender Scene that draws its meshes and sums its lights in the order they were added.
+
+    pyrender keeps mesh and light nodes in sets, so their order followed memory addresses and
+    changed from run to run: the winner of a depth tie between meshes (hair on the scalp) and
+    the rounding of the lights' sum in the shader changed with it (a level on a few pixels of
+    the RGB image). Ordered, the same outfit and seed give the same image."""
+
+    class OrderedScene(pyrender.Scene):
+        def add_node(self, node, parent_node=None):
+            order = self.__dict__.setdefault("_lgnprep_order", {})
+            order.setdefault(node, len(order))
+            return super().add_node(node, parent_node)
+
+        def _ordered(self, nodes):
+            return sorted(nodes, key=self._lgnprep_order.__getitem__)
+
+        @property
+        def mesh_nodes(self):
+            return self._ordered(self._mesh_nodes)
+
+        @property
+        def light_nodes(self):
+            return self._ordered(self._point_light_nodes | self._spot_light_nodes | self._directional_light_nodes)
+
+    return OrderedScene(**kwargs)
+
+
 class OutfitScene:
     """One outfit seen by ``views`` orthographic cameras of ``size`` pixels: per layer the
     triangles the geometric passes rasterise (the body's with its hair), and a pyrender scene of
@@ -186,7 +214,8 @@ class OutfitScene:
             appearance = {"skin_rgb": skin_tone(rng), "lights": sample_lights(rng), "hair": None,
                           "fabrics": [None] * len(layers), "uv": [None] * len(layers)}
         rig, hair = appearance["lights"], appearance["hair"]
-        self.scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=np.asarray(rig["ambient"], float))
+        self.scene = _ordered_scene(pyrender, bg_color=[0.0, 0.0, 0.0, 0.0],
+                                    ambient_light=np.asarray(rig["ambient"], float))
         self.surfaces = []
         for k, layer in enumerate(layers):
             if k == 0:

@@ -255,3 +255,25 @@ def test_the_rasterised_passes_agree_with_opengl(layered, layered_views):
     both = silhouette & np.isfinite(views["depth"])
     gap = np.abs(front.min(axis=1)[both] - distance - views["depth"][both])
     assert np.quantile(gap, 0.999) < 1e-5 and np.median(gap) < 1e-6, (np.quantile(gap, 0.999), np.median(gap))
+
+
+def test_meshes_are_drawn_and_lights_summed_in_the_order_they_were_added():
+    """pyrender keeps them in sets: the draw order of meshes and the summing order of lights
+    followed memory addresses, and depth ties and rounding changed the RGB image between
+    identical runs. Eight of each, added in a known order, come back in that order."""
+    from lgnprep.render.gl import pyrender_module
+    from lgnprep.render.views import _ordered_scene
+
+    pyrender = pyrender_module()
+    v, f = sphere(0.1, 1)
+    scene = _ordered_scene(pyrender)
+    meshes = [pyrender.Mesh([pyrender.Primitive(positions=(v + k).astype(np.float32), indices=f.astype(np.uint32))])
+              for k in range(8)]
+    lights = [pyrender.DirectionalLight(intensity=float(k + 1)) for k in range(8)]
+    for mesh, light in zip(meshes, lights):
+        scene.add(light)
+        scene.add(mesh)
+    scene.add(pyrender.OrthographicCamera(xmag=1.0, ymag=1.0))  # the draw order sorts by distance from it
+    assert [node.mesh for node in scene.mesh_nodes] == meshes
+    assert [node.light for node in scene.light_nodes] == lights
+    assert [node.mesh for node in pyrender.Renderer._sorted_mesh_nodes(None, scene)] == meshes
