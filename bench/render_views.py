@@ -1,6 +1,6 @@
-"""Seconds per outfit for ``render-views`` (all views, all passes, pyrender headless) split by
-pass, against ray casting with embree (trimesh) for the complete masks and the front/back
-normal maps, measured in the same run.
+"""Seconds per outfit for ``render-views`` (all views, all passes: the geometric ones rasterised
+on the CPU, the RGB image by pyrender headless) split by pass, against ray casting with embree
+(trimesh) for the complete masks and the front/back normal maps, measured in the same run.
 
     .venv/bin/python bench/render_views.py OUTFIT_FOLDER [--views 8] [--size 512]
 """
