@@ -164,7 +164,7 @@ def _ordered_scene(pyrender, **kwargs):
     """A pyrender Scene that draws its meshes and sums its lights in the order they were added.
 
     pyrender keeps mesh and light nodes in sets, so their order followed memory addresses and
-    changed from run to run: the winner of a depth tie between meshes (hair on the scalp) and
+    changed from run to run: the winner of a depth tie between two layers and
     the rounding of the lights' sum in the shader changed with it (a level on a few pixels of
     the RGB image). Ordered, the same outfit and seed give the same image."""
 
