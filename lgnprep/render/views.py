@@ -107,12 +107,11 @@ def _vertex_normals(vertices, faces):
     return np.asarray(trimesh.Trimesh(vertices, faces, process=False).vertex_normals)
 
 
-def _lit_primitive(pyrender, vertices, faces, rgb=None, fabric=None, uv=None, roughness=0.8):
+def _lit_primitive(pyrender, vertices, faces, normals, rgb=None, fabric=None, uv=None, roughness=0.8):
     """A lit, double-sided surface: its fabric texture (per face corner, tiles of ``TILE_M``
-    metres) or one colour; smooth normals."""
+    metres) or one colour; smooth vertex ``normals (V, 3)``."""
     from lgnprep.appearance.fabric import TILE_M, fabric_texture
 
-    normals = _vertex_normals(vertices, faces)
     if fabric is None or uv is None:
         material = pyrender.MetallicRoughnessMaterial(baseColorFactor=[*rgb, 1.0], metallicFactor=0.0,
                                                       roughnessFactor=roughness, doubleSided=True)
@@ -146,18 +145,19 @@ class _Surface:
     wins a tie with the scalp), smooth vertex normals per face corner, and how many of the faces
     are hair."""
 
-    def __init__(self, vertices, faces, hair=None):
-        parts = ([(hair["vertices"], hair["faces"])] if hair is not None else []) + [(vertices, faces)]
+    def __init__(self, parts, hair_faces=0):
+        """``parts``: ``[(vertices (V, 3), faces (F, 3), vertex normals (V, 3)), ...]``, the
+        hair's first (its ``hair_faces`` triangles)."""
         stacked, triangles, normals, offset = [], [], [], 0
-        for v, f in parts:
-            v, f = np.asarray(v, dtype=np.float64), np.asarray(f, dtype=np.int64)
-            stacked.append(v)
+        for v, f, n in parts:
+            f = np.asarray(f, dtype=np.int64)
+            stacked.append(np.asarray(v, dtype=np.float64))
             triangles.append(f + offset)
-            normals.append(_vertex_normals(v, f)[f])  # (F, 3, 3)
+            normals.append(n[f])  # (F, 3, 3)
             offset += len(v)
         self.vertices, self.faces = np.concatenate(stacked), np.concatenate(triangles)
         self.corner_normals = np.concatenate(normals)
-        self.hair_faces = len(hair["faces"]) if hair is not None else 0
+        self.hair_faces = hair_faces
 
 
 def _ordered_scene(pyrender, **kwargs):
@@ -222,12 +222,17 @@ class OutfitScene:
                 colour = np.asarray(appearance["skin_rgb"], dtype=float)
             else:
                 colour = _jitter(np.asarray(preview_rgb(layer.category), dtype=float), rng, config.colour_jitter)
-            lit = [_lit_primitive(pyrender, layer.vertices, layer.faces, colour, appearance["fabrics"][k],
+            normals = _vertex_normals(layer.vertices, layer.faces)
+            lit = [_lit_primitive(pyrender, layer.vertices, layer.faces, normals, colour, appearance["fabrics"][k],
                                   appearance["uv"][k], roughness=0.6 if k == 0 else 0.8)]
+            parts = [(layer.vertices, layer.faces, normals)]
             if k == 0 and hair is not None:  # the hair is drawn with the body
-                lit.append(_lit_primitive(pyrender, hair["vertices"], hair["faces"], hair["rgb"], roughness=0.5))
+                hair_normals = _vertex_normals(hair["vertices"], hair["faces"])
+                lit.append(_lit_primitive(pyrender, hair["vertices"], hair["faces"], hair_normals, hair["rgb"],
+                                          roughness=0.5))
+                parts.insert(0, (hair["vertices"], hair["faces"], hair_normals))
             self.scene.add(pyrender.Mesh(lit))
-            self.surfaces.append(_Surface(layer.vertices, layer.faces, hair if k == 0 else None))
+            self.surfaces.append(_Surface(parts, len(hair["faces"]) if k == 0 and hair is not None else 0))
         camera = pyrender.OrthographicCamera(xmag=self.half, ymag=self.half, znear=near, zfar=far)
         self.camera = self.scene.add(camera)
         for light in rig["lights"]:
@@ -276,7 +281,8 @@ class OutfitScene:
         return front, back, edges, front_face, back_face, np.concatenate(corners)
 
     def indicator_pass(self, pose, front, back, complete, fields):
-        """Each garment's GIF at the midpoint of its front and back surface on every pixel's ray."""
+        """Each garment's GIF at the midpoint of its front and back surface on every pixel's ray
+        (where both exist); the body's is its complete mask (its GIF is 1 everywhere)."""
         right, up, back_axis, eye = pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3]
         indicator = np.zeros_like(complete)
         indicator[0] = complete[0]
@@ -363,11 +369,10 @@ def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None, fram
             nearest, farthest = _layers_on_rays(front, back, edges, scene.distance, out["mask_complete"][v],
                                                 out["mask_visible"][v], out["depth"][v])
             silhouette = nearest >= 0
-            covered, visible = np.isfinite(front), out["mask_visible"][v]
+            visible = out["mask_visible"][v]
             tick("depth", start)
             start = time.perf_counter()
-            out["mask_indicator"][v] = scene.indicator_pass(pose, front, back, covered, fields)
-            out["mask_indicator"][v, 0] = out["mask_complete"][v, 0]  # the body's GIF is 1 everywhere
+            out["mask_indicator"][v] = scene.indicator_pass(pose, front, back, out["mask_complete"][v], fields)
             tick("indicator", start)
             start = time.perf_counter()
             out["normal_front"][v] = scene.normal_pass(pose, front_face, nearest, corners, silhouette)
