@@ -51,12 +51,30 @@ def uv_name(index, category):
 HAIR = "hair.ply"
 
 
+def _read_mesh(path, folder):
+    """``(vertices (V, 3) float64, faces (F, 3) int64)`` of a mesh an outfit lists, or an error
+    naming the file and what is wrong with it."""
+    import trimesh
+
+    if not path.exists():
+        raise LgnprepError(f"{path}: missing (listed in {folder / META})")
+    try:
+        mesh = trimesh.load(path, process=False, force="mesh")
+    except Exception as error:  # noqa: BLE001 - trimesh's readers fail in many ways; name the file
+        raise LgnprepError(f"{path}: cannot be read as a mesh ({type(error).__name__}: {error}); "
+                           "it may be truncated: run lgnprep combine again") from error
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    if len(getattr(mesh, "faces", ())) == 0:
+        raise LgnprepError(f"{path}: empty mesh")
+    if not np.isfinite(vertices).all():
+        raise LgnprepError(f"{path}: NaN or infinite vertex coordinates")
+    return vertices, np.asarray(mesh.faces, dtype=np.int64)
+
+
 def load_appearance(folder, meta):
     """What an outfit looks like: ``{"skin_rgb", "lights", "hair": {"style", "rgb", "vertices",
     "faces"} or None, "fabrics": [per layer fabric or None], "uv": [per layer (F, 3, 2) or None]}``;
     None for an outfit written without one (analytic test outfits)."""
-    import trimesh
-
     folder = Path(folder)
     appearance = meta.get("appearance")
     if not appearance:
@@ -64,8 +82,8 @@ def load_appearance(folder, meta):
     uv = [np.load(folder / entry["uv"]) if entry.get("uv") else None for entry in meta["layers"]]
     hair = appearance.get("hair")
     if hair and hair.get("mesh"):
-        mesh = trimesh.load(folder / hair["mesh"], process=False, force="mesh")
-        hair = dict(hair, vertices=np.asarray(mesh.vertices, np.float64), faces=np.asarray(mesh.faces, np.int64))
+        vertices, faces = _read_mesh(folder / hair["mesh"], folder)
+        hair = dict(hair, vertices=vertices, faces=faces)
     return {"skin_rgb": appearance["skin_rgb"], "lights": appearance["lights"], "hair": hair,
             "fabrics": [entry.get("fabric") for entry in meta["layers"]], "uv": uv}
 
@@ -104,23 +122,12 @@ def covers(meta):
 
 def load_outfit(folder):
     """``(meta, [Layer, ...])`` of an outfit folder written by ``lgnprep combine``."""
-    import trimesh
-
     folder = Path(folder)
     meta = read_meta(folder)
     layers = []
     for entry in meta["layers"]:
-        path = folder / entry["mesh"]
-        if not path.exists():
-            raise LgnprepError(f"{path}: missing (listed in {folder / META})")
-        mesh = trimesh.load(path, process=False, force="mesh")
-        vertices = np.asarray(mesh.vertices, dtype=np.float64)
-        if len(mesh.faces) == 0:
-            raise LgnprepError(f"{path}: empty mesh")
-        if not np.isfinite(vertices).all():
-            raise LgnprepError(f"{path}: NaN or infinite vertex coordinates")
-        layers.append(Layer(entry.get("name", entry["category"]), entry["category"], vertices,
-                            np.asarray(mesh.faces, dtype=np.int64)))
+        vertices, faces = _read_mesh(folder / entry["mesh"], folder)
+        layers.append(Layer(entry.get("name", entry["category"]), entry["category"], vertices, faces))
     return meta, layers
 
 
