@@ -30,7 +30,7 @@ from lgnprep.errors import LgnprepError
 from lgnprep.garments import makehuman
 from lgnprep.garments.library import list_library, load_garment
 from lgnprep.garments.skinning import pose_garment
-from lgnprep.geometry.triangles import barycentric, self_intersecting_faces
+from lgnprep.geometry.triangles import barycentric
 from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import inside_out
 from lgnprep.io.atomic import atomic_folder, write_text
@@ -251,8 +251,10 @@ def _tick(timings, key, start):
 def correct_and_untangle(outer, inners, clearance, max_iterations, rings, timings=None):
     """Push ``outer`` outside ``inners`` (:func:`correct_layer`), then untangle what the push
     folded; repeat (the untangling can pull cloth back in) until a round folds nothing.
-    Returns ``(Surface, Correction of the first round, untangle rounds, folds after the push)``."""
-    first, untangle_rounds, folds = None, 0, 0
+    Returns ``(Surface, Correction of the first round, untangle rounds, folds after the push,
+    self-intersecting faces of the returned surface)`` (the last count is the untangling's own
+    test of the returned vertices)."""
+    first, untangle_rounds, folds, left = None, 0, 0, 0
     for _ in range(CLEAN_ROUNDS):
         start = time.perf_counter()
         result = correct_layer(outer, inners, clearance, max_iterations=max_iterations, rings=rings)
@@ -263,10 +265,11 @@ def correct_and_untangle(outer, inners, clearance, max_iterations, rings, timing
         _tick(timings, "untangle after correction", start)
         folds = max(folds, tangle.faces_before)
         untangle_rounds += tangle.rounds
+        left = tangle.faces_after
         outer = outer.with_vertices(tangle.vertices)
         if tangle.faces_before == 0:
             break
-    return outer, first, untangle_rounds, folds
+    return outer, first, untangle_rounds, folds, left
 
 
 def shape_change(vertices, skinned, edges):
@@ -301,14 +304,15 @@ def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_
     before = {pair: penetration(surfaces[pair[0]], surfaces[pair[1]]) for pair in pairs}
     _tick(timings, "verification", start)
     corrections = [None]
+    folds_after = [None]
     for j in range(1, len(layers)):
         inners = [surfaces[i] for (outer, i) in pairs if outer == j]
-        surfaces[j], result, rounds, folds = correct_and_untangle(surfaces[j], inners, clearance, max_iterations,
-                                                                 rings, timings)
+        surfaces[j], result, rounds, folds, left = correct_and_untangle(surfaces[j], inners, clearance,
+                                                                       max_iterations, rings, timings)
         corrections.append((result, rounds, folds))
+        folds_after.append(left)
     start = time.perf_counter()
     after = {pair: penetration(surfaces[pair[0]], surfaces[pair[1]]) for pair in pairs}
-    folds_after = [None] + [self_intersecting_faces(s.vertices, s.faces) for s in surfaces[1:]]
     _tick(timings, "verification", start)
 
     reasons = []

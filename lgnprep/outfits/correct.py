@@ -8,9 +8,16 @@ garment, the crossed faces move outwards too. The displacement is smoothed over 
 correction is a smooth bump around each conflict and vertices farther than ``rings`` edges
 from every conflict are not touched at all (bit for bit).
 
-Penetration is measured, never assumed: see :func:`penetration`.
+Penetration is measured, never assumed: see :func:`penetration`. What is built from a
+surface (distance tree, ray engine, winding hierarchy) and the distance and crossing queries
+the verification repeats are shared by content: two Surfaces with the same vertex and face
+bytes share them, so the verification of a pair reads the values the correction's last
+iteration computed on the same arrays instead of computing them again (the same function of
+the same bytes: the same values).
 """
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import igl
@@ -31,7 +38,51 @@ _BOUNDARY_TOL = 1e-6
 
 
 #: What a Surface builds on first use for its vertices (dropped by ``with_vertices``).
-_CACHED = ("_distance_tree", "_ray_engine", "_winding", "_segments")
+_CACHED = ("_key", "_distance_tree", "_ray_engine", "_winding", "_segments")
+
+
+def _digest(*arrays):
+    """16 bytes naming the exact content (dtype, shape, bytes) of ``arrays``."""
+    h = hashlib.blake2b(digest_size=16)
+    for array in arrays:
+        array = np.ascontiguousarray(array)
+        h.update(f"{array.dtype.str}{array.shape}".encode())
+        h.update(array.data)
+    return h.digest()
+
+
+class _Shared:
+    """The last ``size`` values made by content key (least recently used dropped first)."""
+
+    def __init__(self, size):
+        self.size = size
+        self.items = OrderedDict()
+
+    def get(self, key):
+        if key not in self.items:
+            return None
+        self.items.move_to_end(key)
+        return self.items[key]
+
+    def put(self, key, value):
+        self.items[key] = value
+        self.items.move_to_end(key)
+        while len(self.items) > self.size:
+            self.items.popitem(last=False)
+        return value
+
+    def clear(self):
+        self.items.clear()
+
+
+#: Trees, engines, hierarchies by (surface content, what), shared by Surfaces of equal content.
+_BUILT = _Shared(12)
+#: Query results by (what, surface contents, points content), returned as copies.
+_RESULTS = _Shared(48)
+
+
+def _copies(result):
+    return tuple(array.copy() for array in result)
 
 
 @dataclass
@@ -71,9 +122,18 @@ class Surface:
         copy.vertices = np.ascontiguousarray(vertices, dtype=np.float64)
         return copy
 
+    @property
+    def key(self):
+        """Content key of this surface (vertices, faces, closed), computed on first use."""
+        if "_key" not in self.__dict__:
+            self.__dict__["_key"] = _digest(self.vertices, self.faces, np.array(self.closed))
+        return self.__dict__["_key"]
+
     def _cached(self, key, make):
         if key not in self.__dict__:
-            self.__dict__[key] = make()
+            shared = (self.key, key)
+            value = _BUILT.get(shared)
+            self.__dict__[key] = _BUILT.put(shared, make()) if value is None else value
         return self.__dict__[key]
 
     def distance_tree(self):
@@ -147,11 +207,23 @@ def distance_to(surface, points):
     return distance, covered, normal
 
 
+def shared_distance_to(surface, points):
+    """:func:`distance_to`, or the copy of its result for the same surface and point bytes if
+    one was computed recently (by :class:`_Remembered` or an earlier call)."""
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    key = ("distance", surface.key, _digest(points))
+    result = _RESULTS.get(key)
+    if result is None:
+        result = _RESULTS.put(key, distance_to(surface, points))
+    return _copies(result)
+
+
 class _Remembered:
     """:func:`distance_to` one surface from a point set that mostly stays put between calls (a
     garment under correction: vertices farther than ``rings`` edges from every conflict never
     move): only the rows whose point changed, bit for bit, are queried again. Each point's
-    result does not depend on the others queried with it, so the values are the same."""
+    result does not depend on the others queried with it, so the values are the same. Each
+    full result is shared (:func:`shared_distance_to` finds it)."""
 
     def __init__(self, surface):
         self.surface = surface
@@ -160,14 +232,15 @@ class _Remembered:
     def __call__(self, points):
         if self.points is None or self.points.shape != points.shape:
             self.points = points.copy()
-            self.result = distance_to(self.surface, points)
+            self.result = list(shared_distance_to(self.surface, points))
         else:
             changed = np.flatnonzero((points != self.points).any(axis=1))
             if len(changed):
                 for stored, new in zip(self.result, distance_to(self.surface, points[changed])):
                     stored[changed] = new
                 self.points[changed] = points[changed]
-        return tuple(array.copy() for array in self.result)
+                _RESULTS.put(("distance", self.surface.key, _digest(self.points)), _copies(self.result))
+        return _copies(self.result)
 
 
 def truly_inside(surface, points, distance):
@@ -205,8 +278,9 @@ def push_direction(surface, points, fallback, step):
     return np.where(norm > 0.3, gradient / np.maximum(norm, 1e-300), fallback)
 
 
-def crossing_edges(edges_of, faces_of, ray_engine=None):
-    """Edges of one mesh that pass through a face of another (embree ray casts).
+def crossing_edges(edges_of, faces_of):
+    """Edges of one mesh that pass through a face of another (embree ray casts; a recent result
+    for the same two surfaces' bytes is returned again, as a copy).
 
     Parameters
     ----------
@@ -224,7 +298,14 @@ def crossing_edges(edges_of, faces_of, ray_engine=None):
     location : (K, 3) float64
         Where.
     """
-    engine = ray_engine or faces_of.ray_engine()
+    key = ("crossing", edges_of.key, faces_of.key)
+    result = _RESULTS.get(key)
+    if result is None:
+        result = _RESULTS.put(key, _crossing_edges(edges_of, faces_of, faces_of.ray_engine()))
+    return _copies(result)
+
+
+def _crossing_edges(edges_of, faces_of, engine):
     start, end, direction, length = edges_of.segments()
     # an edge wholly outside the other mesh's bounding box crosses none of its faces: its ray's
     # hits all lie beyond the edge's end, which the test below drops anyway (same result, fewer rays)
@@ -268,7 +349,7 @@ def penetration(outer, inner):
 
     ``penetration_m`` is the larger one; with no crossing and no outer vertex inside, it is 0.
     """
-    d_outer, covered_outer, _ = distance_to(inner, outer.vertices)
+    d_outer, covered_outer, _ = shared_distance_to(inner, outer.vertices)
     inside = covered_outer & truly_inside(inner, outer.vertices, d_outer)
     outer_inside = float(-d_outer[inside].min()) if inside.any() else 0.0
     gaps = d_outer[covered_outer]
@@ -280,7 +361,7 @@ def penetration(outer, inner):
 
     inner_outside = 0.0
     if len(inner_edges):
-        e, covered, _ = distance_to(outer, inner.vertices)
+        e, covered, _ = shared_distance_to(outer, inner.vertices)
         candidate = covered & (e > 0)
         a, b = inner.edges[:, 0], inner.edges[:, 1]
         keep = candidate[a] & candidate[b]
@@ -346,7 +427,6 @@ def correct_layer(outer, inners, clearance, max_iterations=60, rings=6, max_step
     distances = [_Remembered(inner) for inner in inners]
     for iterations in range(1, max_iterations + 1):
         current = outer.with_vertices(vertices)
-        engine = current.ray_engine()
         amount = np.zeros(n)
         direction = np.zeros((n, 3))
         for inner, distance in zip(inners, distances):
@@ -357,7 +437,7 @@ def correct_layer(outer, inners, clearance, max_iterations=60, rings=6, max_step
             towards = push_direction(inner, vertices[need], normal[need], gradient_step)
             _merge(amount, direction, need, clearance - d[need], towards)
             # inner edges still through the garment: lift the crossed faces over them
-            edge, face, location = crossing_edges(inner, current, engine)
+            edge, face, location = crossing_edges(inner, current)
             if len(edge):
                 # lift the crossed face's corners off the inner layer, along its distance gradient
                 face_normal = current.face_normals()[face]

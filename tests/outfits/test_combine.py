@@ -11,6 +11,7 @@ from lgnprep.errors import LgnprepError
 from lgnprep.categories import SLEEVE_ORDER
 from lgnprep.garments.library import load_garment, save_garment
 from lgnprep.io.checksum import sha256_file
+from lgnprep.geometry.triangles import self_intersecting_faces
 
 RULES = """
 sleeve_rule: inner_not_shorter
@@ -54,7 +55,6 @@ def _files(folder):
 
 def _inter_layer_faces(a, b):
     """Faces of two meshes that intersect each other: pymeshlab (vcglib), independent of ours."""
-    from lgnprep.geometry.triangles import self_intersecting_faces
 
     merged_v = np.concatenate([a.vertices, b.vertices])
     merged_f = np.concatenate([a.faces, b.faces + len(a.vertices)])
@@ -99,6 +99,10 @@ def test_written_outfits_do_not_intersect_by_an_independent_test(combined):
         meshes = [trimesh.load(out / record["id"] / layer["mesh"], process=False) for layer in meta["layers"]]
         for outer, inner in meta["covers"]:
             assert _inter_layer_faces(meshes[outer], meshes[inner]) == 0, (record["id"], outer, inner)
+        # the record's self-intersection counts (the untangling's last test) hold for the written meshes
+        for k, mesh in enumerate(meshes[1:], start=1):
+            assert record["correction"][k]["self_intersecting_faces"] == self_intersecting_faces(
+                mesh.vertices, mesh.faces), (record["id"], k)
 
 
 def test_before_penetration_is_measured_and_removed(combined):

@@ -106,3 +106,32 @@ def test_remembered_distances_equal_fresh_queries(closed):
         moved = rng.random(len(points)) < 0.1
         points = points.copy()
         points[moved] += rng.normal(0, 0.01, (moved.sum(), 3))
+    # what it remembered is shared: the verification's query of the same bytes finds it
+    from lgnprep.outfits.correct import shared_distance_to
+
+    got = remembered(points)
+    shared = shared_distance_to(surface, points.copy())
+    for a, b, c in zip(got, shared, distance_to(surface, points)):
+        assert np.array_equal(a, b) and np.array_equal(a, c)
+
+
+def test_surfaces_of_equal_content_share_what_is_built_and_queried():
+    from lgnprep.outfits.correct import _crossing_edges, crossing_edges
+
+    outer, inner = _tube(0.10), Surface(*sphere(0.12, 4), closed=True)
+    twin = Surface(outer.vertices.copy(), outer.faces.copy(), closed=False)
+    assert twin.key == outer.key and twin.ray_engine() is outer.ray_engine()
+    moved = outer.with_vertices(outer.vertices + [0.0, 1e-9, 0.0])
+    assert moved.key != outer.key and moved.ray_engine() is not outer.ray_engine()
+    as_closed = Surface(outer.vertices, outer.faces, closed=True)
+    assert as_closed.key != outer.key
+    # a repeated query gives the fresh result, and a copy the caller may write into
+    fresh = _crossing_edges(inner, outer, outer.ray_engine())
+    assert len(fresh[0]) > 0
+    first = crossing_edges(inner, outer)
+    first[0][:] = -1
+    first[2][:] = np.nan
+    for a, b in zip(crossing_edges(inner, twin), fresh):
+        assert np.array_equal(a, b)
+    # and another surface's query is not mistaken for it
+    assert len(crossing_edges(inner, _tube(0.15))[0]) == 0
