@@ -270,11 +270,20 @@ def push_direction(surface, points, fallback, step):
     """
     if len(points) == 0:
         return fallback
+    return _towards(*_distance_gradient(surface, points, step), fallback)
+
+
+def _distance_gradient(surface, points, step):
+    """Central-difference gradient of the distance to ``surface`` at ``points (N, 3)``, and its
+    norm ``(N, 1)`` (each point's value depends on that point alone)."""
     offsets = np.concatenate([np.eye(3), -np.eye(3)]) * step  # (6, 3)
     probes = (points[:, None, :] + offsets[None]).reshape(-1, 3)
     d = distance_to(surface, probes)[0].reshape(len(points), 6)
     gradient = (d[:, :3] - d[:, 3:]) / (2 * step)
-    norm = np.linalg.norm(gradient, axis=1, keepdims=True)
+    return gradient, np.linalg.norm(gradient, axis=1, keepdims=True)
+
+
+def _towards(gradient, norm, fallback):
     return np.where(norm > 0.3, gradient / np.maximum(norm, 1e-300), fallback)
 
 
@@ -434,18 +443,21 @@ def correct_layer(outer, inners, clearance, max_iterations=60, rings=6, max_step
             near = covered & (d < CLEAR_FRACTION * clearance)
             near &= (d >= 0) | truly_inside(inner, vertices, d)
             need = np.flatnonzero(near)
-            towards = push_direction(inner, vertices[need], normal[need], gradient_step)
-            _merge(amount, direction, need, clearance - d[need], towards)
-            # inner edges still through the garment: lift the crossed faces over them
+            # inner edges still through the garment: their crossed faces' corners are lifted too
             edge, face, location = crossing_edges(inner, current)
+            corners = outer.faces[face].ravel()
+            # the distance gradient (push_direction) once per vertex wanted by either push
+            probed = np.unique(np.concatenate([need, corners]))
+            gradient, norm = _distance_gradient(inner, vertices[probed], gradient_step)
+            row = np.searchsorted(probed, need)
+            _merge(amount, direction, need, clearance - d[need], _towards(gradient[row], norm[row], normal[need]))
             if len(edge):
                 # lift the crossed face's corners off the inner layer, along its distance gradient
                 face_normal = current.face_normals()[face]
                 ends = inner.vertices[inner.edges[edge]]  # (K, 2, 3)
                 depth = np.abs(np.einsum("kej,kj->ke", ends - location[:, None], face_normal)).max(axis=1)
-                corners = outer.faces[face].ravel()
-                towards = push_direction(inner, vertices[corners], np.repeat(face_normal, 3, axis=0),
-                                         gradient_step)
+                row = np.searchsorted(probed, corners)
+                towards = _towards(gradient[row], norm[row], np.repeat(face_normal, 3, axis=0))
                 _merge(amount, direction, corners, np.repeat(clearance + depth, 3), towards)
         constrained = amount > 0
         if not constrained.any():
