@@ -9,6 +9,7 @@ files in ``DIR/data_manifest.yaml``; ``DIR/report.html`` shows every stage with 
 and the metrics. Stages resume like the stand-alone commands.
 """
 
+import contextlib
 import json
 import time
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ from lgnprep.config import GARMENTS_DIR, OUTFITS_DIR, SHARDS_DIR, Config, load_c
 from lgnprep.errors import LgnprepError
 from lgnprep.io import manifest
 from lgnprep.io.atomic import write_text
+from lgnprep.run.executors import keep_workers
 
 
 #: Outfit previews and rendered gallery strips shown in the report (sampled evenly from the run).
@@ -234,14 +236,18 @@ def run_pipeline(config_path, out, log=print):
     write_text(out / "pipeline_config.yaml", yaml.safe_dump(config.as_dict(), sort_keys=False))
     ctx = Context(config, out)
     manifest_path = out / "data_manifest.yaml"
-    for name, function in STAGES:
-        log(f"== {name}")
-        start = time.perf_counter()
-        result = function(ctx)
-        result.update(name=name, seconds=time.perf_counter() - start)
-        ctx.results.append(result)
-        manifest.record(manifest_path, name, result.get("files", []), result.get("inputs"))
-        log(f"   {name}: {result['seconds']:.1f} s, {len(result.get('files', []))} files")
+    with contextlib.ExitStack() as workers:
+        workers.enter_context(keep_workers())  # one process pool for the data stages
+        for name, function in STAGES:
+            if name == "train":
+                workers.close()  # training runs here: the idle workers' memory back first
+            log(f"== {name}")
+            start = time.perf_counter()
+            result = function(ctx)
+            result.update(name=name, seconds=time.perf_counter() - start)
+            ctx.results.append(result)
+            manifest.record(manifest_path, name, result.get("files", []), result.get("inputs"))
+            log(f"   {name}: {result['seconds']:.1f} s, {len(result.get('files', []))} files")
     log("== projection")
     projection = project_paper(ctx, Path(config_path))
     write_text(out / PROJECTION, json.dumps(projection, indent=1))

@@ -1,7 +1,8 @@
 """One executor interface (``concurrent.futures.Executor``) for every stage.
 
 * serial (``workers <= 1``): runs each task when submitted, in this process;
-* a local process pool (``workers = N``, spawn context: no fork after torch/GL imports);
+* a local process pool (``workers = N``, spawn context: no fork after torch/GL imports), kept
+  for the next stage inside :func:`keep_workers`;
 * Dask distributed: ``scheduler="tcp://host:8786"`` connects to a cluster,
   ``local_cluster=True`` starts an in-process ``LocalCluster`` (``pip install 'lgnprep[dask]'``).
   ``Client.get_executor()`` is itself a ``concurrent.futures.Executor``.
@@ -49,6 +50,34 @@ def limit_threads(threads):
         torch.set_num_threads(threads)
 
 
+#: The local process pools kept while :func:`keep_workers` is active, by (workers, threads).
+_KEPT = None
+
+
+@contextlib.contextmanager
+def keep_workers():
+    """Within this block, a local process pool is started once and handed to every stage that
+    asks for the same workers and threads (``lgnprep run``'s data stages: a spawned worker
+    spends about a second importing before its first task); shut down when the block ends.
+    Nested blocks share the outer one's pools."""
+    global _KEPT
+    if _KEPT is not None:
+        yield
+        return
+    _KEPT = {}
+    try:
+        yield
+    finally:
+        pools, _KEPT = _KEPT, None
+        for pool in pools.values():
+            pool.shutdown()
+
+
+def _process_pool(workers, threads):
+    return ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=limit_threads,
+                               initargs=(threads,))
+
+
 class SerialExecutor(Executor):
     """Runs every task at submission, in this process (deterministic order, easy to debug)."""
 
@@ -88,7 +117,11 @@ def make_executor(workers=1, scheduler=None, local_cluster=False, processes=Fals
         if threads and threads > 0:
             limit_threads(int(threads))
         yield SerialExecutor()
+    elif _KEPT is not None:
+        key = (workers, threads_per_worker(workers, threads))
+        if key not in _KEPT:
+            _KEPT[key] = _process_pool(*key)
+        yield _KEPT[key]
     else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=limit_threads,
-                                 initargs=(threads_per_worker(workers, threads),)) as pool:
+        with _process_pool(workers, threads_per_worker(workers, threads)) as pool:
             yield pool
