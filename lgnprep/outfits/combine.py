@@ -34,7 +34,7 @@ from lgnprep.geometry.triangles import barycentric
 from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import inside_out
 from lgnprep.io.atomic import atomic_folder, write_text
-from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration
+from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration, shared_work
 from lgnprep.outfits.folder import HAIR, mesh_name, uv_name, write_outfit
 from lgnprep.outfits.rules import load_rules, sample_outfits
 from lgnprep.run.bounded import Bounded
@@ -293,6 +293,11 @@ def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_
     ``reject_self_intersections``) a garment still intersecting itself. ``timings``: seconds per
     step are added to it.
     """
+    with shared_work():  # the verification reads what the correction computed on the same bytes
+        return _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, timings)
+
+
+def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, timings):
     layers = job["layers"]
     for layer in layers[1:]:
         problem = _orientation_problem(layer, layers[0])

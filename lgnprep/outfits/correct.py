@@ -8,14 +8,14 @@ garment, the crossed faces move outwards too. The displacement is smoothed over 
 correction is a smooth bump around each conflict and vertices farther than ``rings`` edges
 from every conflict are not touched at all (bit for bit).
 
-Penetration is measured, never assumed: see :func:`penetration`. What is built from a
-surface (distance tree, ray engine, winding hierarchy) and the distance and crossing queries
-the verification repeats are shared by content: two Surfaces with the same vertex and face
-bytes share them, so the verification of a pair reads the values the correction's last
-iteration computed on the same arrays instead of computing them again (the same function of
-the same bytes: the same values).
+Penetration is measured, never assumed: see :func:`penetration`. Inside :func:`shared_work`
+the distance and crossing queries the verification repeats are shared by content (the digest
+of the surfaces' vertex and face bytes and of the query points), so the verification of a pair
+reads the values the correction's last iteration computed on the same arrays instead of
+computing them again (the same function of the same bytes: the same values).
 """
 
+import contextlib
 import hashlib
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -52,11 +52,13 @@ def _digest(*arrays):
 
 
 class _Shared:
-    """The last ``size`` values made by content key (least recently used dropped first)."""
+    """The last ``size`` query results by content key (least recently used dropped first), kept
+    only inside :func:`shared_work`."""
 
     def __init__(self, size):
         self.size = size
         self.items = OrderedDict()
+        self.active = 0
 
     def get(self, key):
         if key not in self.items:
@@ -65,20 +67,30 @@ class _Shared:
         return self.items[key]
 
     def put(self, key, value):
-        self.items[key] = value
-        self.items.move_to_end(key)
-        while len(self.items) > self.size:
-            self.items.popitem(last=False)
+        if self.active:
+            self.items[key] = value
+            while len(self.items) > self.size:
+                self.items.popitem(last=False)
         return value
 
-    def clear(self):
-        self.items.clear()
 
-
-#: Trees, engines, hierarchies by (surface content, what), shared by Surfaces of equal content.
-_BUILT = _Shared(12)
-#: Query results by (what, surface contents, points content), returned as copies.
+#: Query results by (what, surface contents, points content), returned as copies. (Sharing the
+#: trees and ray engines too was measured: 200 MB more per worker, no faster.)
 _RESULTS = _Shared(48)
+
+
+@contextlib.contextmanager
+def shared_work():
+    """Within this block (one outfit's correction and verification), the distance and crossing
+    queries are shared by content; all of it is dropped when the outermost block ends (a
+    worker's memory stays that of one outfit)."""
+    _RESULTS.active += 1
+    try:
+        yield
+    finally:
+        _RESULTS.active -= 1
+        if not _RESULTS.active:
+            _RESULTS.items.clear()
 
 
 def _copies(result):
@@ -131,9 +143,7 @@ class Surface:
 
     def _cached(self, key, make):
         if key not in self.__dict__:
-            shared = (self.key, key)
-            value = _BUILT.get(shared)
-            self.__dict__[key] = _BUILT.put(shared, make()) if value is None else value
+            self.__dict__[key] = make()
         return self.__dict__[key]
 
     def distance_tree(self):
@@ -211,6 +221,8 @@ def shared_distance_to(surface, points):
     """:func:`distance_to`, or the copy of its result for the same surface and point bytes if
     one was computed recently (by :class:`_Remembered` or an earlier call)."""
     points = np.ascontiguousarray(points, dtype=np.float64)
+    if not _RESULTS.active:
+        return distance_to(surface, points)
     key = ("distance", surface.key, _digest(points))
     result = _RESULTS.get(key)
     if result is None:
@@ -239,7 +251,8 @@ class _Remembered:
                 for stored, new in zip(self.result, distance_to(self.surface, points[changed])):
                     stored[changed] = new
                 self.points[changed] = points[changed]
-                _RESULTS.put(("distance", self.surface.key, _digest(self.points)), _copies(self.result))
+                if _RESULTS.active:
+                    _RESULTS.put(("distance", self.surface.key, _digest(self.points)), _copies(self.result))
         return _copies(self.result)
 
 
@@ -307,6 +320,8 @@ def crossing_edges(edges_of, faces_of):
     location : (K, 3) float64
         Where.
     """
+    if not _RESULTS.active:
+        return _crossing_edges(edges_of, faces_of, faces_of.ray_engine())
     key = ("crossing", edges_of.key, faces_of.key)
     result = _RESULTS.get(key)
     if result is None:

@@ -106,32 +106,53 @@ def test_remembered_distances_equal_fresh_queries(closed):
         moved = rng.random(len(points)) < 0.1
         points = points.copy()
         points[moved] += rng.normal(0, 0.01, (moved.sum(), 3))
-    # what it remembered is shared: the verification's query of the same bytes finds it
-    from lgnprep.outfits.correct import shared_distance_to
+    # inside shared_work what it remembered is shared: a query of the same bytes finds it
+    from lgnprep.outfits.correct import _RESULTS, shared_distance_to, shared_work
 
-    got = remembered(points)
-    shared = shared_distance_to(surface, points.copy())
-    for a, b, c in zip(got, shared, distance_to(surface, points)):
-        assert np.array_equal(a, b) and np.array_equal(a, c)
+    with shared_work():
+        remembered = _Remembered(surface)
+        remembered(points)
+        points = points + rng.normal(0, 0.01, points.shape) * (rng.random((len(points), 1)) < 0.1)
+        got = remembered(points)
+        assert len(_RESULTS.items) == 2
+        shared = shared_distance_to(surface, points.copy())
+        assert len(_RESULTS.items) == 2  # found, not computed again
+        for a, b, c in zip(got, shared, distance_to(surface, points)):
+            assert np.array_equal(a, b) and np.array_equal(a, c)
+    assert not _RESULTS.items  # dropped with the block
 
 
-def test_surfaces_of_equal_content_share_what_is_built_and_queried():
-    from lgnprep.outfits.correct import _crossing_edges, crossing_edges
+def test_surfaces_of_equal_content_share_their_queries_inside_shared_work():
+    from lgnprep.outfits.correct import _RESULTS, _crossing_edges, crossing_edges, shared_work
 
     outer, inner = _tube(0.10), Surface(*sphere(0.12, 4), closed=True)
     twin = Surface(outer.vertices.copy(), outer.faces.copy(), closed=False)
-    assert twin.key == outer.key and twin.ray_engine() is outer.ray_engine()
+    assert twin.key == outer.key
     moved = outer.with_vertices(outer.vertices + [0.0, 1e-9, 0.0])
-    assert moved.key != outer.key and moved.ray_engine() is not outer.ray_engine()
-    as_closed = Surface(outer.vertices, outer.faces, closed=True)
-    assert as_closed.key != outer.key
+    assert moved.key != outer.key
+    assert Surface(outer.vertices, outer.faces, closed=True).key != outer.key
+    crossing_edges(inner, outer)
+    assert not _RESULTS.items  # outside shared_work: nothing kept
+    with shared_work():
+        with shared_work():  # nested: the same store
+            crossing_edges(inner, outer)
+        assert len(_RESULTS.items) == 1
+        _check_sharing(outer, twin, inner)
+    assert not _RESULTS.items  # dropped with the outermost block
+
+
+def _check_sharing(outer, twin, inner):
+    from lgnprep.outfits.correct import _RESULTS, _crossing_edges, crossing_edges
+
     # a repeated query gives the fresh result, and a copy the caller may write into
     fresh = _crossing_edges(inner, outer, outer.ray_engine())
     assert len(fresh[0]) > 0
     first = crossing_edges(inner, outer)
     first[0][:] = -1
     first[2][:] = np.nan
-    for a, b in zip(crossing_edges(inner, twin), fresh):
+    kept = len(_RESULTS.items)
+    for a, b in zip(crossing_edges(inner, twin), fresh):  # the twin's bytes: found, not cast again
         assert np.array_equal(a, b)
+    assert len(_RESULTS.items) == kept
     # and another surface's query is not mistaken for it
     assert len(crossing_edges(inner, _tube(0.15))[0]) == 0
