@@ -113,3 +113,17 @@ def test_distance_tree_equals_libigl_signed_distance():
     distance = DistanceTree(vertices, faces).query(analytic_points)[0]
     analytic = np.linalg.norm(analytic_points, axis=1) - 0.2
     assert_close(distance, analytic, _chord_error(vertices, faces, 0.2) + 1e-12, "sphere SDF of the kept tree")
+
+
+def test_a_zero_area_face_does_not_poison_the_signs():
+    """A degenerate face (two equal corners) and an unreferenced vertex: the same values as the
+    clean mesh, signs included (libigl's own vertex normals turn NaN next to such a face)."""
+    vertices, faces = sphere(radius=0.2, subdivisions=3)
+    vertices, faces = np.asarray(vertices, np.float64), np.asarray(faces, np.int64)
+    dirty_v = np.vstack([vertices, [[5.0, 5.0, 5.0]]])
+    dirty_f = np.vstack([faces, [[faces[0, 0], faces[0, 0], faces[0, 1]]]])
+    rng = np.random.default_rng(0)
+    points = np.concatenate([rng.uniform(-0.4, 0.4, (5000, 3)), vertices[faces[0]] * 1.05])
+    clean = signed_distance(vertices, faces, points)
+    for dirty_faces in (dirty_f, dirty_f.astype(np.int32)):
+        assert np.array_equal(signed_distance(dirty_v, dirty_faces, points), clean)
