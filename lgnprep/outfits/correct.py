@@ -58,6 +58,7 @@ class _Shared:
     def __init__(self, size):
         self.size = size
         self.items = OrderedDict()
+        self.remembered = {}  # surface key -> the _Remembered distances to it (their current state)
         self.active = 0
 
     def get(self, key):
@@ -91,6 +92,7 @@ def shared_work():
         _RESULTS.active -= 1
         if not _RESULTS.active:
             _RESULTS.items.clear()
+            _RESULTS.remembered.clear()
 
 
 def _copies(result):
@@ -219,10 +221,13 @@ def distance_to(surface, points):
 
 def shared_distance_to(surface, points):
     """:func:`distance_to`, or the copy of its result for the same surface and point bytes if
-    one was computed recently (by :class:`_Remembered` or an earlier call)."""
+    one was computed recently (the current state of a :class:`_Remembered`, or an earlier call)."""
     points = np.ascontiguousarray(points, dtype=np.float64)
     if not _RESULTS.active:
         return distance_to(surface, points)
+    for remembered in _RESULTS.remembered.get(surface.key, ()):
+        if remembered.points.shape == points.shape and np.array_equal(remembered.points, points):
+            return _copies(remembered.result)
     key = ("distance", surface.key, _digest(points))
     result = _RESULTS.get(key)
     if result is None:
@@ -234,8 +239,8 @@ class _Remembered:
     """:func:`distance_to` one surface from a point set that mostly stays put between calls (a
     garment under correction: vertices farther than ``rings`` edges from every conflict never
     move): only the rows whose point changed, bit for bit, are queried again. Each point's
-    result does not depend on the others queried with it, so the values are the same. Each
-    full result is shared (:func:`shared_distance_to` finds it)."""
+    result does not depend on the others queried with it, so the values are the same. Inside
+    :func:`shared_work` its current state is shared (:func:`shared_distance_to` finds it)."""
 
     def __init__(self, surface):
         self.surface = surface
@@ -245,14 +250,14 @@ class _Remembered:
         if self.points is None or self.points.shape != points.shape:
             self.points = points.copy()
             self.result = list(shared_distance_to(self.surface, points))
+            if _RESULTS.active:
+                _RESULTS.remembered.setdefault(self.surface.key, []).append(self)
         else:
             changed = np.flatnonzero((points != self.points).any(axis=1))
             if len(changed):
                 for stored, new in zip(self.result, distance_to(self.surface, points[changed])):
                     stored[changed] = new
                 self.points[changed] = points[changed]
-                if _RESULTS.active:
-                    _RESULTS.put(("distance", self.surface.key, _digest(self.points)), _copies(self.result))
         return _copies(self.result)
 
 

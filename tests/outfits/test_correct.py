@@ -114,12 +114,12 @@ def test_remembered_distances_equal_fresh_queries(closed):
         remembered(points)
         points = points + rng.normal(0, 0.01, points.shape) * (rng.random((len(points), 1)) < 0.1)
         got = remembered(points)
-        assert len(_RESULTS.items) == 2
+        kept = len(_RESULTS.items)
         shared = shared_distance_to(surface, points.copy())
-        assert len(_RESULTS.items) == 2  # found, not computed again
+        assert len(_RESULTS.items) == kept  # found, not computed again
         for a, b, c in zip(got, shared, distance_to(surface, points)):
             assert np.array_equal(a, b) and np.array_equal(a, c)
-    assert not _RESULTS.items  # dropped with the block
+    assert not _RESULTS.items and not _RESULTS.remembered  # dropped with the block
 
 
 def test_surfaces_of_equal_content_share_their_queries_inside_shared_work():
