@@ -78,6 +78,12 @@ def anny_model():
     return anny.Anny(topology=TOPOLOGY)
 
 
+def load_body_model():
+    """Build the anny model and its topology now (each once per process, then cached)."""
+    anny_model()
+    _topology()
+
+
 @lru_cache(maxsize=None)
 def _topology():
     """Triangles of the full mesh and the body piece's vertex indices and faces."""

@@ -22,7 +22,7 @@ from lgnprep import __version__, conventions
 from lgnprep.appearance.colour import skin_tone
 from lgnprep.appearance.hair import hair_mesh, pose_hair, sample_hair
 from lgnprep.appearance.lighting import sample_lights
-from lgnprep.body.anny_body import PHENOTYPE_LABELS, check_phenotype, make_body, sample_phenotype
+from lgnprep.body.anny_body import PHENOTYPE_LABELS, check_phenotype, load_body_model, make_body, sample_phenotype
 from lgnprep.body.poses import pose_names
 from lgnprep.categories import BODY, preview_rgb, variant_of
 from lgnprep.config import CombineConfig
@@ -414,15 +414,21 @@ _POSING = None
 
 def run_spec(spec, out, **options):
     """Worker: pose one outfit (:func:`pose_job`, with this process's caches), then
-    :func:`run_job`; its seconds include the posing."""
+    :func:`run_job`; its seconds include the posing. The first outfit of a process also loads
+    the body model (its caches, the anny model and its topology): those seconds are returned
+    apart, as ``setup_seconds``, since a process pays them once however many outfits it makes."""
     global _POSING
-    start = time.perf_counter()
+    setup = 0.0
     if _POSING is None:
+        begin = time.perf_counter()
         _POSING = Posing()
+        load_body_model()
+        setup = time.perf_counter() - begin
+    start = time.perf_counter()
     job = pose_job(spec, _POSING)
     posed = time.perf_counter() - start
     record = run_job(job, out, **options)
-    return dict(record, seconds=record["seconds"] + posed)
+    return dict(record, seconds=record["seconds"] + posed, setup_seconds=setup)
 
 
 def write_preview(path, job, vertices):
@@ -502,8 +508,10 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     log(format_table(summary))
     timed = {r["id"]: r["seconds"] for r in ordered if "seconds" in r}
     if timed:
+        setup = sum(r.get("setup_seconds", 0.0) for r in ordered)
         log(f"{len(timed)} outfits corrected in {sum(timed.values()):.1f} s of work "
-            f"({np.mean(list(timed.values())):.1f} s per outfit)")
+            f"({np.mean(list(timed.values())):.1f} s per outfit)"
+            + (f", plus {setup:.1f} s of loading the body model once per worker" if setup else ""))
     seconds = {**read_seconds(out), **timed}
     write_text(out / SECONDS_FILE, json.dumps(dict(sorted(seconds.items())), indent=1))
     return ordered

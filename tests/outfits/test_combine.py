@@ -124,6 +124,28 @@ def test_same_seed_same_bytes_and_workers_agree(combined, library, rules, tmp_pa
     assert _files(again) == _files(out)
 
 
+def test_the_body_model_load_is_timed_apart_from_the_outfit(library, rules, tmp_path, monkeypatch):
+    """A process's first outfit loads the body model: those seconds are its ``setup_seconds``,
+    not the outfit's (which the projections scale by the outfit count)."""
+    import time
+
+    from lgnprep.outfits import combine as module
+
+    loads = []
+
+    def slow_load():
+        loads.append(1)
+        time.sleep(0.5)
+
+    monkeypatch.setattr(module, "_POSING", None)
+    monkeypatch.setattr(module, "load_body_model", slow_load)
+    specs = module.plan_specs(library, ["rest", "walk"], 1, 5, rules_path=rules, log=lambda message: None)
+    first, second = (module.run_spec(spec, tmp_path) for spec in specs)
+    assert loads == [1]  # once per process
+    assert first["setup_seconds"] >= 0.5 and second["setup_seconds"] == 0.0
+    assert first["seconds"] > 0 and second["seconds"] > 0
+
+
 def test_resume_skips_finished_outfits(combined, library, rules, tmp_path):
     import shutil
 
