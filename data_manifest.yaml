@@ -30,7 +30,7 @@ inputs:
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247
     licence: same as lgnprep
   - path: pipelines/demo.yaml
-    sha256: c2b3081f2f9b15ae337324666960b49ca64cc91b8ead101583b72e47883d1323
+    sha256: dde88bd02d24bbafb7ccf7252e86b0753f1672b18b576d037fa6f760c12c2a30
     licence: same as lgnprep
   - path: lgnprep/presets/tiny.yaml
     sha256: 8401e6e4d49bb826c7de244d900a30bf664b0a3e432bf932c096fbf4e3118b9d

@@ -1,6 +1,7 @@
 # The README demo: the whole chain on 2 CPU cores in minutes (lgnprep run pipelines/demo.yaml).
-# Measured on the project's 2-core machine: 5 min 44 s end to end (training 4.4 min); held-out
-# combination (body, dress, coat) reconstructed from its front view with Chamfer 4.7 / 2.9 / 2.6 cm.
+# Measured on the project's 2-core machine: 4 min 50 s end to end (training 4 min); held-out
+# combination (body, dress, coat) reconstructed from its front view with Chamfer 4.4 / 2.4 / 2.6 cm
+# (4.7 / 2.9 / 2.6 cm with IGR weight 0.1; training seed 1: 6.7 / 5.1 / 3.6 cm).
 # Views of 128 px: at 96 px (5 min 26 s) the same run gave 6.2 / 3.6 / 3.4 cm, at 160 px (8 min 40 s)
 # 4.9 / 3.4 / 3.0 cm; 1,500 fields steps instead of 900 at 128 px gave 6.1 / 3.8 / 3.8 cm (the five
 # trained combinations are overfitted), docs/speed.md.
@@ -46,7 +47,7 @@ train:
   lr: 0.001
   seed: 0
   checkpoint_every: 100
-  igr_weight: 0.1
+  igr_weight: 1.0   # the authors' weight: held-out Chamfer better in 10 of 12 paired measures against 0.1, 2 seeds (docs/speed.md)
   phases:
     - {name: masks, steps: 600}
     - {name: fields, steps: 900}
