@@ -139,9 +139,7 @@ class Surface:
     @property
     def key(self):
         """Content key of this surface (vertices, faces, closed), computed on first use."""
-        if "_key" not in self.__dict__:
-            self.__dict__["_key"] = _digest(self.vertices, self.faces, np.array(self.closed))
-        return self.__dict__["_key"]
+        return self._cached("_key", lambda: _digest(self.vertices, self.faces, np.array(self.closed)))
 
     def _cached(self, key, make):
         if key not in self.__dict__:
@@ -277,23 +275,14 @@ def truly_inside(surface, points, distance):
     return inside
 
 
-def push_direction(surface, points, fallback, step):
-    """Unit direction in which the distance to ``surface`` grows, smoothed over ``step``.
-
-    Central differences of the signed distance with a step of about a centimetre: in a crease
-    (an armpit, the crotch, behind a knee) the closest-point normal flips from one side to the
-    other, while this gradient points out of the crease, so cloth pushed along it bridges the
-    crease instead of bouncing between its walls. Where the difference is degenerate (a ridge
-    of the distance field), ``fallback`` (the closest-point normal) is used.
-    """
-    if len(points) == 0:
-        return fallback
-    return _towards(*_distance_gradient(surface, points, step), fallback)
-
-
 def _distance_gradient(surface, points, step):
     """Central-difference gradient of the distance to ``surface`` at ``points (N, 3)``, and its
-    norm ``(N, 1)`` (each point's value depends on that point alone)."""
+    norm ``(N, 1)`` (each point's value depends on that point alone).
+
+    The correction pushes cloth along it (:func:`_towards`) with a step of about a centimetre: in
+    a crease (an armpit, the crotch, behind a knee) the closest-point normal flips from one side
+    to the other, while this gradient points out of the crease, so cloth pushed along it bridges
+    the crease instead of bouncing between its walls."""
     offsets = np.concatenate([np.eye(3), -np.eye(3)]) * step  # (6, 3)
     probes = (points[:, None, :] + offsets[None]).reshape(-1, 3)
     d = distance_to(surface, probes)[0].reshape(len(points), 6)
@@ -302,6 +291,8 @@ def _distance_gradient(surface, points, step):
 
 
 def _towards(gradient, norm, fallback):
+    """Unit push directions: the distance gradient, or ``fallback`` (the closest-point normal)
+    where the difference is degenerate (a ridge of the distance field)."""
     return np.where(norm > 0.3, gradient / np.maximum(norm, 1e-300), fallback)
 
 
@@ -466,7 +457,7 @@ def correct_layer(outer, inners, clearance, max_iterations=60, rings=6, max_step
             # inner edges still through the garment: their crossed faces' corners are lifted too
             edge, face, location = crossing_edges(inner, current)
             corners = outer.faces[face].ravel()
-            # the distance gradient (push_direction) once per vertex wanted by either push
+            # the distance gradient once per vertex wanted by either push
             probed = np.unique(np.concatenate([need, corners]))
             gradient, norm = _distance_gradient(inner, vertices[probed], gradient_step)
             row = np.searchsorted(probed, need)
