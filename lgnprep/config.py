@@ -29,7 +29,8 @@ from pathlib import Path
 import yaml
 
 from lgnprep.conventions import GIF_DELTA, W_H
-from lgnprep.errors import ConfigError
+from lgnprep.errors import ConfigError, LgnprepError
+from lgnprep.io import safety
 
 #: The dataset-level config a command reads from the current directory, when present.
 DATASET_CONFIG = "lgnprep.yaml"
@@ -63,16 +64,15 @@ def _coerce(value, kind, where):
     """``value`` checked against the annotation ``kind``; ints are accepted for floats."""
     origin = typing.get_origin(kind)
     if origin in (typing.Union, types.UnionType):
-        errors = []
         for option in typing.get_args(kind):
             try:
                 return _coerce(value, option, where)
-            except ConfigError as error:
-                errors.append(error)
-        raise ConfigError(f"{where}: expected {_type_name(kind)}, got {value!r} ({type(value).__name__})")
+            except ConfigError:
+                continue
+        raise ConfigError(f"{where}: expected {_type_name(kind)}, got {safety.quote(value)} ({type(value).__name__})")
     if origin in (list, tuple):
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{where}: expected a list, got {value!r} ({type(value).__name__})")
+            raise ConfigError(f"{where}: expected a list, got {safety.quote(value)} ({type(value).__name__})")
         (item,) = typing.get_args(kind)[:1] or (typing.Any,)
         items = [_coerce(v, item, f"{where}[{k}]") for k, v in enumerate(value)]
         return items if origin is list else tuple(items)
@@ -94,19 +94,20 @@ def _coerce(value, kind, where):
             return value
     elif isinstance(value, kind):
         return value
-    raise ConfigError(f"{where}: expected {_type_name(kind)}, got {value!r} ({type(value).__name__})")
+    raise ConfigError(f"{where}: expected {_type_name(kind)}, got {safety.quote(value)} ({type(value).__name__})")
 
 
 def _build(cls, data, where):
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ConfigError(f"{where}: expected a mapping of keys, got {data!r}")
+        raise ConfigError(f"{where}: expected a mapping of keys, got {safety.quote(data)}")
     hints = typing.get_type_hints(cls)
     known = [f.name for f in fields(cls)]
     unknown = [k for k in data if k not in known]
     if unknown:
-        raise ConfigError(f"{where}: unknown keys {', '.join(map(str, unknown))} (known: {', '.join(known)})")
+        raise ConfigError(f"{where}: unknown keys {safety.quote(', '.join(map(str, unknown)))[1:-1]} "
+                          f"(known: {', '.join(known)})")
     values = {key: _coerce(value, hints[key], f"{where}: key {key!r}") for key, value in data.items()}
     instance = cls(**values)
     check = getattr(instance, "check", None)
@@ -121,6 +122,20 @@ def _positive(where, **values):
             raise ConfigError(f"{where}: key {key!r}: must be positive, got {value!r}")
 
 
+def _within(where, **ranges):
+    """Each ``key=(value, low, high)`` must satisfy ``low <= value <= high`` (the allowed range
+    is in the message): counts and sizes that would ask for terabytes are refused at load."""
+    for key, (value, low, high) in ranges.items():
+        if value is not None and not low <= value <= high:
+            raise ConfigError(f"{where}: key {key!r}: {value!r} is outside the allowed range [{low:g}, {high:g}]")
+
+
+#: Ceilings of the counts and sizes a config may ask for (each about 100x the paper's value).
+MAX_SAMPLES = 5_000_000
+MAX_GRID = 1024
+MAX_IMAGE = 4096
+
+
 @dataclass(frozen=True)
 class GarmentsConfig(_Section):
     """``lgnprep garments synth``: procedural garments on the anny body."""
@@ -131,6 +146,7 @@ class GarmentsConfig(_Section):
 
     def check(self, where):
         _positive(where, count=self.count, spacing=self.spacing)
+        _within(where, count=(self.count, 1, 10_000), spacing=(self.spacing, 0.002, 0.1))
 
 
 @dataclass(frozen=True)
@@ -150,6 +166,8 @@ class CombineConfig(_Section):
 
     def check(self, where):
         _positive(where, count=self.count, max_iterations=self.max_iterations)
+        _within(where, count=(self.count, 1, 1_000_000), max_iterations=(self.max_iterations, 1, 10_000),
+                rings=(self.rings, 0, 100))
         if not 0 < self.clearance <= 0.05:
             raise ConfigError(f"{where}: key 'clearance': {self.clearance} m: expected a few millimetres "
                               "(0 < clearance <= 0.05)")
@@ -177,6 +195,13 @@ class SampleFieldsConfig(_Section):
         _positive(where, surface_count=self.surface_count, uniform_ratio=self.uniform_ratio,
                   gif_count=self.gif_count, remesh_resolution=self.remesh_resolution,
                   gif_resolution=self.gif_resolution)
+        _within(where, surface_count=(self.surface_count, 1, MAX_SAMPLES),
+                uniform_ratio=(self.uniform_ratio, 1, 1000), gif_count=(self.gif_count, 1, MAX_SAMPLES),
+                boundary_count=(self.boundary_count, 0, MAX_SAMPLES),
+                sigma=(self.sigma, 1e-4, 1.0), boundary_sigma=(self.boundary_sigma, 1e-5, 1.0),
+                bounds_padding=(self.bounds_padding, 0.0, 2.0), gif_padding=(self.gif_padding, 0.0, 2.0),
+                remesh_resolution=(self.remesh_resolution, 8, MAX_GRID),
+                gif_resolution=(self.gif_resolution, 8, MAX_GRID), delta=(self.delta, 0.0, 0.5))
         if not 0.5 < self.w_h < 1:
             raise ConfigError(f"{where}: key 'w_h': must lie in (0.5, 1), got {self.w_h}")
 
@@ -196,6 +221,8 @@ class RenderViewsConfig(_Section):
 
     def check(self, where):
         _positive(where, views=self.views, size=self.size)
+        _within(where, views=(self.views, 1, 360), size=(self.size, 16, MAX_IMAGE),
+                margin=(self.margin, 0.0, 1.0), colour_jitter=(self.colour_jitter, 0.0, 1.0))
 
 
 @dataclass(frozen=True)
@@ -234,6 +261,9 @@ class DataConfig(_Section):
     def check(self, where):
         _positive(where, sdf_points=self.sdf_points, gif_points=self.gif_points,
                   surface_points=self.surface_points, batch_size=self.batch_size)
+        _within(where, sdf_points=(self.sdf_points, 1, MAX_SAMPLES), gif_points=(self.gif_points, 1, MAX_SAMPLES),
+                surface_points=(self.surface_points, 1, MAX_SAMPLES), batch_size=(self.batch_size, 1, 4096),
+                workers=(self.workers, 0, 256))
         if self.holdout_combinations < 0:
             raise ConfigError(f"{where}: key 'holdout_combinations': must be 0 or more")
 
@@ -284,6 +314,9 @@ class InferConfig(_Section):
     resolution: int = 256  # grid over the camera's box (theirs 256^3)
     epsilon: float = 1e-3  # s_j = s_i - epsilon where both GIFs are 1 (the paper 1e-3; their code 5e-3)
 
+    def check(self, where):
+        _within(where, resolution=(self.resolution, 8, MAX_GRID), epsilon=(self.epsilon, 0.0, 0.1))
+
 
 SECTIONS = (GarmentsConfig, CombineConfig, SampleFieldsConfig, RenderViewsConfig, ModelConfig, DataConfig,
             TrainConfig, InferConfig)
@@ -309,9 +342,10 @@ class Config:
 
     @classmethod
     def from_dict(cls, data, source="config"):
-        data = dict(data or {})
+        if data is None:
+            data = {}
         if not isinstance(data, dict):
-            raise ConfigError(f"{source}: expected a mapping of sections")
+            raise ConfigError(f"{source}: expected a mapping of sections, got {type(data).__name__}")
         known = [f.name for f in fields(cls) if f.name != "source"]
         unknown = [k for k in data if k not in known]
         if unknown:
@@ -325,6 +359,8 @@ class Config:
         for key in ("seed", "workers", "threads"):
             if key in data:
                 values[key] = _coerce(data[key], int, f"{source}: key {key!r}")
+        _within(source, workers=(values.get("workers"), 1, 1024), threads=(values.get("threads"), 0, 1024),
+                seed=(values.get("seed"), 0, 2**63 - 1))
         return cls(**values, source=str(source))
 
     def as_dict(self):
@@ -342,12 +378,10 @@ class Config:
 def read_yaml(path):
     """A YAML file as a mapping; one-line errors for a missing or invalid file."""
     path = Path(path)
-    if not path.exists():
-        raise ConfigError(f"{path}: no such config file")
     try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML ({' '.join(str(error).split())})")
+        data = safety.read_yaml(path, "config file")
+    except LgnprepError as error:
+        raise ConfigError(str(error)) from None
     if data is None:
         return {}
     if not isinstance(data, dict):

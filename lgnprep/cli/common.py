@@ -6,7 +6,8 @@ import sys
 from pathlib import Path
 
 from lgnprep.config import DATASET_CONFIG, OUTFITS_DIR, SHARDS_DIR, dataset_config
-from lgnprep.errors import LgnprepError
+from lgnprep.errors import ConfigError, LgnprepError
+from lgnprep.io.safety import no_space
 from lgnprep.run.stage import RunnerOptions, parse_shard
 
 
@@ -19,6 +20,13 @@ def run_command(parser, argv, prog):
         message = " ".join(str(error).split())  # one line, whatever the message holds
         print(f"{prog} {args.command}: error: {message}", file=sys.stderr)
         return 2
+    except OSError as error:
+        if not no_space(error):
+            raise
+        where = f" writing {error.filename}" if error.filename else ""
+        print(f"{prog} {args.command}: error: no space left on device{where}; finished items are kept and a "
+              "rerun resumes", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"{prog} {args.command}: interrupted; finished items are kept and a rerun resumes",
               file=sys.stderr)
@@ -76,6 +84,12 @@ def resolve(args):
     config = dataset_config(getattr(args, "config", None))
     seed = config.seed if getattr(args, "seed", None) is None else args.seed
     workers = config.workers if getattr(args, "workers", None) is None else args.workers
+    if not 1 <= workers <= 1024:
+        raise ConfigError(f"--workers {workers}: outside the allowed range [1, 1024]")
+    if getattr(args, "threads", None) is not None and not 0 <= args.threads <= 1024:
+        raise ConfigError(f"--threads {args.threads}: outside the allowed range [0, 1024]")
+    if getattr(args, "seed", None) is not None and args.seed < 0:
+        raise ConfigError(f"--seed {args.seed}: must be 0 or more")
     return config, seed, workers
 
 

@@ -4,6 +4,7 @@ import json
 import time
 from pathlib import Path
 
+import numpy as np
 import trimesh
 
 from lgnprep.cli.common import log
@@ -41,7 +42,21 @@ def _load(args):
         ]
         return args.builtin, vertices, faces, header
     loaded = load_mesh(args.mesh, units=args.units)
+    _refuse_unfit(args.mesh, loaded.faces, loaded.topology)
     return Path(args.mesh).stem, loaded.vertices, loaded.faces, loaded.summary().splitlines()
+
+
+def _refuse_unfit(path, faces, topology):
+    """Duplicate faces are counted twice by the winding number (W reaches 2, its 0.5 level leaves
+    the garment): refused. Non-manifold edges (three or more faces on an edge) are a warning:
+    real garments have a few, and a fan of them adds handles to the watertight surface."""
+    duplicates = len(faces) - len(np.unique(np.sort(faces, axis=1), axis=0))
+    if duplicates:
+        raise LgnprepError(f"{path}: {duplicates} duplicate faces (each counted twice by the winding number, so "
+                           "its fields mean nothing): repair it first (lgnprep garments import removes them)")
+    if topology.non_manifold_edges:
+        log(f"warning: {path}: {topology.non_manifold_edges} non-manifold edges (three or more faces on an edge): "
+            "the watertight surface may gain handles (see its genus); lgnprep garments import repairs them")
 
 
 def _summary(name, vertices, faces, closed_v, closed_f, info, timings, outputs):

@@ -55,15 +55,14 @@ def net_config(config_arg, device=None, folder="."):
 
 
 def _train(args):
-    import yaml
-
+    from lgnprep.io.safety import read_yaml
     from lgnprep.net.train import train
 
     config, name, description = net_config(args.config, args.device)
     out = args.out or Path(RUNS_DIR) / name
     previous = out / "config.yaml"
     if previous.exists() and (out / "checkpoints" / "last.pt").exists():
-        if yaml.safe_load(previous.read_text()) != json.loads(json.dumps(config.net_dict())):
+        if read_yaml(previous, "run config") != json.loads(json.dumps(config.net_dict())):
             raise ConfigError(f"{out}: holds a run with another config ({previous}); pass --out for a new run")
     log(f"config: {description}")
     last = train(args.shards, config, out, device=args.device, max_steps=args.max_steps, log=log)

@@ -91,7 +91,7 @@ class Exporter:
             {**config.render_views.as_dict(), "size": IMAGE_SIZE}, "export: render_views")
         self.shared = {}  # relative path -> (geometry digest, outfit id)
         self.ids = {}  # safe id -> garment id
-        self.summary = {"combos": {combo: {"outfits": 0, "items": 0} for combo in COMBOS}, "unmapped": {},
+        self.summary = {"combos": {combo: {"outfits": 0, "items": 0} for combo in COMBOS}, "unmapped": {}, "invalid": {},
                         "outside_frame": {}, "coat_not_read": [], "sdf_values": 0, "sdf_clipped": 0,
                         "ids": {category: [] for category in LGN_NAME_SLOTS}, "items": {}}
 
@@ -188,7 +188,12 @@ def export_lgn(outfits, out, config=None, log=print):
     folders = list_outfits(outfits)
     progress = Progress(len(folders), "outfits")
     for folder in folders:
-        exporter.export(folder)
+        try:
+            load_outfit(folder)  # validates outfit.json and reads its meshes
+        except LgnprepError as error:  # a bad outfit folder is skipped and counted; the others go on
+            exporter.summary["invalid"][Path(folder).name] = " ".join(str(error).split())
+        else:
+            exporter.export(folder)
         progress.advance()
     progress.close()
     summary = exporter.summary
@@ -208,7 +213,8 @@ def format_summary(summary):
     if summary["coat_not_read"]:
         lines.append(f"{len(summary['coat_not_read'])} outfits have a coat the official loader does not read "
                      f"(only in {', '.join(COAT_READ)}): {', '.join(summary['coat_not_read'])}")
-    for key, what in (("unmapped", "no official combination"), ("outside_frame", "outside the official frame")):
+    for key, what in (("unmapped", "no official combination"), ("outside_frame", "outside the official frame"),
+                      ("invalid", "invalid outfit folder")):
         for outfit_id, reason in summary[key].items():
             lines.append(f"not exported ({what}): {outfit_id}: {reason}")
     return "\n".join(lines)

@@ -18,6 +18,7 @@ from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.topology import face_components
 from lgnprep.io.atomic import write_text
 from lgnprep.io.mesh import load_mesh
+from lgnprep.io.safety import confined, read_yaml, remove_stale_temps, safe_component
 from lgnprep.run.seeds import derive_seed
 
 #: The resolved config of ``garments synth``, written beside the library.
@@ -55,6 +56,7 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print):
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(out, log)
     write_text(out / CONFIG_FILE, yaml.safe_dump(
         {"config": {"count": int(count), "spacing": float(spacing)}, "seed": int(seed),
          "phenotype": phenotype}, sort_keys=False))
@@ -137,7 +139,12 @@ def _already_made(folder, item_seed, spacing):
     meta_path = folder / "garment.yaml"
     if not meta_path.exists():
         return False
-    meta = yaml.safe_load(meta_path.read_text()) or {}
+    try:
+        meta = read_yaml(meta_path, "garment.yaml") or {}
+    except LgnprepError:
+        return False
+    if not isinstance(meta, dict):
+        return False
     params = meta.get("parameters") or {}
     if meta.get("seed") != item_seed or meta.get("grid_spacing_m") != float(spacing) or params != garment_parameters(
             params.get("category"), params.get("variant"), item_seed, params.get("attempt", 0), spacing):
@@ -229,7 +236,7 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     else:
         raise LgnprepError(f"--place {place!r}: expected auto or none")
     bones, weights = transfer_weights(vertices, faces, person)
-    garment_id = mesh_path.stem
+    garment_id = safe_component(mesh_path.stem, mesh_path, "file name (the garment id)")
     final = mesh_topology(faces, len(vertices))
     fabric = garment_fabric(derive_seed(0, f"import-{garment_id}-{loaded_digest(mesh_path)}"))
     meta = {
@@ -272,6 +279,22 @@ def guess_category(vertices, faces, marks):
     return "skirt", {}
 
 
+def _checked_mhclo(path):
+    """``(path, binding, obj path, obj v lines in metres)`` of one ``.mhclo``, validated: its
+    rows, its ``obj_file`` beside it, one row per ``v`` line."""
+    if path.suffix != ".mhclo":
+        raise LgnprepError(f"{path}: expected a .mhclo file")
+    binding = makehuman.parse_mhclo(path)
+    obj = confined(path.parent, binding["obj_file"], path, "obj_file")
+    if not obj.exists():
+        raise LgnprepError(f"{path}: its obj_file {obj.name} is missing beside it")
+    lines = makehuman.obj_vertex_lines(obj) * 0.1  # decimetres, as load_mesh scales them
+    if len(lines) != len(binding["indices"]):
+        raise LgnprepError(f"{path}: {len(binding['indices'])} vertex rows after 'verts' on line "
+                           f"{binding['verts_line']}, but {obj.name} has {len(lines)} v lines (one row per v line)")
+    return path, binding, obj, lines
+
+
 def import_makehuman(sources, out, mapping=None, phenotype=None, log=print):
     """Import MakeHuman clothes (``.mhclo`` + ``.obj``) split into pieces, bound to anny."""
     paths = []
@@ -281,21 +304,15 @@ def import_makehuman(sources, out, mapping=None, phenotype=None, log=print):
         raise LgnprepError(f"{', '.join(map(str, sources))}: no .mhclo files")
     overrides = {}
     if mapping:
-        overrides = yaml.safe_load(Path(mapping).read_text()) or {}
+        overrides = read_yaml(mapping, "mapping file") or {}
+        if not isinstance(overrides, dict):
+            raise LgnprepError(f"{mapping}: expected a mapping of clothes names")
+    checked = [_checked_mhclo(path) for path in paths]  # every file is validated before any work
     body = make_body(phenotype, pose="rest")
     marks = Landmarks.from_body(body)
     full_dense = dense_weights(body.vertex_bones, body.vertex_weights, len(body.bone_labels))
     folders = []
-    for path in paths:
-        if path.suffix != ".mhclo":
-            raise LgnprepError(f"{path}: expected a .mhclo file")
-        binding = makehuman.parse_mhclo(path)
-        obj = path.with_name(binding["obj_file"])
-        if not obj.exists():
-            raise LgnprepError(f"{path}: its obj_file {obj.name} is missing beside it")
-        lines = makehuman.obj_vertex_lines(obj) * 0.1  # decimetres, as load_mesh scales them
-        if len(lines) != len(binding["indices"]):
-            raise LgnprepError(f"{path}: {len(binding['indices'])} rows for {len(lines)} v lines of {obj.name}")
+    for path, binding, obj, lines in checked:
         loaded = load_mesh(obj, units="dm")
         line_of = {tuple(p): i for i, p in enumerate(lines)}
         try:
@@ -322,7 +339,7 @@ def import_makehuman(sources, out, mapping=None, phenotype=None, log=print):
                 category, variant = guess_category(vertices, faces, marks)
             check_variant(category, variant.get("sleeve"), variant.get("length"), f"{path}: piece {piece}")
             bones, weights = top_bones(skin[used])
-            garment_id = f"{binding['name']}_{piece}"
+            garment_id = safe_component(f"{binding['name']}_{piece}", path, "name")
             topology = mesh_topology(faces, len(vertices))
             meta = {
                 "id": garment_id,

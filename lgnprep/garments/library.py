@@ -23,6 +23,7 @@ from lgnprep.errors import LgnprepError
 from lgnprep.io.atomic import atomic_folder, list_folders
 from lgnprep.io.checksum import sha256_file
 from lgnprep.io.mesh import write_ply
+from lgnprep.io.safety import confined, quote, read_yaml, safe_component
 
 
 def check_variant(category, sleeve=None, length=None, name="garment"):
@@ -108,35 +109,43 @@ def load_garment(folder):
     meta_path = folder / "garment.yaml"
     if not meta_path.exists():
         raise LgnprepError(f"{meta_path}: missing (every garment folder needs garment.yaml)")
-    try:
-        meta = yaml.safe_load(meta_path.read_text()) or {}
-    except yaml.YAMLError as error:
-        raise LgnprepError(f"{meta_path}: not valid YAML ({error})")
+    meta = read_yaml(meta_path, "garment.yaml") or {}
+    if not isinstance(meta, dict):
+        raise LgnprepError(f"{meta_path}: expected a mapping of keys, got {type(meta).__name__}")
     missing = [k for k in REQUIRED_KEYS if k not in meta]
     if missing:
         raise LgnprepError(f"{meta_path}: missing metadata {', '.join(missing)}")
+    safe_component(meta["id"], meta_path, "key 'id'")
     check_variant(meta["category"], meta.get("sleeve"), meta.get("length"), str(meta_path))
     if meta["units"] != "m":
-        raise LgnprepError(f"{meta_path}: units must be 'm' in a library (got {meta['units']!r})")
-    mesh_path = folder / meta["mesh"]
+        raise LgnprepError(f"{meta_path}: units must be 'm' in a library (got {quote(meta['units'])})")
+    mesh_path = confined(folder, meta["mesh"], meta_path, "key 'mesh'")
     if not mesh_path.exists():
         raise LgnprepError(f"{mesh_path}: missing")
     if sha256_file(mesh_path) != meta["sha256"]:
         raise LgnprepError(f"{mesh_path}: sha256 differs from garment.yaml (file changed?)")
-    mesh = trimesh.load(mesh_path, process=False, force="mesh")
+    try:
+        mesh = trimesh.load(mesh_path, process=False, force="mesh")
+    except Exception as error:  # noqa: BLE001 - trimesh's readers fail in many ways; name the file
+        raise LgnprepError(f"{mesh_path}: cannot be read as a mesh ({type(error).__name__})") from error
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
-    faces = np.asarray(mesh.faces, dtype=np.int64)
+    faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
+    if len(faces) == 0 or not np.isfinite(vertices).all():
+        raise LgnprepError(f"{mesh_path}: empty mesh or NaN coordinates")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise LgnprepError(f"{mesh_path}: faces reference missing vertices (expected indices < {len(vertices):,})")
+    skin = _load_arrays(folder, "skinning.npz", ("bones", "weights", "bone_labels"))
+    if skin is None:
+        raise LgnprepError(f"{folder / 'skinning.npz'}: missing (the garment is not bound to a body)")
     skin_path = folder / "skinning.npz"
-    if not skin_path.exists():
-        raise LgnprepError(f"{skin_path}: missing (the garment is not bound to a body)")
-    skin = np.load(skin_path)
-    if len(skin["bones"]) != len(vertices):
+    if len(skin["bones"]) != len(vertices) or skin["bones"].shape != skin["weights"].shape:
         raise LgnprepError(f"{skin_path}: {len(skin['bones'])} rows for {len(vertices)} vertices")
-    mhclo_path = folder / "mhclo.npz"
-    mhclo = dict(np.load(mhclo_path)) if mhclo_path.exists() else {}
-    uv_path = folder / "uv.npy"
+    if len(skin["bones"]) and (skin["bones"].min() < 0 or skin["bones"].max() >= len(skin["bone_labels"])):
+        raise LgnprepError(f"{skin_path}: bone indices outside 0..{len(skin['bone_labels']) - 1}")
+    mhclo = _load_arrays(folder, "mhclo.npz", ()) or {}
+    uv_path = confined(folder, "uv.npy", meta_path, "uv.npy")
     if uv_path.exists():
-        uv = np.load(uv_path)
+        uv = _load_array(uv_path)
     else:  # a library made before textures
         from lgnprep.appearance.uv import box_uv
 
@@ -147,6 +156,29 @@ def load_garment(folder):
         path=folder, meta=meta, vertices=vertices, faces=faces, bones=skin["bones"],
         weights=skin["weights"], bone_labels=[str(b) for b in skin["bone_labels"]], mhclo=mhclo, uv=uv,
     )
+
+
+def _load_array(path):
+    try:
+        return np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as error:
+        raise LgnprepError(f"{path}: not a readable .npy array ({' '.join(str(error).split())[:120]})")
+
+
+def _load_arrays(folder, name, keys):
+    """The arrays of ``folder/name`` (an .npz, confined to the folder) as a dict, None if absent."""
+    path = confined(folder, name, Path(folder) / "garment.yaml", name)
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except (OSError, ValueError, KeyError) as error:
+        raise LgnprepError(f"{path}: not a readable .npz archive ({' '.join(str(error).split())[:120]})")
+    missing = [key for key in keys if key not in arrays]
+    if missing:
+        raise LgnprepError(f"{path}: missing arrays {', '.join(missing)}")
+    return arrays
 
 
 def list_library(root):

@@ -17,42 +17,58 @@ from pathlib import Path
 import numpy as np
 
 from lgnprep.errors import LgnprepError
+from lgnprep.io.safety import quote, read_text, safe_component
 
 AXES = {"x_scale": 0, "y_scale": 1, "z_scale": 2}
 
 
+#: Vertices of the MakeHuman base mesh hm08, helpers included: every index must lie below it.
+BASE_VERTICES = 19158
+
+
+def _numbers(tokens, path, number, kind=float):
+    try:
+        return [kind(t) for t in tokens]
+    except ValueError:
+        raise LgnprepError(f"{path}: line {number}: {quote(' '.join(tokens))} is not a row of numbers") from None
+
+
 def parse_mhclo(path):
-    """Read a ``.mhclo`` file.
+    """Read a ``.mhclo`` file, validated: numbers where numbers belong, every base-mesh index in
+    ``0..19157``, plain file and garment names (:func:`lgnprep.io.safety.safe_component`).
 
     Returns
     -------
     dict
         ``indices (V, 3) int64``, ``weights (V, 3) float64``, ``offsets (V, 3) float64``,
         ``scale_refs (3, 3) float64`` (rows x, y, z: vertex a, vertex b, reference length),
-        ``obj_file`` and ``name``.
+        ``obj_file`` and ``name`` (plain names), ``verts_line`` (the line of ``verts 0``).
     """
     path = Path(path)
-    if not path.exists():
-        raise LgnprepError(f"{path}: no such file")
     scale_refs = np.full((3, 3), np.nan)
-    rows, reading, header = [], False, {}
-    for number, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
+    rows, reading, header, verts_line = [], False, {}, None
+    for number, line in enumerate(read_text(path, ".mhclo file").splitlines(), start=1):
         tokens = line.split()
         if not tokens or tokens[0].startswith("#"):
             continue
         if reading:
             if len(tokens) == 9:
-                rows.append(tokens)
+                rows.append(_numbers(tokens[:3], path, number, int) + _numbers(tokens[3:], path, number))
                 continue
             if len(tokens) == 1 and tokens[0].lstrip("-").isdigit():
                 # a single-index row: the vertex sits on one base vertex with no offset
-                rows.append([tokens[0], tokens[0], tokens[0], "1", "0", "0", "0", "0", "0"])
+                rows.append([int(tokens[0])] * 3 + [1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
                 continue
             reading = False
         if tokens[0] in AXES and len(tokens) == 4:
-            scale_refs[AXES[tokens[0]]] = [float(t) for t in tokens[1:]]
+            a, b = _numbers(tokens[1:3], path, number, int)
+            (ref,) = _numbers(tokens[3:], path, number)
+            if not (0 <= a < BASE_VERTICES and 0 <= b < BASE_VERTICES) or not ref > 0:
+                raise LgnprepError(f"{path}: line {number}: {tokens[0]} {a} {b} {ref}: expected two base-mesh "
+                                   f"vertices in 0..{BASE_VERTICES - 1} and a positive reference length")
+            scale_refs[AXES[tokens[0]]] = [a, b, ref]
         elif tokens[0] == "verts":
-            reading = True
+            reading, verts_line = True, number
         elif tokens[0] in ("obj_file", "name", "basemesh") and len(tokens) > 1:
             header[tokens[0]] = tokens[1]
     if not rows:
@@ -60,22 +76,30 @@ def parse_mhclo(path):
     if np.isnan(scale_refs).any():
         raise LgnprepError(f"{path}: missing x_scale/y_scale/z_scale lines")
     if header.get("basemesh", "hm08") != "hm08":
-        raise LgnprepError(f"{path}: fitted to base mesh {header['basemesh']!r}, expected hm08")
+        raise LgnprepError(f"{path}: fitted to base mesh {quote(header['basemesh'])}, expected hm08")
     table = np.array(rows, dtype=np.float64)
+    indices = table[:, :3].astype(np.int64)
+    bad = np.flatnonzero(((indices < 0) | (indices >= BASE_VERTICES)).any(axis=1))
+    if len(bad):
+        raise LgnprepError(f"{path}: vertex row {bad[0]} (after 'verts' on line {verts_line}) indexes base vertex "
+                           f"{indices[bad[0]].tolist()}: expected 0..{BASE_VERTICES - 1}")
+    if not np.isfinite(table).all():
+        raise LgnprepError(f"{path}: NaN or infinite weights or offsets in the rows after line {verts_line}")
     return {
-        "indices": table[:, :3].astype(np.int64),
+        "indices": indices,
         "weights": table[:, 3:6],
         "offsets": table[:, 6:9],
         "scale_refs": scale_refs,
-        "obj_file": header.get("obj_file", path.with_suffix(".obj").name),
-        "name": header.get("name", path.stem),
+        "obj_file": safe_component(header.get("obj_file", path.with_suffix(".obj").name), path, "obj_file"),
+        "name": safe_component(header.get("name", path.stem), path, "name"),
+        "verts_line": verts_line,
     }
 
 
 def fit(binding, base_vertices):
     """Clothes vertices ``(V, 3)`` on base-mesh vertices ``(19158, 3)`` (metres, lgnprep frame)."""
     indices, weights = binding["indices"], binding["weights"]
-    if indices.max() >= len(base_vertices):
+    if indices.min() < 0 or indices.max() >= len(base_vertices):
         raise LgnprepError(
             f"mhclo indexes vertex {indices.max()}, the base mesh has {len(base_vertices)}"
         )
@@ -87,6 +111,9 @@ def fit(binding, base_vertices):
 
 def obj_vertex_lines(path):
     """Positions ``(V, 3)`` of the ``v`` lines of an OBJ file, in file order."""
-    rows = [line.split()[1:4] for line in Path(path).read_text(errors="replace").splitlines()
+    rows = [line.split()[1:4] for line in read_text(path, ".obj file", 256 * 2**20).splitlines()
             if line.startswith("v ")]
-    return np.array(rows, dtype=np.float64)
+    try:
+        return np.array(rows, dtype=np.float64)
+    except ValueError:
+        raise LgnprepError(f"{path}: a 'v' line is not three numbers") from None

@@ -120,8 +120,11 @@ def place_on_body(vertices, faces, category, sleeve, body, name="garment", rng=N
         return np.concatenate([(distance - params[5]) / 0.01] + [r / 0.01 for r in landmark])
 
     initial = np.array([0.0, theta0, *t0, 0.02])
-    fit = scipy.optimize.least_squares(residuals, initial, loss="soft_l1", f_scale=1.0, x_scale=[0.05, 0.1, 0.05,
-                                                                                               0.05, 0.05, 0.01])
+    # the scale is bounded: a free fit can shrink the garment towards nothing (a poncho did: 0.00)
+    low = [np.log(SCALE_RANGE[0]), -np.inf, -np.inf, -np.inf, -np.inf, -np.inf]
+    high = [np.log(SCALE_RANGE[1]), np.inf, np.inf, np.inf, np.inf, np.inf]
+    fit = scipy.optimize.least_squares(residuals, initial, loss="soft_l1", f_scale=1.0, bounds=(low, high),
+                                       x_scale=[0.05, 0.1, 0.05, 0.05, 0.05, 0.01])
     placed = transform(fit.x, vertices)
     distance = signed_distance(body.vertices, body.faces, placed)
     report = {
@@ -138,8 +141,11 @@ def place_on_body(vertices, faces, category, sleeve, body, name="garment", rng=N
                         f"body, above {MAX_RESIDUAL_M * 100:.0f} cm")
     if report["inside_fraction"] > MAX_INSIDE:
         problems.append(f"{report['inside_fraction'] * 100:.0f}% of it lies inside the body")
-    if not SCALE_RANGE[0] <= report["scale"] <= SCALE_RANGE[1]:
-        problems.append(f"it would be scaled by {report['scale']:.2f}")
+    if not SCALE_RANGE[0] * 1.001 <= report["scale"] <= SCALE_RANGE[1] / 1.001:
+        worst = max(report["openings_m"], key=report["openings_m"].get) if report["openings_m"] else None
+        problems.append(f"the fit stopped at the scale limit {report['scale']:.2f} (allowed {SCALE_RANGE[0]}-"
+                        f"{SCALE_RANGE[1]})" + (f": the {worst} opening was not found near its landmark "
+                                                f"({report['openings_m'][worst] * 100:.1f} cm off)" if worst else ""))
     if problems:
         residuals_text = ", ".join(f"{k} {v * 100:.1f} cm" for k, v in report["openings_m"].items())
         raise LgnprepError(f"{name}: placed poorly on the body, refused: " + "; ".join(problems)

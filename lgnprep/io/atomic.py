@@ -5,6 +5,7 @@ The one writer of every file a stage writes (meshes, shards, configs, checkpoint
 """
 
 import contextlib
+import errno
 import os
 from pathlib import Path
 
@@ -22,6 +23,10 @@ def atomic_path(path):
     try:
         yield tmp
         os.replace(tmp, path)
+    except OSError as error:
+        if error.errno in (errno.ENOSPC, errno.EDQUOT) and error.filename is None:
+            raise OSError(error.errno, os.strerror(error.errno), str(path)) from error  # name the file
+        raise
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -43,7 +48,9 @@ def atomic_folder(folder):
     tmp.mkdir()
     try:
         yield tmp
-        if folder.exists():
+        if folder.is_symlink():  # replace the link itself, never what it points to
+            folder.unlink()
+        elif folder.exists():
             shutil.rmtree(folder)
         os.replace(tmp, folder)
     finally:
@@ -81,7 +88,8 @@ def list_folders(root, marker, what):
     root = Path(root)
     if not root.is_dir():
         raise LgnprepError(f"{root}: no such folder (expected {what} folders <id>/{marker} in it)")
-    folders = sorted(p.parent for p in root.glob(f"*/{marker}"))
+    # hidden entries (an interrupted run's ``.<id>.tmp-<pid>/``) are never items
+    folders = sorted(p.parent for p in root.glob(f"*/{marker}") if not p.parent.name.startswith("."))
     if not folders:
         raise LgnprepError(f"{root}: no {what}s (expected <id>/{marker} folders)")
     return folders

@@ -22,6 +22,7 @@ from lgnprep import __version__
 from lgnprep.errors import LgnprepError, ShardError
 from lgnprep.io.checksum import sha256_file
 from lgnprep.io.atomic import atomic_path
+from lgnprep.io.safety import inside, is_regular_file, quote, read_yaml
 
 SCHEMA_VERSION = 1
 
@@ -30,12 +31,18 @@ def load(path):
     path = Path(path)
     if not path.exists():
         return {"schema_version": SCHEMA_VERSION, "lgnprep_version": __version__, "inputs": {}, "outputs": {}}
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as error:
-        raise LgnprepError(f"{path}: not valid YAML ({error})")
+    data = read_yaml(path, "manifest") or {}
+    if not isinstance(data, dict):
+        raise LgnprepError(f"{path}: expected a mapping (schema_version, inputs, outputs), got {type(data).__name__}")
     data.setdefault("inputs", {})
     data.setdefault("outputs", {})
+    for key in ("inputs", "outputs"):
+        if not isinstance(data[key], dict):
+            raise LgnprepError(f"{path}: key {key!r}: expected a mapping of names, got {type(data[key]).__name__}")
+    for stage, files in data["outputs"].items():
+        if not isinstance(files, list) or not all(isinstance(e, dict) and isinstance(e.get("path"), str)
+                                                  and isinstance(e.get("sha256"), str) for e in files):
+            raise LgnprepError(f"{path}: outputs.{quote(stage)[1:-1]}: expected a list of {{path, sha256, bytes}}")
     return data
 
 
@@ -100,21 +107,41 @@ def entries(manifest_path):
     found = [(stage, e, root / e["path"]) for stage, files in data["outputs"].items() for e in files]
     for name, value in data["inputs"].items():
         for entry in value if isinstance(value, list) else [value]:
-            if isinstance(entry, dict) and "path" in entry and "sha256" in entry:
+            if isinstance(entry, dict) and isinstance(entry.get("path"), str) and "sha256" in entry:
                 path = Path(entry["path"])
                 found.append((f"input {name}", entry, path if path.is_absolute() else root / path))
     return found
 
 
+#: Where a manifest's files may lie besides its own folder: lgnprep's package (the shipped rules).
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+
+
+def _refusal(stage, path, root):
+    """Why ``path`` is not hashed (outside the manifest's folder and the package, or not a
+    regular file), or None."""
+    if not (inside(root, path) or (stage.startswith("input") and inside(PACKAGE_ROOT, path))):
+        return f"{stage}: {path} lies outside the manifest's folder {root}: not checked (refused)"
+    if path.exists() and not is_regular_file(path):
+        return f"{stage}: {path} is not a regular file: not checked (refused)"
+    return None
+
+
 def verify(manifest_path):
-    """``(checked, problems)``: every output file re-hashed; inputs with a path and sha256 too."""
+    """``(checked, problems)``: every output file re-hashed; inputs with a path and sha256 too.
+    Only regular files inside the manifest's folder (and, for inputs, lgnprep's package) are
+    read: a path elsewhere, a device or a FIFO is a problem, never opened."""
     manifest_path = Path(manifest_path)
     if not manifest_path.exists():
         raise LgnprepError(f"{manifest_path}: no such manifest")
+    root = manifest_path.parent
     checked, problems = 0, []
     for stage, entry, path in entries(manifest_path):
         checked += 1
-        if not path.exists():
+        refusal = _refusal(stage, path, root)
+        if refusal:
+            problems.append(refusal)
+        elif not path.exists():
             problems.append(f"{stage}: {path} is missing")
         elif sha256_file(path) != entry["sha256"]:
             problems.append(f"{stage}: {path} changed (sha256 differs from the manifest)" + _damage(path))

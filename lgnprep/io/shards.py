@@ -8,6 +8,8 @@ damaged byte is an error when it is read, never a silent wrong value: :func:`che
 every dataset and names the first damaged one.
 """
 
+import hashlib
+import io
 import json
 from pathlib import Path
 
@@ -68,27 +70,94 @@ def write_shard(path, results, root_attrs, datasets, prefix="", compression=COMP
 
     Each result holds ``meta`` (the outfit.json), ``seed``, ``layer_names``,
     ``layer_categories`` and one array per name in ``datasets``, stored under
-    ``/outfits/<id>/<prefix><name>``.
+    ``/outfits/<id>/<prefix><name>``. The file is built in memory and written by Python, so a
+    full disk is an ``OSError`` naming the file (HDF5's own writer crashes the process there).
     """
-    with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w", track_order=True) as handle:
-            for key, value in root_attrs.items():
-                handle.attrs[key] = value
-            group = handle.create_group("outfits")
-            for result in results:
-                meta = result["meta"]
-                outfit = group.create_group(meta["id"])
-                for name in datasets:
-                    _create(outfit, prefix + name, np.asarray(result[name]), compression)
-                outfit.attrs["layer_names"] = json.dumps(result["layer_names"])
-                outfit.attrs["layer_categories"] = json.dumps(result["layer_categories"])
-                outfit.attrs["covers"] = json.dumps(meta["covers"])
-                outfit.attrs["pose"] = meta["pose"]
-                outfit.attrs["seed"] = int(result["seed"])
-                outfit.attrs["outfit_json"] = json.dumps(meta)
-            handle.attrs["outfit_count"] = len(results)
-            handle.attrs["complete"] = True
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w", track_order=True) as handle:
+        for key, value in root_attrs.items():
+            handle.attrs[key] = value
+        group = handle.create_group("outfits")
+        for result in results:
+            meta = result["meta"]
+            outfit = group.create_group(meta["id"])
+            for name in datasets:
+                _create(outfit, prefix + name, np.asarray(result[name]), compression)
+            outfit.attrs["layer_names"] = json.dumps(result["layer_names"])
+            outfit.attrs["layer_categories"] = json.dumps(result["layer_categories"])
+            outfit.attrs["covers"] = json.dumps(meta["covers"])
+            outfit.attrs["pose"] = meta["pose"]
+            outfit.attrs["seed"] = int(result["seed"])
+            outfit.attrs["outfit_json"] = json.dumps(meta)
+        handle.attrs["outfit_count"] = len(results)
+        handle.attrs["complete"] = True
+        handle.attrs[DIGEST] = attributes_digest(handle)
+    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
+        handle.write(buffer.getbuffer())
     return Path(path)
+
+
+#: The root attribute holding :func:`attributes_digest`.
+DIGEST = "attributes_sha256"
+
+
+def _attribute_bytes(value):
+    if isinstance(value, bytes):
+        return value
+    if isinstance(value, np.ndarray):
+        return value.dtype.str.encode() + repr(value.shape).encode() + value.tobytes()
+    if isinstance(value, np.generic):
+        return value.dtype.str.encode() + value.tobytes()
+    return f"{type(value).__name__}:{value}".encode()
+
+
+def attributes_digest(handle):
+    """sha256 over every attribute of every object of an open shard (names, types and values,
+    in sorted order), the digest's own attribute left out: Fletcher-32 guards the datasets,
+    this guards the metadata (categories, covers, the outfit.json) a reader trusts."""
+    digest = hashlib.sha256()
+    objects = [("/", handle)]
+    handle.visititems(lambda name, item: objects.append((name, item)))
+    for name, item in sorted(objects, key=lambda pair: pair[0]):
+        for key in sorted(item.attrs.keys()):
+            if name == "/" and key == DIGEST:
+                continue
+            digest.update(f"{name}\0{key}\0".encode())
+            digest.update(_attribute_bytes(item.attrs[key]))
+            digest.update(b"\0")
+    return digest.hexdigest()
+
+
+def _version_tuple(text):
+    try:
+        return tuple(int(part) for part in str(text).split("."))
+    except ValueError:
+        return None
+
+
+#: Shard stage -> (its shards' name in messages, the command that writes them).
+STAGE_COMMANDS = {"fields": ("field ", "lgnprep sample-fields"), "views": ("view ", "lgnprep render-views")}
+
+
+def check_provenance(path, handle):
+    """Raise :class:`ShardError` naming ``path`` if the shard is of another schema, of an unknown
+    (newer or unreadable) lgnprep version, or if its attributes do not match their digest."""
+    version = handle.attrs.get("schema_version")
+    if version != SCHEMA_VERSION:
+        kind, command = STAGE_COMMANDS.get(str(handle.attrs.get("stage", "")), ("", "its stage"))
+        raise ShardError(f"{path}: {kind}shard of schema {version}, this lgnprep reads schema {SCHEMA_VERSION}: run "
+                         f"{command} again into this folder (it rewrites the old shards)")
+    written_by = handle.attrs.get("lgnprep_version")
+    theirs, ours = _version_tuple(written_by), _version_tuple(__version__)
+    if theirs is None or theirs > ours:
+        raise ShardError(f"{path}: written by lgnprep {written_by!s:.40}, unknown to this lgnprep {__version__}: refused")
+    stored = handle.attrs.get(DIGEST)
+    if stored is None:
+        raise ShardError(f"{path}: no attribute digest ({DIGEST}): written before lgnprep checked its metadata, or "
+                         "not by lgnprep; run its stage again")
+    if str(stored) != attributes_digest(handle):
+        raise ShardError(f"{path}: attributes differ from their digest ({DIGEST}): the metadata was changed "
+                         "(categories, covers, outfit.json); run its stage again")
 
 
 def root_attributes(stage, config_hash, count, index, extra=None):
@@ -148,6 +217,10 @@ def check_shard(path):
     naming the file and the first damaged dataset. Returns the number of datasets."""
     path = Path(path)
     with _open(path) as handle:
+        try:
+            check_provenance(path, handle)
+        except READ_ERRORS as error:
+            raise ShardError(f"{path}: attributes are damaged ({error})")
         return _check_group(path, handle, "")
 
 
@@ -157,8 +230,6 @@ def shard_is_complete(path, expected_ids, config_hash, datasets, prefix=""):
     try:
         with h5py.File(path, "r") as handle:
             if not handle.attrs.get("complete", False) or handle.attrs.get("config_hash") != config_hash:
-                return False
-            if handle.attrs.get("schema_version") != SCHEMA_VERSION:
                 return False
             if json.loads(handle.attrs.get("failed", "{}")):
                 return False
@@ -228,15 +299,12 @@ def index_shards(folder):
     fields, views = {}, {}
     for path in sorted(folder.glob("fields-*.h5")):
         with _open(path) as handle:
-            version = handle.attrs.get("schema_version")
-        if version != SCHEMA_VERSION:
-            raise ShardError(f"{path}: field shard of schema {version}, this lgnprep reads schema {SCHEMA_VERSION} "
-                             "(its rows are stored shuffled so that an item reads one slice): run lgnprep "
-                             "sample-fields again into this folder (it rewrites the old shards)")
+            check_provenance(path, handle)
         for outfit_id in outfit_ids(path):
             fields[outfit_id] = str(path)
     for path in sorted(folder.glob("views-*.h5")):
-        with h5py.File(path, "r") as handle:
+        with _open(path) as handle:
+            check_provenance(path, handle)
             for outfit_id, group in handle["outfits"].items():
                 views[outfit_id] = (str(path), group["views/rgb"].shape[0])
     common = sorted(set(fields) & set(views))

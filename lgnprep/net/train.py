@@ -147,10 +147,31 @@ def load_checkpoint(path, device="cpu"):
     if not path.exists():
         raise LgnprepError(f"{path}: no such checkpoint")
     try:
-        return torch.load(path, map_location=device, weights_only=True)
-    except (pickle.UnpicklingError, RuntimeError, EOFError, AttributeError, ValueError) as error:
+        state = torch.load(path, map_location=device, weights_only=True)
+    except pickle.UnpicklingError as error:
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise LgnprepError(f"{path}: refused: not a checkpoint of plain tensors and data ({first})")
+        raise LgnprepError(f"{path}: refused: not a checkpoint of plain tensors and data ({first[:160]})")
+    except (RuntimeError, EOFError, AttributeError, ValueError, OSError) as error:
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise LgnprepError(f"{path}: damaged or truncated, not a complete checkpoint file ({first[:160]}); "
+                           "train again or copy it again")
+    problem = _checkpoint_problem(state)
+    if problem:
+        raise LgnprepError(f"{path}: not an lgn checkpoint: {problem}")
+    return state
+
+
+def _checkpoint_problem(state):
+    """What an lgn checkpoint lacks (its ``config`` with the network sections, its ``model``
+    weights), or None."""
+    if not isinstance(state, dict):
+        return f"expected a mapping, got {type(state).__name__}"
+    missing = [key for key in ("config", "model") if key not in state]
+    if missing:
+        return f"missing {', '.join(missing)}"
+    if not isinstance(state["config"], dict) or not isinstance(state["config"].get("model"), dict):
+        return "its config has no 'model' section"
+    return None
 
 
 def loss_figure(metrics_path, png_path):

@@ -34,6 +34,7 @@ from lgnprep.geometry.triangles import barycentric
 from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import inside_out
 from lgnprep.io.atomic import atomic_folder, write_text
+from lgnprep.io.safety import remove_stale_temps
 from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration, shared_work
 from lgnprep.outfits.folder import HAIR, mesh_name, uv_name, write_outfit
 from lgnprep.outfits.rules import load_rules, sample_outfits
@@ -477,6 +478,7 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     config = CombineConfig.from_dict({**base, **options}, "combine")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(out, log)
     jobs = plan_specs(library, config.poses, config.count, seed, parse_body_params(config.body_params),
                       config.rules, log)
     write_text(out / CONFIG_FILE, yaml.safe_dump({"combine": config.as_dict(), "seed": seed,

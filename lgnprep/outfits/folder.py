@@ -19,10 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from lgnprep.categories import BODY
+from lgnprep.categories import BODY, CATEGORIES
 from lgnprep.errors import LgnprepError
 from lgnprep.io.atomic import list_folders
 from lgnprep.io.mesh import write_ply
+from lgnprep.io.safety import confined, quote, read_text, safe_component
 
 META = "outfit.json"
 REQUIRED = ("id", "layers", "covers", "pose")
@@ -51,11 +52,13 @@ def uv_name(index, category):
 HAIR = "hair.ply"
 
 
-def _read_mesh(path, folder):
-    """``(vertices (V, 3) float64, faces (F, 3) int64)`` of a mesh an outfit lists, or an error
-    naming the file and what is wrong with it."""
+def _read_mesh(folder, name, key):
+    """``(vertices (V, 3) float64, faces (F, 3) int64)`` of the mesh ``name`` that an outfit
+    lists under ``key`` (confined to its folder), or an error naming the file and what is wrong."""
     import trimesh
 
+    folder = Path(folder)
+    path = confined(folder, name, folder / META, key)
     if not path.exists():
         raise LgnprepError(f"{path}: missing (listed in {folder / META})")
     try:
@@ -68,7 +71,10 @@ def _read_mesh(path, folder):
         raise LgnprepError(f"{path}: empty mesh")
     if not np.isfinite(vertices).all():
         raise LgnprepError(f"{path}: NaN or infinite vertex coordinates")
-    return vertices, np.asarray(mesh.faces, dtype=np.int64)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise LgnprepError(f"{path}: faces reference missing vertices (expected indices < {len(vertices):,})")
+    return vertices, faces
 
 
 def load_appearance(folder, meta):
@@ -79,13 +85,27 @@ def load_appearance(folder, meta):
     appearance = meta.get("appearance")
     if not appearance:
         return None
-    uv = [np.load(folder / entry["uv"]) if entry.get("uv") else None for entry in meta["layers"]]
+    uv = [_read_uv(folder, k, entry) for k, entry in enumerate(meta["layers"])]
     hair = appearance.get("hair")
     if hair and hair.get("mesh"):
-        vertices, faces = _read_mesh(folder / hair["mesh"], folder)
+        vertices, faces = _read_mesh(folder, hair["mesh"], "appearance.hair.mesh")
         hair = dict(hair, vertices=vertices, faces=faces)
     return {"skin_rgb": appearance["skin_rgb"], "lights": appearance["lights"], "hair": hair,
             "fabrics": [entry.get("fabric") for entry in meta["layers"]], "uv": uv}
+
+
+def _read_uv(folder, index, entry):
+    """Layer ``index``'s texture coordinates ``(F, 3, 2)``, or None when it has none."""
+    if not entry.get("uv"):
+        return None
+    path = confined(folder, entry["uv"], Path(folder) / META, f"layers[{index}].uv")
+    try:
+        uv = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as error:
+        raise LgnprepError(f"{path}: not a readable .npy array ({' '.join(str(error).split())[:120]})")
+    if uv.ndim != 3 or uv.shape[1:] != (3, 2) or not np.isfinite(uv).all():
+        raise LgnprepError(f"{path}: shape {uv.shape}, expected finite (F, 3, 2) texture coordinates")
+    return uv
 
 
 def list_outfits(root):
@@ -99,15 +119,50 @@ def read_meta(folder):
     if not meta_path.exists():
         raise LgnprepError(f"{meta_path}: missing (not an outfit folder written by lgnprep combine)")
     try:
-        meta = json.loads(meta_path.read_text())
+        meta = json.loads(read_text(meta_path, "outfit.json"))
     except json.JSONDecodeError as error:
         raise LgnprepError(f"{meta_path}: not valid JSON ({error})")
+    check_meta(meta, meta_path)
+    return meta
+
+
+def check_meta(meta, meta_path):
+    """Validate an ``outfit.json`` mapping: types, the layers, the covering pairs against the
+    layer count, the id against its folder's name; one-line errors naming the file and the key."""
+    if not isinstance(meta, dict):
+        raise LgnprepError(f"{meta_path}: expected a JSON object, got {type(meta).__name__}")
     missing = [key for key in REQUIRED if key not in meta]
     if missing:
         raise LgnprepError(f"{meta_path}: missing metadata {', '.join(map(repr, missing))}")
-    if not meta["layers"] or meta["layers"][0].get("category") != BODY:
-        raise LgnprepError(f"{meta_path}: layer 0 must be the body")
-    return meta
+    outfit_id = safe_component(meta["id"], meta_path, "key 'id'")
+    if outfit_id != Path(meta_path).parent.name:
+        raise LgnprepError(f"{meta_path}: key 'id' is {quote(outfit_id)} but the folder is "
+                           f"{quote(Path(meta_path).parent.name)} (they must agree)")
+    if not isinstance(meta["pose"], str):
+        raise LgnprepError(f"{meta_path}: key 'pose': expected a string, got {quote(meta['pose'])}")
+    layers = meta["layers"]
+    if not isinstance(layers, list) or not layers:
+        raise LgnprepError(f"{meta_path}: key 'layers': expected a non-empty list, got {quote(layers)}")
+    for k, entry in enumerate(layers):
+        if not isinstance(entry, dict):
+            raise LgnprepError(f"{meta_path}: key 'layers'[{k}]: expected an object, got {quote(entry)}")
+        category = entry.get("category")
+        allowed = (BODY,) if k == 0 else CATEGORIES
+        if category not in allowed:
+            raise LgnprepError(f"{meta_path}: key 'layers'[{k}].category: {quote(category)} (expected "
+                               f"{'the body' if k == 0 else 'one of ' + ', '.join(CATEGORIES)})")
+        if not isinstance(entry.get("mesh"), str):
+            raise LgnprepError(f"{meta_path}: key 'layers'[{k}].mesh: expected a file name, got "
+                               f"{quote(entry.get('mesh'))}")
+    pairs = meta["covers"]
+    if not isinstance(pairs, list):
+        raise LgnprepError(f"{meta_path}: key 'covers': expected a list of [outer, inner] pairs, got {quote(pairs)}")
+    for k, pair in enumerate(pairs):
+        valid = (isinstance(pair, list) and len(pair) == 2
+                 and all(isinstance(v, int) and not isinstance(v, bool) for v in pair))
+        if not valid or not (1 <= pair[0] < len(layers) and 0 <= pair[1] < len(layers) and pair[0] != pair[1]):
+            raise LgnprepError(f"{meta_path}: key 'covers'[{k}]: {quote(pair)} (expected [outer, inner] layer "
+                               f"indices, outer 1..{len(layers) - 1}, inner 0..{len(layers) - 1}, different)")
 
 
 def categories(meta):
@@ -125,8 +180,8 @@ def load_outfit(folder):
     folder = Path(folder)
     meta = read_meta(folder)
     layers = []
-    for entry in meta["layers"]:
-        vertices, faces = _read_mesh(folder / entry["mesh"], folder)
+    for k, entry in enumerate(meta["layers"]):
+        vertices, faces = _read_mesh(folder, entry["mesh"], f"layers[{k}].mesh")
         layers.append(Layer(entry.get("name", entry["category"]), entry["category"], vertices, faces))
     return meta, layers
 

@@ -4,7 +4,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-import yaml
+from lgnprep.io.safety import load_yaml, read_text
 
 from lgnprep.errors import LgnprepError
 from lgnprep.categories import CATEGORIES, SLEEVE_ORDER
@@ -82,15 +82,8 @@ def load_rules(path=None):
     if path is None:
         text, source = resources.files("lgnprep.outfits").joinpath("rules.yaml").read_text(), "rules.yaml"
     else:
-        path = Path(path)
-        if not path.exists():
-            raise LgnprepError(f"{path}: no such rules file")
-        text, source = path.read_text(), str(path)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise LgnprepError(f"{source}: not valid YAML ({error})")
-    return parse_rules(data, source)
+        text, source = read_text(path, "rules file"), str(path)
+    return parse_rules(load_yaml(text, source), source)
 
 
 def sleeves_allowed(garments, rule="inner_not_shorter"):

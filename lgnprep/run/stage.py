@@ -19,6 +19,7 @@ from pathlib import Path
 
 from lgnprep.errors import ConfigError
 from lgnprep.io.atomic import write_text
+from lgnprep.io.safety import remove_stale_temps
 from lgnprep.io.shards import root_attributes, shard_is_complete, shard_name, write_shard
 from lgnprep.run.executors import make_executor
 from lgnprep.run.progress import Progress
@@ -134,6 +135,7 @@ def run_stage(stage, folders, out, seed=0, config=None, runner=RunnerOptions(), 
         raise ConfigError(f"--outfits-per-shard {runner.outfits_per_shard}: must be at least 1")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(out, log)
     hash_ = config_hash(config, seed, runner.outfits_per_shard)
     todo, count, planned = plan_shards(stage, folders, out, hash_, runner)
     write_text(out / f"{stage.name}_config.json", json.dumps(
