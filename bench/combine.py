@@ -49,7 +49,7 @@ def main():
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        synth_library(tmp / "lib", seed=3, spacing=args.spacing, log=lambda m: None)
+        synth_library(tmp / "lib", seed=3, spacing=args.spacing, log=lambda m: None, cloth=False)
         (tmp / "rules.yaml").write_text(RULES)
         posing = time_posing(tmp / "lib", args.pose)
         jobs = plan(tmp / "lib", [args.pose], args.count, 0, rules_path=tmp / "rules.yaml", log=lambda m: None)

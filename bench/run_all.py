@@ -44,7 +44,7 @@ def main():
         from lgnprep.garments.build import synth_library
         from lgnprep.outfits.combine import combine
 
-        synth_library(tmp / "lib", seed=3, spacing=0.01, log=lambda m: None)
+        synth_library(tmp / "lib", seed=3, spacing=0.01, log=lambda m: None, cloth=False)
         (tmp / "rules.yaml").write_text("combinations:\n  - name: shirt_pant_coat\n    layers: [shirt, pant, coat]\n")
         combine(tmp / "lib", tmp / "outfits", poses=["rest"], count=1, seed=0, rules_path=tmp / "rules.yaml",
                 log=lambda m: None)

@@ -117,7 +117,7 @@ def make_outfits(root, count):
     from lgnprep.garments.build import synth_library
     from lgnprep.outfits.combine import combine
 
-    synth_library(root / "lib", seed=3, spacing=0.01, log=lambda m: None)
+    synth_library(root / "lib", seed=3, spacing=0.01, log=lambda m: None, cloth=False)
     (root / "rules.yaml").write_text("combinations:\n  - name: shirt_pant_coat\n    layers: [shirt, pant, coat]\n")
     combine(root / "lib", root / "outfits", poses=["rest", "walk"], count=max(1, (count + 1) // 2), seed=0,
             rules_path=root / "rules.yaml", workers=2, log=lambda m: None)

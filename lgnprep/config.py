@@ -142,11 +142,15 @@ class GarmentsConfig(_Section):
 
     SECTION: typing.ClassVar[str] = "garments"
     count: int = 1  # garments per variant (12 variants)
-    spacing: float = 0.01  # m, grid spacing of the offset surfaces (about the edge length)
+    spacing: float = 0.01  # m, grid spacing of the cut's offset surface
+    drape: bool = True  # cut each garment from its pattern and drape it (False: the offset shells)
+    edge: float = 0.02  # m, edge length of the cloth mesh
+    drape_seconds: float = 3.0  # most simulated seconds a drape may take to settle
 
     def check(self, where):
         _positive(where, count=self.count, spacing=self.spacing)
-        _within(where, count=(self.count, 1, 10_000), spacing=(self.spacing, 0.002, 0.1))
+        _within(where, count=(self.count, 1, 10_000), spacing=(self.spacing, 0.002, 0.1),
+                edge=(self.edge, 0.005, 0.1), drape_seconds=(self.drape_seconds, 0.1, 60.0))
 
 
 @dataclass(frozen=True)

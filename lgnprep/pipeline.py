@@ -80,13 +80,16 @@ class Context:
 
 def stage_garments(ctx):
     from lgnprep.garments.build import synth_library
+    from lgnprep.garments.cloth import ClothConfig
     from lgnprep.garments.library import manifest_entries
     from lgnprep.garments.show import library_sheet
 
     section = ctx.config.garments
-    folders = synth_library(ctx.library, ctx.config.seed, section.count, section.spacing, log=_quiet)
+    folders = synth_library(ctx.library, ctx.config.seed, section.count, section.spacing, log=_quiet,
+                            cloth=ClothConfig.of(section), workers=ctx.config.workers, threads=ctx.config.threads)
     library_sheet(ctx.library, ctx.library / "library.png")
-    files = [f / name for f in folders for name in ("mesh.ply", "garment.yaml", "skinning.npz")]
+    files = [f / name for f in folders for name in ("mesh.ply", "garment.yaml", "skinning.npz", "pattern.npy")
+             if (f / name).exists()]
     return {"files": files, "pictures": [ctx.library / "library.png"], "summary": f"{len(folders)} garments",
             "inputs": {"garments": manifest_entries(ctx.library)}}
 

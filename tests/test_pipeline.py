@@ -10,7 +10,7 @@ import yaml
 pytest.importorskip("pyrender", reason="the pipeline renders views")
 
 SMALLEST = {
-    "garments": {"count": 1, "spacing": 0.02},
+    "garments": {"count": 1, "spacing": 0.02, "drape": False},  # shells: the drape is tests/garments/test_cloth.py's
     "combine": {"poses": ["t_pose"], "count": 1},
     "sample_fields": {"surface_count": 512, "gif_count": 512, "boundary_count": 64, "remesh_resolution": 48,
                       "gif_resolution": 24},

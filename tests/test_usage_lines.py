@@ -36,7 +36,7 @@ def dataset(tmp_path_factory, anny_available):
     from lgnprep.garments.build import synth_library
 
     root = tmp_path_factory.mktemp("dataset")
-    synth_library(root / "garments", seed=2, count=1, spacing=0.02, log=lambda m: None)
+    synth_library(root / "garments", seed=2, count=1, spacing=0.02, log=lambda m: None, cloth=False)
     (root / "lgnprep.yaml").write_text(DATASET_CONFIG)
     (root / "rules.yaml").write_text(RULES)
     scripts = Path(sys.executable).parent

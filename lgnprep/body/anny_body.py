@@ -43,22 +43,35 @@ def cache_dir():
     return Path(os.environ.get("LGNPREP_CACHE_DIR", Path.home() / ".cache" / "lgnprep"))
 
 
-def _quiet_warp():
-    """anny's skinning runs on NVIDIA Warp, whose start-up banner and CUDA notices would fill every
-    log (lgnprep runs anny on the CPU): errors only."""
+def quiet_warp():
+    """Start NVIDIA Warp (anny's skinning, newton's cloth) without its banner and CUDA notices:
+    on a machine without a GPU its native start-up prints "Warp CUDA warning: Could not find or
+    load the NVIDIA CUDA driver" to the process's stderr, which lgnprep's CPU runs do not need.
+    Returns the warp module, or None when it is not installed."""
     try:
         import warp
     except ImportError:
-        return
+        return None
+    warp.config.quiet = True
     if hasattr(warp, "LOG_ERROR"):
         warp.config.log_level = warp.LOG_ERROR
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            warp.init()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+    return warp
 
 
 @lru_cache(maxsize=None)
 def anny_model():
     """The anny model (built once per process; the first build is cached on disk)."""
     try:
-        _quiet_warp()
+        quiet_warp()
         import anny
         import anny.paths
     except ImportError as error:

@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from lgnprep.categories import CATEGORIES, LENGTHS, SLEEVES, VARIANTS
-from lgnprep.cli.common import add_config_flag, config_line, log, report, resolve
+from lgnprep.cli.common import add_config_flag, add_threads_flag, config_line, log, report, resolve, threads
 from lgnprep.config import GARMENTS_DIR, GarmentsConfig, override
 from lgnprep.errors import ConfigError
 from lgnprep.garments.build import CONFIG_FILE
@@ -18,8 +18,13 @@ def register(commands):
     synth.add_argument("--seed", type=int, help="default: the config's, 0")
     synth.add_argument("--count", type=int, help=f"garments per variant ({len(VARIANTS)} variants; "
                                                  f"default {GarmentsConfig.count})")
-    synth.add_argument("--spacing", type=float, help=f"grid spacing in metres, about the edge length "
+    synth.add_argument("--spacing", type=float, help=f"grid spacing of the cut in metres "
                                                      f"(default {GarmentsConfig.spacing})")
+    synth.add_argument("--edge", type=float, help=f"edge length of the cloth mesh in metres (default {GarmentsConfig.edge})")
+    synth.add_argument("--no-drape", action="store_true",
+                       help="write the cut's offset shells, not cloth cut from patterns and draped")
+    synth.add_argument("--workers", type=int, help="garments draped at a time, one process each (default: the config's)")
+    add_threads_flag(synth)
     add_config_flag(synth)
     synth.set_defaults(run=_synth)
 
@@ -56,11 +61,15 @@ def register(commands):
 
 def _synth(args):
     from lgnprep.garments.build import synth_library
+    from lgnprep.garments.cloth import ClothConfig
 
-    config, seed, _ = resolve(args)
-    section = override(config.garments, count=args.count, spacing=args.spacing)
-    log(f"synthesizing {section.count} garment(s) of each of {len(VARIANTS)} variants into {args.out}")
-    folders = synth_library(args.out, seed, section.count, section.spacing)
+    config, seed, workers = resolve(args)
+    section = override(config.garments, count=args.count, spacing=args.spacing, edge=args.edge,
+                       drape=False if args.no_drape else None)
+    log(f"synthesizing {section.count} garment(s) of each of {len(VARIANTS)} variants into {args.out}"
+        + (f", cut from patterns and draped ({workers} at a time)" if section.drape else " (offset shells)"))
+    folders = synth_library(args.out, seed, section.count, section.spacing, cloth=ClothConfig.of(section), workers=workers,
+                            threads=threads(args, config), log=log)
     report(f"the anny body; {config_line(config)}", f"{args.out}/ ({len(folders)} garments)",
            args.out / CONFIG_FILE)
     return 0

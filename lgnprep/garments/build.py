@@ -1,5 +1,7 @@
 """Making garment libraries: synthesis, import of real meshes, import of MakeHuman clothes."""
 
+import json
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +13,9 @@ from lgnprep.errors import LgnprepError
 from lgnprep.garments import makehuman
 from lgnprep.garments.library import check_variant, load_garment, save_garment
 from lgnprep.garments.skinning import dense_weights, top_bones, transfer_weights
+from lgnprep.garments.cloth import make_cloth
 from lgnprep.garments.synth import (
-    MAKING_POSE, BodyDistance, Landmarks, check_garment, sample_parameters, synthesize,
+    CLOTH_LOOSENESS, MAKING_POSE, BodyDistance, Landmarks, check_garment, sample_parameters, synthesize,
 )
 from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.topology import face_components
@@ -48,57 +51,150 @@ def fit_report(vertices, body):
     }
 
 
-def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print):
+def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print, cloth=None, workers=1, threads=0,
+                  variants=VARIANTS):
     """Synthesize ``count`` garments of every variant in :data:`VARIANTS` into ``out``.
 
-    A garment whose folder already holds the same seed and parameters is skipped (resume).
-    Returns the garment folders in order.
+    ``cloth``: a :class:`~lgnprep.garments.cloth.ClothConfig` (the default): each garment is cut
+    from its pattern and draped (:mod:`lgnprep.garments.cloth`), ``workers`` garments at a time
+    (one process each: warp's CPU kernels use one core); ``cloth=False``: the offset shells
+    alone. A garment whose folder already holds the same seed and parameters is skipped
+    (resume). ``variants``: the ``(category, variant)`` pairs to make (default: all). Returns
+    the garment folders in order; the rejected draws and their reasons are logged and written
+    to ``OUT/rejected.json``.
     """
+    from lgnprep.garments.cloth import ClothConfig
+    from lgnprep.run.executors import make_executor
+
+    cloth = ClothConfig() if cloth is None else cloth
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     remove_stale_temps(out, log)
     write_text(out / CONFIG_FILE, yaml.safe_dump(
         {"config": {"count": int(count), "spacing": float(spacing)}, "seed": int(seed),
-         "phenotype": phenotype}, sort_keys=False))
-    body = make_body(phenotype, pose=MAKING_POSE)
-    distance = None
-    folders = []
-    for category, variant in VARIANTS:
+         "phenotype": phenotype, "cloth": _cloth_meta(cloth)}, sort_keys=False))
+    jobs = []
+    for category, variant in variants:
         for index in range(count):
             garment_id = f"{category}_{variant}_{index:02d}" if variant else f"{category}_{index:02d}"
-            item_seed = derive_seed(seed, garment_id)
-            folder = out / garment_id
-            if _already_made(folder, item_seed, spacing):
-                log(f"  {garment_id}: done already, skipped")
-                folders.append(folder)
-                continue
-            if distance is None:
-                distance = BodyDistance(body, spacing=spacing)
+            jobs.append((garment_id, category, variant, derive_seed(seed, garment_id)))
+    strata = looseness_strata(jobs, seed) if cloth else {}
+    folders, rejected = {}, {}
+    todo = []
+    for garment_id, category, variant, item_seed in jobs:
+        if _already_made(out / garment_id, item_seed, spacing, cloth, strata.get(garment_id)):
+            log(f"  {garment_id}: done already, skipped")
+            folders[garment_id] = out / garment_id
+        else:
+            todo.append((garment_id, category, variant, item_seed))
+    with make_executor(workers, threads=threads) as executor:
+        futures = [executor.submit(make_garment, str(out), garment_id, category, variant, item_seed, seed, spacing,
+                                   phenotype, cloth, strata.get(garment_id))
+                   for garment_id, category, variant, item_seed in todo]
+        for (garment_id, *_), future in zip(todo, futures):
+            folder, lines, refused = future.result()
+            for line in lines:
+                log(line)
+            rejected.update(refused)
+            if folder is not None:
+                folders[garment_id] = Path(folder)
+    write_text(out / REJECTED_FILE, json.dumps(rejected, indent=1))
+    if rejected:
+        log(f"  {len(rejected)} draws rejected (reasons in {out / REJECTED_FILE})")
+    return [folders[g] for g, *_ in jobs if g in folders]
+
+
+def looseness_strata(jobs, seed):
+    """``{garment id: (k, n)}``: the n garments of a category share its looseness range out, one
+    equal part each, in a seeded order (so a library's coats range from fitted to loose, and a
+    sleeve length does not decide the looseness)."""
+    strata = {}
+    for category in dict.fromkeys(job[1] for job in jobs):
+        ids = [job[0] for job in jobs if job[1] == category]
+        order = np.random.default_rng(derive_seed(seed, f"looseness-{category}")).permutation(len(ids))
+        strata.update({garment_id: (int(k), len(ids)) for garment_id, k in zip(ids, order)})
+    return strata
+
+
+#: Draws rejected by ``garments synth`` (id and attempt -> reason), beside the library.
+REJECTED_FILE = "rejected.json"
+
+
+def _cloth_meta(cloth):
+    """What a library's cloth depends on (recorded, and compared on resume)."""
+    if not cloth:
+        return None
+    from lgnprep.garments.drape import engine_version
+
+    return {"edge_m": float(cloth.edge), "drape": cloth.drape.as_dict(), "engine": engine_version()}
+
+
+@lru_cache(maxsize=4)
+def _making_body(phenotype_items, spacing):
+    """The making-pose body and its distance grid, once per process."""
+    body = make_body(dict(phenotype_items) if phenotype_items is not None else None, pose=MAKING_POSE)
+    return body, BodyDistance(body, spacing=spacing)
+
+
+def make_garment(out, garment_id, category, variant, item_seed, seed, spacing, phenotype, cloth, stratum=None):
+    """Task: make and write one library garment. Returns ``(folder or None, log lines,
+    rejected {draw: reason})``; a draw that misses the cloth limits is rejected and the next
+    seeded draw is tried (at most :data:`SYNTH_ATTEMPTS`)."""
+    out = Path(out)
+    lines, rejected = [], {}
+    body, distance = _making_body(tuple(sorted(phenotype.items())) if phenotype else None, spacing)
+    start = 0
+    pattern = report = None
+    while True:
+        try:
             params, vertices, faces, topology = synthesize_garment(body, distance, category, variant, item_seed,
-                                                                    garment_id)
-            bones, weights = transfer_weights(vertices, faces, body)
-            meta = {
-                "id": garment_id,
-                "category": category,
-                **_variant_fields(category, variant),
-                "units": "m",
-                "source": f"lgnprep garments synth (seed {seed}, item seed {item_seed})",
-                "licence": SYNTH_LICENCE,
-                "body": _body_meta(body),
-                "seed": int(item_seed),
-                "parameters": params,
-                "grid_spacing_m": float(spacing),
-                "boundary_loops": topology.boundary_loops,
-                "fit": fit_report(vertices, body),
-            }
-            save_garment(folder, vertices, faces, meta, bones, weights, body.bone_labels,
-                         fabric=garment_fabric(item_seed))
-            log(
-                f"  {garment_id}: {len(vertices)} vertices, {len(faces)} faces, "
-                f"{topology.boundary_loops} loops, gap {meta['fit']['median_gap_m'] * 1e3:.1f} mm"
-            )
-            folders.append(folder)
-    return folders
+                                                                    garment_id, cloth=bool(cloth), first=start,
+                                                                    stratum=stratum)
+        except LgnprepError as error:
+            rejected[garment_id] = str(error)
+            lines.append(f"  {garment_id}: not made: {error}")
+            return None, lines, rejected
+        if not cloth:
+            break
+        try:
+            vertices, faces, pattern, _, report = make_cloth(vertices, faces, category, body,
+                                                             Landmarks.from_body(body), cloth, garment_id)
+            topology = mesh_topology(faces, len(vertices))
+            break
+        except LgnprepError as error:
+            rejected[f"{garment_id} (draw {params['attempt']})"] = str(error)
+            lines.append(f"  {garment_id}: draw {params['attempt']} {error}")
+            start = params["attempt"] + 1
+            if start >= SYNTH_ATTEMPTS:
+                lines.append(f"  {garment_id}: not made: every draw was rejected")
+                return None, lines, rejected
+    bones, weights = transfer_weights(vertices, faces, body)
+    meta = {
+        "id": garment_id,
+        "category": category,
+        **_variant_fields(category, variant),
+        "units": "m",
+        "source": f"lgnprep garments synth (seed {seed}, item seed {item_seed})",
+        "licence": SYNTH_LICENCE,
+        "body": _body_meta(body),
+        "seed": int(item_seed),
+        "parameters": params,
+        "grid_spacing_m": float(spacing),
+        "boundary_loops": topology.boundary_loops,
+        "fit": fit_report(vertices, body),
+        **({"cloth": {**report, "config": _cloth_meta(cloth)}} if cloth else {}),
+    }
+    folder = save_garment(out / garment_id, vertices, faces, meta, bones, weights, body.bone_labels,
+                          fabric=garment_fabric(item_seed), pattern=pattern)
+    line = (f"  {garment_id}: {len(vertices)} vertices, {len(faces)} faces, {topology.boundary_loops} loops, "
+            f"gap {meta['fit']['median_gap_m'] * 1e3:.1f} mm")
+    if cloth:
+        drape_report = report["drape"]
+        line += (f"; {report['panels']} panels, stretch {report['stretch']['median']:.3f} "
+                 f"(p95 {report['stretch']['p95']:.3f}), draped {drape_report['simulated_seconds']:.1f} s in "
+                 f"{drape_report['wall_seconds']:.0f} s ({drape_report['cache']})")
+    lines.append(line)
+    return folder, lines, rejected
 
 
 #: A draw whose cuts do not give a clean garment is drawn again (seeded): at most this often.
@@ -107,11 +203,17 @@ SYNTH_ATTEMPTS = 5
 MIN_LOOSENESS_CELLS = 0.5
 
 
-def garment_parameters(category, variant, item_seed, attempt, spacing):
-    """The shape parameters of draw ``attempt`` of a garment (the looseness at least half a cell)."""
+def garment_parameters(category, variant, item_seed, attempt, spacing, cloth=False, stratum=None):
+    """The shape parameters of draw ``attempt`` of a garment (the looseness at least half a cell);
+    a cloth garment's cut has no wrinkles (its folds are the drape's) and may be looser."""
     seed = item_seed if attempt == 0 else derive_seed(item_seed, f"attempt-{attempt}")
-    params = sample_parameters(category, variant, np.random.default_rng(seed))
+    params = sample_parameters(category, variant, np.random.default_rng(seed),
+                               looseness=CLOTH_LOOSENESS if cloth else None, stratum=stratum)
     params["looseness"] = max(params["looseness"], MIN_LOOSENESS_CELLS * spacing)
+    if cloth:
+        params["wrinkle_amplitude"] = 0.0
+    if stratum is not None:
+        params["looseness_stratum"] = [int(stratum[0]), int(stratum[1])]
     return dict(params, attempt=attempt)
 
 
@@ -122,11 +224,12 @@ def garment_fabric(item_seed):
     return sample_fabric(np.random.default_rng(derive_seed(item_seed, "fabric")))
 
 
-def synthesize_garment(body, distance, category, variant, item_seed, name):
-    """The first draw that cuts into a clean garment: ``(params, vertices, faces, topology)``."""
+def synthesize_garment(body, distance, category, variant, item_seed, name, cloth=False, first=0, stratum=None):
+    """The first draw (from draw ``first`` on) that cuts into a clean garment:
+    ``(params, vertices, faces, topology)``."""
     problems = []
-    for attempt in range(SYNTH_ATTEMPTS):
-        params = garment_parameters(category, variant, item_seed, attempt, distance.spacing)
+    for attempt in range(first, SYNTH_ATTEMPTS):
+        params = garment_parameters(category, variant, item_seed, attempt, distance.spacing, cloth, stratum)
         try:
             vertices, faces = synthesize(body, distance, params)
             return params, vertices, faces, check_garment(vertices, faces, category, name)
@@ -135,7 +238,7 @@ def synthesize_garment(body, distance, category, variant, item_seed, name):
     raise LgnprepError(f"{name}: no clean garment in {SYNTH_ATTEMPTS} draws: " + "; ".join(problems))
 
 
-def _already_made(folder, item_seed, spacing):
+def _already_made(folder, item_seed, spacing, cloth=False, stratum=None):
     meta_path = folder / "garment.yaml"
     if not meta_path.exists():
         return False
@@ -147,7 +250,12 @@ def _already_made(folder, item_seed, spacing):
         return False
     params = meta.get("parameters") or {}
     if meta.get("seed") != item_seed or meta.get("grid_spacing_m") != float(spacing) or params != garment_parameters(
-            params.get("category"), params.get("variant"), item_seed, params.get("attempt", 0), spacing):
+            params.get("category"), params.get("variant"), item_seed, params.get("attempt", 0), spacing, bool(cloth),
+            params.get("looseness_stratum")):
+        return False
+    if (meta.get("cloth") or {}).get("config") != _cloth_meta(cloth):
+        return False
+    if params.get("looseness_stratum") != (list(stratum) if stratum else None):
         return False
     try:
         load_garment(folder)

@@ -6,6 +6,8 @@ LIB/<garment_id>/
   garment.yaml    category, sleeve/length, units, source, licence, body, sha256 of mesh.ply
   skinning.npz    bones (V, K) int64, weights (V, K) float64, bone_labels (B,) str
   uv.npy          (F, 3, 2) float32: texture coordinates (metres) of each face's corners
+  pattern.npy     (F, 3, 2) float64: the flat sewing-pattern coordinates (metres) of each face's
+                  corners, the cloth's rest state (synthesized garments; garment.yaml's ``pattern``)
   fabric.png      one tile of its fabric (garment.yaml's appearance.fabric; for people to look at)
   mhclo.npz       MakeHuman fitting rows, for garments imported through .mhclo (optional)
 ```
@@ -58,6 +60,7 @@ class Garment:
     bone_labels: list
     mhclo: dict = field(default_factory=dict)
     uv: np.ndarray = None  # (F, 3, 2) float32
+    pattern: np.ndarray = None  # (F, 3, 2) float64, flat panel coordinates (cloth garments)
 
     @property
     def fabric(self):
@@ -73,11 +76,14 @@ class Garment:
         return self.meta["category"]
 
 
-def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhclo=None, fabric=None):
+def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhclo=None, fabric=None,
+                 pattern=None):
     """Write one garment folder atomically (a temporary folder renamed when complete).
 
-    ``fabric``: its fabric parameters (:func:`lgnprep.appearance.fabric.sample_fabric`); the
-    texture coordinates are computed here (:func:`lgnprep.appearance.uv.box_uv`).
+    ``fabric``: its fabric parameters (:func:`lgnprep.appearance.fabric.sample_fabric`).
+    ``pattern``: its sewing pattern ``(F, 3, 2)``, written as ``pattern.npy``; the texture
+    coordinates are then the pattern's (the fabric follows the panels), else they are computed
+    here (:func:`lgnprep.appearance.uv.box_uv`).
     """
     from lgnprep.appearance.fabric import fabric_texture
     from lgnprep.appearance.uv import box_uv
@@ -88,7 +94,12 @@ def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhc
         mesh_path = tmp / "mesh.ply"
         write_ply(mesh_path, vertices, faces)
         np.savez(tmp / "skinning.npz", bones=bones, weights=weights, bone_labels=np.array(bone_labels))
-        np.save(tmp / "uv.npy", box_uv(np.asarray(vertices, np.float64), np.asarray(faces, np.int64)))
+        if pattern is not None:
+            np.save(tmp / "pattern.npy", np.asarray(pattern, dtype=np.float64))
+            np.save(tmp / "uv.npy", np.asarray(pattern, dtype=np.float32))
+            meta = dict(meta, pattern="pattern.npy")
+        else:
+            np.save(tmp / "uv.npy", box_uv(np.asarray(vertices, np.float64), np.asarray(faces, np.int64)))
         if mhclo:
             np.savez(tmp / "mhclo.npz", **mhclo)
         if fabric:
@@ -152,9 +163,18 @@ def load_garment(folder):
         uv = box_uv(vertices, faces)
     if uv.shape != (len(faces), 3, 2):
         raise LgnprepError(f"{uv_path}: shape {uv.shape}, expected ({len(faces)}, 3, 2)")
+    pattern = None
+    if meta.get("pattern") is not None:
+        pattern_path = confined(folder, meta["pattern"], meta_path, "key 'pattern'")
+        if not pattern_path.exists():
+            raise LgnprepError(f"{pattern_path}: missing (garment.yaml names it as the pattern)")
+        pattern = _load_array(pattern_path)
+        if pattern.shape != (len(faces), 3, 2) or not np.isfinite(pattern).all():
+            raise LgnprepError(f"{pattern_path}: shape {pattern.shape}, expected finite ({len(faces)}, 3, 2)")
     return Garment(
         path=folder, meta=meta, vertices=vertices, faces=faces, bones=skin["bones"],
         weights=skin["weights"], bone_labels=[str(b) for b in skin["bone_labels"]], mhclo=mhclo, uv=uv,
+        pattern=pattern,
     )
 
 

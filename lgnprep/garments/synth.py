@@ -154,12 +154,24 @@ WRINKLE_FRACTION = (0.2, 0.6)
 WAVES = 24
 
 
-def sample_parameters(category, variant, rng):
+#: Looseness ranges of cloth garments (m): a draped garment rests on the shoulders or the waist
+#: and hangs, so it may start looser (docs/garments.md).
+CLOTH_LOOSENESS = {"shirt": (0.01, 0.06), "coat": (0.03, 0.1), "dress": (0.015, 0.07), "pant": (0.01, 0.04),
+                   "skirt": (0.015, 0.07)}
+
+
+def sample_parameters(category, variant, rng, looseness=None, stratum=None):
     """Seeded shape parameters of one garment (metres and radians): looseness over the
     category's range, lengths from cropped to long, sleeve lengths continuous within their
-    class, the neckline's drop and tilt, the flare of skirts and dresses, wrinkles."""
+    class, the neckline's drop and tilt, the flare of skirts and dresses, wrinkles. ``stratum``
+    ``(k, n)``: the looseness is drawn from the k-th of n equal parts of its range."""
     p = {"category": category, "variant": variant}
-    p["looseness"] = rng.uniform(*LOOSENESS[category])
+    low, high = (looseness or LOOSENESS)[category]
+    u = rng.uniform()
+    if stratum is not None:  # the k-th of n strata of the range: a library's garments of a category spread over it
+        k, n = stratum
+        u = (k + u) / n
+    p["looseness"] = low + (high - low) * u
     if category in SLEEVED:
         p["neck_drop"] = rng.uniform(0.0, 0.05)
         p["neck_tilt"] = np.radians(rng.uniform(0.0, 25.0))  # the front of the neckline lower

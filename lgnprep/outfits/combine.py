@@ -276,12 +276,19 @@ def correct_and_untangle(outer, inners, clearance, max_iterations, rings, timing
 def shape_change(vertices, skinned, edges):
     """How far a layer moved from its plain skinned copy: displacement mean and max (m), and
     edge stretch ``|l - l_skinned| / l_skinned`` mean and max (the denominator at least a quarter
-    of the median edge, so that sliver edges at the cuts do not dominate)."""
-    moved = np.linalg.norm(vertices - skinned, axis=1)
+    of the median edge, so that sliver edges at the cuts do not dominate), and the displacement's
+    gradient along the cloth, ``|d_a - d_b| / l_skinned`` over the edges (max and 95th
+    percentile; 0 for a rigid shift, large at a spike)."""
+    displacement = vertices - skinned
+    moved = np.linalg.norm(displacement, axis=1)
     length = np.linalg.norm(vertices[edges[:, 0]] - vertices[edges[:, 1]], axis=1)
     reference = np.linalg.norm(skinned[edges[:, 0]] - skinned[edges[:, 1]], axis=1)
-    stretch = np.abs(length - reference) / np.maximum(reference, 0.25 * np.median(reference))
+    floor = np.maximum(reference, 0.25 * np.median(reference))
+    stretch = np.abs(length - reference) / floor
+    gradient = np.linalg.norm(displacement[edges[:, 0]] - displacement[edges[:, 1]], axis=1) / floor
     return {"displacement_mean_m": float(moved.mean()), "displacement_max_m": float(moved.max()),
+            "displacement_gradient_max": float(gradient.max()),
+            "displacement_gradient_p95": float(np.percentile(gradient, 95)),
             "stretch_mean": float(stretch.mean()), "stretch_max": float(stretch.max())}
 
 
@@ -350,6 +357,9 @@ def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersect
             for k, (c, rounds, folds) in enumerate(corrections[1:], start=1)
         ],
     }
+    changes = [c["shape_change"] for c in record["correction"][1:]]
+    record["displacement"] = {"max_m": max(c["displacement_max_m"] for c in changes),
+                              "gradient_max": max(c["displacement_gradient_max"] for c in changes)}
     return [s.vertices for s in surfaces], record
 
 
@@ -530,8 +540,11 @@ def read_seconds(out):
 def _record_line(record, number, total):
     worst = max((p["before"]["penetration_m"] for p in record["pairs"]), default=0.0)
     after = max((p["after"]["penetration_m"] for p in record["pairs"]), default=0.0)
+    moved = record.get("displacement")
     return (f"  [{number}/{total}] {record['id']} {record['status']}: penetration "
-            f"{worst * 1000:.1f} -> {after * 1000:.3f} mm, {record['seconds']:.1f} s"
+            f"{worst * 1000:.1f} -> {after * 1000:.3f} mm"
+            + (f", moved at most {moved['max_m'] * 100:.1f} cm (gradient {moved['gradient_max']:.2f})" if moved else "")
+            + f", {record['seconds']:.1f} s"
             + (f" ({record['reason']})" if record["reason"] else ""))
 
 

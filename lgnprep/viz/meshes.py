@@ -56,7 +56,9 @@ def draw_meshes(ax, meshes, view="front", pixels=480):
 def contact_sheet(path, items, views=("front", "side"), panel=2.4, columns=None):
     """Write a PNG grid: one column per item, one row per view.
 
-    ``items`` is ``[(title, [(vertices, faces, rgb), ...]), ...]``.
+    ``items`` is ``[(title, [(vertices, faces, rgb), ...]), ...]``; an item's meshes may also be
+    ``{view: [(vertices, faces, rgb), ...]}``, one list per view (flat sewing panels face the
+    viewer in each).
     """
     columns = columns or len(items)
     rows = int(np.ceil(len(items) / columns)) * len(views)
@@ -67,7 +69,7 @@ def contact_sheet(path, items, views=("front", "side"), panel=2.4, columns=None)
         block, column = divmod(index, columns)
         for k, view in enumerate(views):
             ax = axes[block * len(views) + k, column]
-            draw_meshes(ax, meshes, view)
+            draw_meshes(ax, meshes[view] if isinstance(meshes, dict) else meshes, view)
             ax.set_title(f"{title} ({view})", fontsize=8)
     fig.tight_layout()
     with atomic_path(path) as tmp:

@@ -50,14 +50,14 @@ def test_synth_library_is_deterministic_and_resumes(tmp_path, anny_available):
     from lgnprep.garments.build import synth_library
     from lgnprep.garments.library import load_garment
 
-    first = synth_library(tmp_path / "a", seed=5, spacing=0.02, log=lambda m: None)
-    second = synth_library(tmp_path / "b", seed=5, spacing=0.02, log=lambda m: None)
+    first = synth_library(tmp_path / "a", seed=5, spacing=0.02, log=lambda m: None, cloth=False)
+    second = synth_library(tmp_path / "b", seed=5, spacing=0.02, log=lambda m: None, cloth=False)
     assert len(first) == len(VARIANTS)
     for a, b in zip(first, second):
         assert (a / "mesh.ply").read_bytes() == (b / "mesh.ply").read_bytes()
         assert (a / "skinning.npz").read_bytes() == (b / "skinning.npz").read_bytes()
     messages = []
-    synth_library(tmp_path / "a", seed=5, spacing=0.02, log=messages.append)
+    synth_library(tmp_path / "a", seed=5, spacing=0.02, log=messages.append, cloth=False)
     assert all("skipped" in m for m in messages)
     garment = load_garment(first[0])
     assert garment.meta["body"]["pose"] == "t_pose" and garment.meta["licence"].startswith("CC0")

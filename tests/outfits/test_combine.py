@@ -26,7 +26,7 @@ def library(tmp_path_factory, anny_available):
     from lgnprep.garments.build import synth_library
 
     root = tmp_path_factory.mktemp("library")
-    synth_library(root, seed=3, count=1, spacing=0.02, log=lambda message: None)
+    synth_library(root, seed=3, count=1, spacing=0.02, log=lambda message: None, cloth=False)
     return root
 
 

@@ -116,7 +116,7 @@ def test_complete_masks_contain_their_layer_in_all_views(tmp_path, anny_availabl
     from lgnprep.render.views import RenderConfig, render_outfit
 
     library = tmp_path / "lib"
-    synth_library(library, seed=3, count=1, spacing=0.02, log=lambda m: None)
+    synth_library(library, seed=3, count=1, spacing=0.02, log=lambda m: None, cloth=False)
     for folder in library.iterdir():
         if folder.is_dir() and folder.name not in ("shirt_short_00", "pant_long_00"):
             import shutil

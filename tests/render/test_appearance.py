@@ -45,7 +45,7 @@ def combined(tmp_path_factory, anny_available):
     from lgnprep.outfits.combine import combine
 
     root = tmp_path_factory.mktemp("appearance")
-    synth_library(root / "lib", seed=4, count=1, spacing=0.02, log=lambda m: None)
+    synth_library(root / "lib", seed=4, count=1, spacing=0.02, log=lambda m: None, cloth=False)
     rules = root / "rules.yaml"
     rules.write_text("combinations:\n  - name: s\n    layers: [pant, shirt]\n")
     records = combine(root / "lib", root / "outfits", poses=["rest"], count=2, seed=3, rules_path=rules,
@@ -90,9 +90,9 @@ def test_fabrics_follow_the_seed(tmp_path, anny_available):
     from lgnprep.garments.build import synth_library
     from lgnprep.garments.library import load_garment
 
-    a = synth_library(tmp_path / "a", seed=5, spacing=0.03, log=lambda m: None)
-    b = synth_library(tmp_path / "b", seed=5, spacing=0.03, log=lambda m: None)
-    c = synth_library(tmp_path / "c", seed=6, spacing=0.03, log=lambda m: None)
+    a = synth_library(tmp_path / "a", seed=5, spacing=0.03, log=lambda m: None, cloth=False)
+    b = synth_library(tmp_path / "b", seed=5, spacing=0.03, log=lambda m: None, cloth=False)
+    c = synth_library(tmp_path / "c", seed=6, spacing=0.03, log=lambda m: None, cloth=False)
     for x, y in zip(a, b):
         assert (x / "fabric.png").read_bytes() == (y / "fabric.png").read_bytes()
         assert (x / "uv.npy").read_bytes() == (y / "uv.npy").read_bytes()

@@ -1,0 +1,152 @@
+"""Cloth garments: a cut drawn from the seed, its sewing pattern, draped by a cloth engine.
+
+The chain, per garment (``lgnprep garments synth``):
+
+1. **Cut.** The seeded cut parameters (:func:`lgnprep.garments.synth.sample_parameters`:
+   category, sleeve or leg length, looseness, flare, hem, neckline, waist height) give a smooth
+   shell around the making-pose body (no wrinkles: folds are the drape's to make), remeshed to
+   even triangles of :attr:`ClothConfig.edge` (pymeshlab's isotropic remeshing).
+2. **Pattern.** The shell is cut along its seams into panels and each panel is laid flat
+   (:mod:`lgnprep.garments.pattern`): the flat panels are the cloth's rest state, stored as
+   ``pattern.npy``.
+3. **Drape.** newton's Style3D cloth drapes the sewn panels on the body under gravity, the waist
+   of skirts and pants held (:mod:`lgnprep.garments.drape`; cached by content).
+4. **Check.** Stretch against the pattern, penetration into the body, the speed at which the
+   simulation stopped, self-intersections: a garment outside :data:`LIMITS` is rejected with the
+   reason (the caller counts it and writes nothing).
+"""
+
+from dataclasses import dataclass
+
+import igl
+import numpy as np
+
+from lgnprep.errors import LgnprepError
+from lgnprep.garments.drape import DrapeSettings, drape
+from lgnprep.garments.pattern import flatten, panel_labels, stretch_summary
+from lgnprep.geometry import mesh_topology, signed_distance
+from lgnprep.geometry.topology import boundary_edges
+from lgnprep.geometry.triangles import self_intersecting_faces
+
+#: What a draped garment must satisfy (docs/garments.md): stretch of its 3-D edges against the
+#: pattern, penetration into the body (m), the share of vertices that had come to rest.
+LIMITS = {"stretch_median": (0.97, 1.04), "stretch_p95": 1.10, "penetration_m": 0.0, "settled_fraction": 0.985}
+#: After the drape, cloth vertices closer to the body than this (the cloth's contact radius
+#: lets a few dip in by a millimetre) are set this far out along the body's normal.
+BODY_CLEARANCE = 0.002
+
+
+@dataclass(frozen=True)
+class ClothConfig:
+    """How garments become cloth (``garments`` section: ``edge``, ``drape_seconds``)."""
+
+    edge: float = 0.02  # m, target edge length of the cloth mesh
+    drape: DrapeSettings = DrapeSettings()
+
+    @classmethod
+    def of(cls, section):
+        """The cloth of a :class:`~lgnprep.config.GarmentsConfig` section, or False when it asks
+        for the offset shells (``drape: false``)."""
+        if not section.drape:
+            return False
+        return cls(edge=section.edge, drape=DrapeSettings(max_seconds=section.drape_seconds))
+
+
+def remesh(vertices, faces, edge):
+    """Even triangles of about ``edge`` metres (pymeshlab isotropic remeshing, boundaries kept)."""
+    import pymeshlab
+
+    meshes = pymeshlab.MeshSet()
+    meshes.add_mesh(pymeshlab.Mesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int32)))
+    meshes.meshing_isotropic_explicit_remeshing(targetlen=pymeshlab.PureValue(edge), iterations=6, featuredeg=180)
+    mesh = meshes.current_mesh()
+    return np.asarray(mesh.vertex_matrix(), np.float64), np.asarray(mesh.face_matrix(), np.int64)
+
+
+def waist_loop(vertices, faces):
+    """Vertices of the highest boundary loop (a skirt's or a pant's waistband), ``(W,) int64``."""
+    edges = boundary_edges(faces)
+    graph_labels = _edge_components(edges, len(vertices))
+    best, best_y = None, -np.inf
+    for label in np.unique(graph_labels):
+        loop = np.unique(edges[graph_labels == label])
+        height = vertices[loop, 1].mean()
+        if height > best_y:
+            best, best_y = loop, height
+    return best.astype(np.int64)
+
+
+def _edge_components(edges, count):
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
+    graph = scipy.sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(count, count))
+    _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
+    return label[edges[:, 0]]
+
+
+def clear_body(vertices, body, clearance=BODY_CLEARANCE):
+    """``(vertices, moved)``: cloth vertices nearer the body than ``clearance`` set that far out
+    along the body's normal at their closest point."""
+    distance, _, closest, normals = igl.signed_distance(
+        vertices, body.vertices, body.faces, igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)
+    near = np.flatnonzero(distance < clearance)
+    vertices = vertices.copy()
+    unit = normals[near] / np.maximum(np.linalg.norm(normals[near], axis=1, keepdims=True), 1e-12)
+    vertices[near] = closest[near] + clearance * unit
+    return vertices, len(near)
+
+
+def check_cloth(report, name):
+    """Raise naming the limits a draped garment misses (:data:`LIMITS`)."""
+    problems = []
+    low, high = LIMITS["stretch_median"]
+    stretch = report["stretch"]
+    if not low <= stretch["median"] <= high:
+        problems.append(f"stretch median {stretch['median']:.3f} outside [{low}, {high}]")
+    if stretch["p95"] > LIMITS["stretch_p95"]:
+        problems.append(f"stretch p95 {stretch['p95']:.3f} above {LIMITS['stretch_p95']}")
+    if report["penetration_m"] > LIMITS["penetration_m"]:
+        problems.append(f"{report['penetration_m'] * 100:.2f} cm inside the body")
+    if report["drape"]["settled_fraction"] < LIMITS["settled_fraction"]:
+        problems.append(f"not settled: {report['drape']['settled_fraction'] * 100:.1f}% of the vertices slower "
+                        f"than {report['drape']['settings']['settle_speed'] * 100:.0f} cm/s after "
+                        f"{report['drape']['simulated_seconds']:.1f} s")
+    if report["self_intersecting_faces"]:
+        problems.append(f"{report['self_intersecting_faces']} self-intersecting faces")
+    if problems:
+        raise LgnprepError(f"{name}: rejected after draping: " + "; ".join(problems))
+
+
+def make_cloth(shell_vertices, shell_faces, category, body, marks, config=ClothConfig(), name="garment",
+               log=None):
+    """The cloth garment of one shell: ``(vertices, faces, pattern (F, 3, 2), panels (F,), report)``.
+
+    Raises :class:`~lgnprep.errors.LgnprepError` naming the problem when the remeshed shell
+    changed its openings or the draped garment misses :data:`LIMITS`.
+    """
+    vertices, faces = remesh(shell_vertices, shell_faces, config.edge)
+    before = mesh_topology(shell_faces, len(shell_vertices))
+    after = mesh_topology(faces, len(vertices))
+    if (after.boundary_loops, after.components, after.non_manifold_edges) != (before.boundary_loops, 1, 0):
+        raise LgnprepError(f"{name}: remeshing changed the cloth ({after.boundary_loops} loops, {after.components} "
+                           f"components, {after.non_manifold_edges} non-manifold edges)")
+    panels = panel_labels(vertices, faces, category, marks)
+    pattern = flatten(vertices, faces, panels, name)
+    pinned = waist_loop(vertices, faces) if category in ("skirt", "pant") else np.zeros(0, np.int64)
+    draped, drape_report = drape(vertices, faces, pattern, pinned, body.vertices, body.faces, config.drape, log)
+    draped, nudged = clear_body(draped, body)
+    depth = signed_distance(body.vertices, body.faces, draped)
+    report = {
+        "panels": int(panels.max() + 1),
+        "pattern": "pattern.npy",
+        "edge_m": float(config.edge),
+        "stretch": stretch_summary(draped, faces, pattern),
+        "stretch_before_drape": stretch_summary(vertices, faces, pattern),
+        "penetration_m": float(max(0.0, -depth.min())),
+        "vertices_set_off_the_body": int(nudged),
+        "self_intersecting_faces": int(self_intersecting_faces(draped, faces)),
+        "drape": drape_report,
+    }
+    check_cloth(report, name)
+    return draped, faces, pattern, panels, report

@@ -1,0 +1,234 @@
+"""Draping a garment on the body with an existing cloth engine: newton's ``SolverStyle3D``.
+
+The cloth is the garment's mesh, sewn (seam vertices shared), with its flat panels
+(:mod:`lgnprep.garments.pattern`) as the rest shape: newton's Style3D cloth takes 2-D panel
+coordinates per face corner (``style3d.add_cloth_mesh(panel_verts=..., panel_indices=...)``), so
+the cloth is at rest only where it lies as flat as its pattern. Gravity pulls it down, the
+body (a static triangle mesh) and the cloth itself collide, and the waist of skirts and pants
+is held where it is while the rest settles. The simulation stops once
+:attr:`DrapeSettings.settle_fraction` of the vertices move slower than
+:attr:`DrapeSettings.settle_speed` (after at least ``min_seconds``), or at ``max_seconds``.
+
+Why this engine (docs/garments.md, measured on a 2-core CPU): it runs on stock ``warp-lang``,
+collides with a triangle-mesh body, takes the panels as the rest shape and keeps cloth
+within a few per cent of its pattern lengths; newton's VBD needed many substeps and stretched
+28% at a pinned waist; Genesis' PBD remeshes the cloth; MuJoCo's flex collides with a mesh only
+through its convex hull.
+
+Results are cached by content (:func:`drape_key`: the cloth, its pattern, the pins, the body,
+the settings and the engine's version) under ``<cache>/drape/``; a rerun reads them back.
+"""
+
+import hashlib
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lgnprep.errors import LgnprepError
+
+#: Format of a cached drape (bump when what is stored changes).
+CACHE_VERSION = 1
+
+
+@dataclass(frozen=True)
+class DrapeSettings:
+    """The cloth and the simulation (SI units; the fabric: a mid-weight cotton)."""
+
+    fps: int = 60  # collision detection once per frame
+    substeps: int = 10
+    iterations: int = 4  # Style3D's non-linear iterations per substep
+    density: float = 0.2  # kg/m^2
+    stretch_ke: tuple = (100.0, 100.0, 10.0)  # Style3D's anisotropic stretch (warp, weft, shear)
+    bend_ke: tuple = (2e-5, 1e-5, 5e-6)  # and bending
+    particle_radius: float = 0.004  # m: the cloth's thickness for contacts
+    contact_ke: float = 10.0
+    contact_kd: float = 1e-5
+    friction: float = 0.2
+    air_damping: float = 2.0  # 1/s: the velocities decay by exp(-air_damping * t) (air drag; Style3D has none)
+    settle_speed: float = 0.02  # m/s
+    settle_fraction: float = 0.985
+    min_seconds: float = 0.5
+    max_seconds: float = 3.0
+
+    def as_dict(self):
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+def engine_version():
+    """``"newton X / warp Y"``, or an error naming what to install."""
+    try:
+        from importlib.metadata import version
+
+        return f"newton {version('newton')} / warp {version('warp-lang')}"
+    except Exception as error:  # noqa: BLE001 - any metadata failure means: not installed
+        raise LgnprepError(f"draping needs newton (pip install 'lgnprep[cloth]'): {error}") from None
+
+
+def drape_key(vertices, faces, pattern, pinned, body_vertices, body_faces, settings):
+    """sha256 of everything a drape depends on (the cache key)."""
+    digest = hashlib.sha256()
+    for array in (vertices, faces, pattern, pinned, body_vertices, body_faces):
+        array = np.ascontiguousarray(array)
+        digest.update(f"{array.dtype.str}{array.shape}".encode())
+        digest.update(array.tobytes())
+    digest.update(json.dumps({"settings": settings.as_dict(), "engine": engine_version(),
+                              "cache": CACHE_VERSION}, sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+def drape_cache_dir():
+    from lgnprep.body.anny_body import cache_dir
+
+    return cache_dir() / "drape"
+
+
+def _import_engine():
+    """newton and warp, quietly, on the CPU unless ``LGNPREP_DRAPE_DEVICE`` names a device."""
+    from lgnprep.body.anny_body import quiet_warp
+
+    wp = quiet_warp()
+    if wp is None:
+        raise LgnprepError("draping needs newton and warp-lang (pip install 'lgnprep[cloth]')")
+    wp.ScopedTimer.enabled = False  # Style3D times its set-up and prints the line on stdout
+    try:
+        import newton
+        from newton.solvers import style3d
+    except ImportError:
+        raise LgnprepError("draping needs newton (pip install 'lgnprep[cloth]')") from None
+    return wp, newton, style3d
+
+
+def _panel_points(pattern):
+    """``(points (P, 2), indices (F * 3,))``: the pattern's distinct corners per panel."""
+    corners = pattern.reshape(-1, 2)
+    points, indices = np.unique(corners, axis=0, return_inverse=True)
+    return points, indices.reshape(-1)
+
+
+def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=DrapeSettings(), log=None):
+    """Drape the cloth; returns ``(vertices (V, 3) float64, report dict)``.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float64
+        The sewn garment around the body, metres, +Y up (the start of the simulation).
+    faces : (F, 3) int64
+    pattern : (F, 3, 2) float64
+        Flat panel coordinates of each face corner (the rest shape).
+    pinned : (P,) int64
+        Vertices held where they are (a skirt's or a pant's waist), possibly none.
+    body_vertices, body_faces
+        The body, a static collider.
+    """
+    wp, newton, style3d = _import_engine()
+    device = os.environ.get("LGNPREP_DRAPE_DEVICE", "cpu")
+    start = time.perf_counter()
+    builder = newton.ModelBuilder(up_axis=newton.Axis.Y)
+    newton.solvers.SolverStyle3D.register_custom_attributes(builder)
+    panel_points, panel_indices = _panel_points(pattern)
+    style3d.add_cloth_mesh(
+        builder, pos=wp.vec3(0.0, 0.0, 0.0), rot=wp.quat_identity(), vel=wp.vec3(0.0, 0.0, 0.0),
+        vertices=vertices.tolist(), indices=faces.reshape(-1).tolist(),
+        panel_verts=panel_points.tolist(), panel_indices=panel_indices.tolist(),
+        density=settings.density, scale=1.0, particle_radius=settings.particle_radius,
+        tri_aniso_ke=wp.vec3(*settings.stretch_ke), edge_aniso_ke=wp.vec3(*settings.bend_ke))
+    builder.add_shape_mesh(body=-1, mesh=newton.Mesh(np.asarray(body_vertices, np.float32),
+                                                     np.asarray(body_faces, np.int32).reshape(-1)))
+    model = builder.finalize(device=device)
+    if len(pinned):
+        flags = model.particle_flags.numpy()
+        flags[np.asarray(pinned)] &= ~newton.ParticleFlags.ACTIVE
+        model.particle_flags = wp.array(flags, device=device)
+    model.soft_contact_ke = settings.contact_ke
+    model.soft_contact_kd = settings.contact_kd
+    model.soft_contact_mu = settings.friction
+    model.set_gravity((0.0, -9.81, 0.0))
+    solver = newton.solvers.SolverStyle3D(
+        model=model, config=newton.solvers.SolverStyle3D.Config(iterations=settings.iterations))
+    state, scratch = model.state(), model.state()
+    control = model.control()
+    pipeline = newton.CollisionPipeline(model)
+    contacts = pipeline.contacts()
+    dt = 1.0 / settings.fps / settings.substeps
+    free = np.ones(len(vertices), dtype=bool)
+    free[np.asarray(pinned, dtype=np.int64)] = False
+    setup = time.perf_counter() - start
+    frames, settled, slow = 0, False, 0.0
+    max_frames = int(round(settings.max_seconds * settings.fps))
+    min_frames = int(round(settings.min_seconds * settings.fps))
+    while frames < max_frames:
+        pipeline.collide(state, contacts)
+        for _ in range(settings.substeps):
+            state.clear_forces()
+            solver.step(state, scratch, control, contacts, dt)
+            state, scratch = scratch, state
+        frames += 1
+        if settings.air_damping:
+            velocities = state.particle_qd.numpy() * np.exp(-settings.air_damping / settings.fps)
+            state.particle_qd.assign(velocities.astype(np.float32))
+        if frames >= min_frames and frames % 5 == 0:
+            speed = np.linalg.norm(state.particle_qd.numpy()[free], axis=1)
+            if not np.isfinite(speed).all():
+                raise LgnprepError("the cloth simulation diverged (non-finite velocities)")
+            slow = float(np.mean(speed < settings.settle_speed))
+            if log and frames % 30 == 0:
+                log(f"    drape {frames / settings.fps:.2f} s simulated: {slow * 100:.1f}% settled")
+            if slow >= settings.settle_fraction:
+                settled = True
+                break
+    draped = state.particle_q.numpy().astype(np.float64)
+    speed = np.linalg.norm(state.particle_qd.numpy()[free], axis=1)
+    if not np.isfinite(draped).all():
+        raise LgnprepError("the cloth simulation diverged (non-finite positions)")
+    seconds = time.perf_counter() - start
+    simulated = frames / settings.fps
+    report = {
+        "engine": engine_version() + " SolverStyle3D",
+        "device": device,
+        "settled": settled,
+        "simulated_seconds": simulated,
+        "settled_fraction": float(np.mean(speed < settings.settle_speed)),
+        "speed_at_stop_m_s": {"median": float(np.median(speed)), "p95": float(np.percentile(speed, 95)),
+                              "max": float(speed.max())},
+        "wall_seconds": seconds,
+        "setup_seconds": setup,
+        "seconds_per_simulated_second": (seconds - setup) / max(simulated, 1e-9),
+        "pinned_vertices": int(len(pinned)),
+        "settings": settings.as_dict(),
+    }
+    return draped, report
+
+
+def drape(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=DrapeSettings(), log=None):
+    """:func:`simulate`, cached by content; the report says whether it came from the cache."""
+    from lgnprep.io.atomic import atomic_path
+
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    pattern = np.asarray(pattern, dtype=np.float64)
+    pinned = np.asarray(pinned, dtype=np.int64)
+    key = drape_key(vertices, faces, pattern, pinned, body_vertices, body_faces, settings)
+    path = drape_cache_dir() / f"{key}.npz"
+    if path.exists():
+        try:
+            with np.load(path, allow_pickle=False) as cached:
+                draped, report = cached["vertices"], json.loads(str(cached["report"]))
+            if draped.shape == vertices.shape and np.isfinite(draped).all():
+                return draped, dict(report, cache="hit", cache_key=key)
+        except (OSError, ValueError, KeyError):
+            pass  # a damaged cache entry is simulated again and rewritten
+    draped, report = simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings, log)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
+        np.savez(handle, vertices=draped, report=json.dumps(report))
+    return draped, dict(report, cache="miss", cache_key=key)
+
+
+def cached_keys():
+    """Keys of the drapes in the cache (for tests and the cache's size)."""
+    folder = drape_cache_dir()
+    return sorted(p.stem for p in Path(folder).glob("*.npz")) if folder.exists() else []

@@ -1,0 +1,205 @@
+"""Cloth garments (issue 27): patterns laid flat, draped by newton's Style3D cloth, checked.
+
+Small garments (4-5 cm edges) and short drapes keep these to a minute or two on 2 cores.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from lgnprep.geometry.shapes import open_tube
+
+pytest.importorskip("newton", reason="the cloth tests need newton (pip install -e '.[test]')")
+
+EDGE = 0.045
+
+
+def _stretch_by_hand(vertices, faces, pattern):
+    """Each face edge's 3-D length over its flat length, one edge at a time (no shared code)."""
+    ratios = []
+    for face, flat in zip(faces, pattern):
+        for k in range(3):
+            a, b = face[k], face[(k + 1) % 3]
+            ratios.append(np.linalg.norm(vertices[a] - vertices[b]) / np.linalg.norm(flat[k] - flat[(k + 1) % 3]))
+    return np.array(ratios)
+
+
+def test_a_cylinder_lies_flat_without_stretch():
+    """An open tube cut into front and back is developable: its flat panels keep every edge
+    length, and they are plane pieces of the tube's half circumference by its height."""
+    from lgnprep.garments.pattern import edge_stretch, flatten
+
+    vertices, faces = open_tube(0.15, 0.4, 48, 12)
+    panels = (vertices[faces].mean(axis=1)[:, 2] > 0).astype(np.int64)
+    pattern = flatten(vertices, faces, panels)
+    ratio = edge_stretch(vertices, faces, pattern)
+    assert np.abs(ratio - 1).max() < 2e-3, np.abs(ratio - 1).max()
+    assert np.allclose(ratio, _stretch_by_hand(vertices, faces, pattern))
+    for panel in (0, 1):  # each half tube keeps its area: 0.4 m by half the polygon's perimeter
+        flat = pattern[panels == panel]
+        ab, ac = flat[:, 1] - flat[:, 0], flat[:, 2] - flat[:, 0]
+        flat_area = 0.5 * np.abs(ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0]).sum()
+        tri = vertices[faces[panels == panel]]
+        area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+        assert flat_area == pytest.approx(area, rel=2e-3)
+    assert area * 2 == pytest.approx(0.4 * 48 * 2 * 0.15 * np.sin(np.pi / 48), rel=1e-9)
+    # laid upright, as a tailor lays a piece: +v runs up the body
+    assert np.corrcoef(pattern[..., 1].ravel(), vertices[faces][..., 1].ravel())[0, 1] > 0.999
+
+
+def test_panels_are_discs_without_slivers(making_body):
+    from lgnprep.garments.build import garment_parameters
+    from lgnprep.garments.cloth import remesh
+    from lgnprep.garments.pattern import MIN_PANEL_FACES, _is_disc, _submesh, panel_labels
+    from lgnprep.garments.synth import BodyDistance, Landmarks, synthesize
+
+    distance = BodyDistance(making_body, spacing=0.02)
+    marks = Landmarks.from_body(making_body)
+    for category, variant, count in (("skirt", None, 4), ("pant", "long", 4), ("shirt", "long", 6)):
+        params = garment_parameters(category, variant, 11, 0, distance.spacing, cloth=True)
+        vertices, faces = remesh(*synthesize(making_body, distance, params), EDGE)
+        panels = panel_labels(vertices, faces, category, marks)
+        assert panels.max() + 1 >= count, (category, np.bincount(panels))
+        for panel in range(panels.max() + 1):
+            sub_v, sub_f = _submesh(vertices, faces[panels == panel])
+            assert len(sub_f) >= MIN_PANEL_FACES and _is_disc(sub_f, len(sub_v)), (category, panel)
+
+
+@pytest.fixture(scope="module")
+def cloth_library(tmp_path_factory, anny_available):
+    """A skirt and a shirt cut from patterns and draped, in a fresh drape cache."""
+    import os
+
+    from lgnprep.garments.build import synth_library
+    from lgnprep.garments.cloth import ClothConfig
+    from lgnprep.garments.drape import DrapeSettings
+
+    root = tmp_path_factory.mktemp("cloth")
+    previous = os.environ.get("LGNPREP_CACHE_DIR")
+    cache = root / "cache"
+    os.environ["LGNPREP_CACHE_DIR"] = str(cache)
+    try:
+        # the body model's own cache stays where it is: link it into the fresh cache folder
+        from lgnprep.body.anny_body import cache_dir
+
+        real = (os.path.expanduser(previous) if previous else os.path.expanduser("~/.cache/lgnprep"))
+        cache.mkdir()
+        if os.path.isdir(os.path.join(real, "anny")):
+            (cache / "anny").symlink_to(os.path.join(real, "anny"))
+        assert cache_dir() == cache
+        config = ClothConfig(edge=EDGE, drape=DrapeSettings(max_seconds=2.0))
+        messages = []
+        folders = synth_library(root / "lib", seed=3, spacing=0.02, cloth=config, log=messages.append,
+                                variants=[("skirt", None), ("shirt", "short")])
+        yield root, folders, config, messages
+    finally:
+        if previous is None:
+            os.environ.pop("LGNPREP_CACHE_DIR", None)
+        else:
+            os.environ["LGNPREP_CACHE_DIR"] = previous
+
+
+def test_library_garments_are_settled_cloth_within_the_limits(cloth_library):
+    from lgnprep.garments.cloth import LIMITS
+    from lgnprep.garments.library import load_garment
+    from lgnprep.geometry import signed_distance
+    from lgnprep.geometry.triangles import self_intersecting_faces
+    from lgnprep.body.anny_body import make_body
+
+    _, folders, _, messages = cloth_library
+    assert [f.name for f in folders] == ["skirt_00", "shirt_short_00"], messages
+    for folder in folders:
+        garment = load_garment(folder)
+        cloth = garment.meta["cloth"]
+        assert garment.meta["pattern"] == "pattern.npy"
+        assert garment.pattern.shape == (len(garment.faces), 3, 2)
+        assert np.array_equal(garment.uv, garment.pattern.astype(np.float32))  # the fabric follows the panels
+        ratio = _stretch_by_hand(garment.vertices, garment.faces, garment.pattern)
+        assert cloth["stretch"]["median"] == pytest.approx(np.median(ratio), abs=1e-9)
+        assert cloth["stretch"]["p95"] == pytest.approx(np.percentile(ratio, 95), abs=1e-9)
+        assert LIMITS["stretch_median"][0] <= np.median(ratio) <= LIMITS["stretch_median"][1]
+        assert np.percentile(ratio, 95) <= LIMITS["stretch_p95"]
+        body = make_body(garment.meta["body"]["phenotype"], garment.meta["body"]["pose"])
+        assert signed_distance(body.vertices, body.faces, garment.vertices).min() >= 0
+        assert self_intersecting_faces(garment.vertices, garment.faces) == 0
+        assert cloth["drape"]["settled_fraction"] >= LIMITS["settled_fraction"]
+        assert cloth["drape"]["speed_at_stop_m_s"]["median"] < 0.02
+
+
+def test_the_skirt_hangs_from_its_waist_and_the_drape_moved_it(cloth_library):
+    from lgnprep.garments.cloth import waist_loop
+    from lgnprep.garments.library import load_garment
+
+    _, folders, _, _ = cloth_library
+    skirt = load_garment(folders[0])
+    assert skirt.meta["cloth"]["drape"]["pinned_vertices"] == len(waist_loop(skirt.vertices, skirt.faces))
+    assert skirt.meta["cloth"]["drape"]["simulated_seconds"] >= 0.5
+
+
+def test_a_rerun_hits_the_drape_cache_and_skips(cloth_library):
+    from lgnprep.garments.build import synth_library
+    from lgnprep.garments.drape import cached_keys
+
+    root, folders, config, _ = cloth_library
+    keys = cached_keys()
+    assert len(keys) >= 2
+    messages = []
+    again = synth_library(root / "lib", seed=3, spacing=0.02, cloth=config, log=messages.append,
+                          variants=[("skirt", None), ("shirt", "short")])
+    assert again == folders and all("skipped" in m for m in messages if m.strip().startswith(("skirt", "shirt")))
+    fresh = synth_library(root / "lib2", seed=3, spacing=0.02, cloth=config, log=messages.append,
+                          variants=[("skirt", None)])
+    assert "(hit)" in " ".join(messages)
+    assert cached_keys() == keys
+    assert (fresh[0] / "mesh.ply").read_bytes() == (folders[0] / "mesh.ply").read_bytes()
+    assert json.loads((root / "lib" / "rejected.json").read_text()) == {}
+
+
+def test_a_seed_drapes_to_the_same_garment_twice(cloth_library, making_body):
+    """Two simulations of the same cloth (no cache) give the same vertices to the bit."""
+    from lgnprep.garments.drape import simulate
+    from lgnprep.garments.library import load_garment
+
+    _, folders, config, _ = cloth_library
+    skirt = load_garment(folders[0])
+    settings = type(config.drape)(max_seconds=0.2, min_seconds=0.2)
+    first, _ = simulate(skirt.vertices, skirt.faces, skirt.pattern, np.zeros(0, np.int64), making_body.vertices,
+                        making_body.faces, settings)
+    second, _ = simulate(skirt.vertices, skirt.faces, skirt.pattern, np.zeros(0, np.int64), making_body.vertices,
+                         making_body.faces, settings)
+    assert np.array_equal(first, second)
+
+
+def test_cloth_pushed_into_the_body_ends_outside_it(cloth_library, making_body):
+    """The skirt's front pushed 8 mm into the body before the drape: the cloth engine's body
+    contact brings it out (without the final set-off doing the work) and the stretch holds."""
+    from lgnprep.garments.cloth import waist_loop
+    from lgnprep.garments.drape import simulate
+    from lgnprep.garments.library import load_garment
+    from lgnprep.garments.pattern import stretch_summary
+    from lgnprep.geometry import signed_distance
+
+    _, folders, config, _ = cloth_library
+    skirt = load_garment(folders[0])
+    body = making_body
+    depth = signed_distance(body.vertices, body.faces, skirt.vertices)
+    vertices = skirt.vertices.copy()
+    hip_y = vertices[:, 1].max() - 0.12
+    front = (vertices[:, 2] > 0.05) & (np.abs(vertices[:, 1] - hip_y) < 0.05)
+    vertices[front, 2] -= depth[front] + 0.008  # 8 mm inside the body
+    assert signed_distance(body.vertices, body.faces, vertices).min() < -0.005
+    draped, _ = simulate(vertices, skirt.faces, skirt.pattern, waist_loop(vertices, skirt.faces), body.vertices,
+                         body.faces, type(config.drape)(max_seconds=1.0))
+    after = signed_distance(body.vertices, body.faces, draped)
+    assert np.mean(after < 0) < 0.002, f"{np.sum(after < 0)} vertices still inside"
+    assert after.min() > -0.004
+    assert stretch_summary(draped, skirt.faces, skirt.pattern)["p95"] < 1.1
+
+
+def test_the_library_sheet_shows_the_panels(cloth_library, tmp_path):
+    from lgnprep.garments.show import library_sheet
+
+    root, folders, _, _ = cloth_library
+    assert library_sheet(root / "lib", tmp_path / "sheet.png") == len(folders)
+    assert (tmp_path / "sheet.png").stat().st_size > 10_000
