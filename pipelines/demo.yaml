@@ -1,7 +1,9 @@
 # The README demo: the whole chain on 2 CPU cores in minutes (lgnprep run pipelines/demo.yaml).
-# Measured on the project's 2-core machine: 4 min 50 s end to end (training 4 min); held-out
-# combination (body, dress, coat) reconstructed from its front view with Chamfer 4.4 / 2.4 / 2.6 cm
-# (4.7 / 2.9 / 2.6 cm with IGR weight 0.1; training seed 1: 6.7 / 5.1 / 3.6 cm).
+# Measured on the project's 2-core machine with cloth garments: 12 min 4 s end to end (draping the
+# library 6 min 19 s, training 5 min); held-out combination (body, dress, coat) reconstructed from
+# its front view with Chamfer 7.2 / 4.3 / 3.6 cm. With the offset shells of earlier versions:
+# 4 min 50 s, 4.4 / 2.4 / 2.6 cm (4.7 / 2.9 / 2.6 cm with IGR weight 0.1; training seed 1:
+# 6.7 / 5.1 / 3.6 cm).
 # Views of 128 px: at 96 px (5 min 26 s) the same run gave 6.2 / 3.6 / 3.4 cm, at 160 px (8 min 40 s)
 # 4.9 / 3.4 / 3.0 cm; 1,500 fields steps instead of 900 at 128 px gave 6.1 / 3.8 / 3.8 cm (the five
 # trained combinations are overfitted), docs/speed.md.
@@ -11,6 +13,7 @@ workers: 2
 garments:
   count: 1
   spacing: 0.015
+  edge: 0.03       # cloth of 3 cm triangles: the 12 drapes take a few minutes on 2 cores
 combine:
   poses: [rest, t_pose]
   count: 6

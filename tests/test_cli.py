@@ -57,7 +57,7 @@ def test_console_scripts_are_installed():
 
 def test_garments_synth_and_show(tmp_path, anny_available, capsys):
     library = tmp_path / "lib"
-    assert main(["garments", "synth", "--out", str(library), "--seed", "1", "--spacing", "0.02"]) == 0
+    assert main(["garments", "synth", "--out", str(library), "--seed", "1", "--spacing", "0.02", "--no-drape"]) == 0
     assert len(list(library.glob("*/garment.yaml"))) == 12
     assert main(["garments", "show", str(library)]) == 0
     assert (library / "library.png").read_bytes()[:4] == b"\x89PNG"

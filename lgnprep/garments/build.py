@@ -212,6 +212,7 @@ def garment_parameters(category, variant, item_seed, attempt, spacing, cloth=Fal
     params["looseness"] = max(params["looseness"], MIN_LOOSENESS_CELLS * spacing)
     if cloth:
         params["wrinkle_amplitude"] = 0.0
+        params["cut_reach"] = params["looseness"]
     if stratum is not None:
         params["looseness_stratum"] = [int(stratum[0]), int(stratum[1])]
     return dict(params, attempt=attempt)

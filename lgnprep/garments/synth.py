@@ -156,7 +156,7 @@ WAVES = 24
 
 #: Looseness ranges of cloth garments (m): a draped garment rests on the shoulders or the waist
 #: and hangs, so it may start looser (docs/garments.md).
-CLOTH_LOOSENESS = {"shirt": (0.01, 0.06), "coat": (0.03, 0.1), "dress": (0.015, 0.07), "pant": (0.01, 0.04),
+CLOTH_LOOSENESS = {"shirt": (0.01, 0.06), "coat": (0.03, 0.08), "dress": (0.015, 0.07), "pant": (0.01, 0.04),
                    "skirt": (0.015, 0.07)}
 
 
@@ -281,6 +281,8 @@ def synthesize(body, distance, params):
     if np.einsum("ij,ij->i", vertices[faces[:, 0]], np.cross(vertices[faces[:, 1]], vertices[faces[:, 2]])).sum() < 0:
         faces = faces[:, ::-1]
     clearance = 0.25 * distance.spacing
+    # a loose sleeve or leg is wider than the default ball of its cut: cloth cuts reach further
+    reach = params.get("cut_reach", 0.0)
     cuts = []
     up = np.array([0.0, 1.0, 0.0])
     torso_centre = np.array([0.0, (marks.waist_y + marks.neck[1]) / 2, marks.neck[2]])
@@ -294,9 +296,9 @@ def synthesize(body, distance, params):
                 fraction = params.get("armhole_offset", 0.02) / np.linalg.norm(elbow - shoulder)
                 cuts.append(_limb_cut(shoulder, elbow, fraction, 0.13))
             elif variant == "short":
-                cuts.append(_limb_cut(shoulder, elbow, params["sleeve_fraction"], 0.13))
+                cuts.append(_limb_cut(shoulder, elbow, params["sleeve_fraction"], 0.13 + 0.5 * reach))
             else:
-                cuts.append(_limb_cut(elbow, wrist, params["sleeve_fraction"], 0.13))
+                cuts.append(_limb_cut(elbow, wrist, params["sleeve_fraction"], 0.13 + reach))
     if category == "shirt":
         hem = np.array([0.0, marks.crotch_y + params["hem_above_crotch"], marks.neck[2]])
         cuts.append((hem, up, 0.3))
@@ -311,9 +313,9 @@ def synthesize(body, distance, params):
         for side in range(2):
             knee, ankle, hip = marks.knee[side], marks.ankle[side], marks.hip[side]
             if variant == "long":
-                cuts.append(_limb_cut(knee, ankle, params["leg_fraction"], 0.16))
+                cuts.append(_limb_cut(knee, ankle, params["leg_fraction"], 0.16 + reach))
             else:
-                cuts.append(_limb_cut(hip, knee, params["leg_fraction"], 0.16))
+                cuts.append(_limb_cut(hip, knee, params["leg_fraction"], 0.16 + reach))
     closed = (vertices, faces)
     # An exact plane cut can fold a triangle over its neighbour where the plane grazes the
     # cloth; the cuts are then redone with every plane moved by a fraction of a cell.
