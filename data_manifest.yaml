@@ -20,8 +20,14 @@ inputs:
     source: 'lgnprep/geometry/shapes.py (procedural: open tube, sphere, demo T-shirt)'
     licence: same as lgnprep
   garments:
-    source: synthesized by lgnprep garments synth on the anny body (no external garment data in the demo)
+    source: synthesized by lgnprep garments synth on the anny body (no external garment data in the demo), each
+      cut from its own flat pattern and draped by the cloth engine below
     licence: CC0-1.0
+  cloth_engine:
+    name: newton SolverStyle3D
+    version: '1.8.0 (pip: newton>=1.8,<1.9; on warp-lang)'
+    source: https://pypi.org/project/newton/ (the Newton physics engine, Linux Foundation project)
+    licence: Apache-2.0
   files:
   - path: lgnprep/outfits/rules.yaml
     sha256: e4fd24f9ee293019936bdeab214c12ff1453a6ef9e6e513533ff5f32cfee7665
@@ -30,7 +36,7 @@ inputs:
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247
     licence: same as lgnprep
   - path: pipelines/demo.yaml
-    sha256: dde88bd02d24bbafb7ccf7252e86b0753f1672b18b576d037fa6f760c12c2a30
+    sha256: f281974b96b26dc0562b512aa594328fd81779b9abe7e13bbded727487abbe7c
     licence: same as lgnprep
   - path: lgnprep/presets/tiny.yaml
     sha256: 8401e6e4d49bb826c7de244d900a30bf664b0a3e432bf932c096fbf4e3118b9d
