@@ -23,13 +23,14 @@ EPSILON = 1e-3
 def postprocess(s, h, covers, epsilon=EPSILON, grid_shape=None):
     """Enforce the covering relationship on predicted SDFs: ``s (N, K)``, ``h (N, K)`` in [0, 1].
 
-    ``covers``: ``(j, i)`` column pairs, applied inside out (by ``j``) so chains hold. With
+    ``covers``: ``(j, i)`` column pairs, applied in the covering relation's topological order
+    (:func:`covering_order`: a layer only after every layer it covers is final) so chains hold. With
     ``grid_shape`` (the points are a grid), the overlap is dilated by two grid cells, so that the
     marching-cubes cells straddling a GIF boundary are constrained at all their corners (measured:
     without it the trimmed coat and shirt of a test outfit crossed in those cells). Returns a copy.
     """
     s = np.array(s, dtype=np.float64, copy=True)
-    for j, i in sorted(covers):
+    for j, i in covering_order(covers):
         both = (h[:, j] > 0.5) & (h[:, i] > 0.5)
         if grid_shape is not None:
             import scipy.ndimage
@@ -39,6 +40,32 @@ def postprocess(s, h, covers, epsilon=EPSILON, grid_shape=None):
         fix = both & (s[:, j] > s[:, i] - epsilon)
         s[fix, j] = s[fix, i] - epsilon
     return s
+
+
+def covering_order(covers):
+    """The ``(j, i)`` pairs ordered so that every pair of an outer layer ``j`` comes after all the
+    pairs that change its inner layers: by each outer layer's depth in the covering relation
+    (a layer covering nothing has depth 0, ``j`` one more than the deepest layer it covers).
+    Layer indices alone do not give that order: listed as pant, shirt, coat with the pant over
+    the shirt, the pant (1) would be fixed against the shirt (2) before the shirt was fixed
+    against the body. A cycle is an error."""
+    pairs = sorted({(int(j), int(i)) for j, i in covers})
+    inner = {}
+    for j, i in pairs:
+        inner.setdefault(j, set()).add(i)
+    depth, visiting = {}, set()
+
+    def depth_of(layer):
+        if layer in depth:
+            return depth[layer]
+        if layer in visiting:
+            raise LgnprepError(f"covering pairs {pairs}: layer {layer} covers itself through a cycle")
+        visiting.add(layer)
+        depth[layer] = 1 + max((depth_of(i) for i in inner.get(layer, ())), default=-1)
+        visiting.discard(layer)
+        return depth[layer]
+
+    return sorted(pairs, key=lambda pair: (depth_of(pair[0]), pair))
 
 
 def trim(vertices, faces, g):

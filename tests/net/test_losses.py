@@ -94,3 +94,30 @@ def test_sphere_trimmed_by_a_plane_gif_is_an_open_hemisphere():
     area = 0.5 * np.linalg.norm(np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]],
                                          vertices[faces[:, 2]] - vertices[faces[:, 0]]), axis=1).sum()
     assert area == pytest.approx(2 * np.pi * 0.5 * (0.5 - 0.1), rel=0.01)  # cap area 2 pi R h
+
+
+@pytest.mark.parametrize("layers", [("body", "pant", "shirt", "coat"), ("body", "shirt", "pant", "coat")])
+def test_the_covering_order_holds_whichever_way_the_layers_are_listed(layers):
+    """The docs' example (pant over a tucked shirt, coat over the shirt): after the
+    post-processing every covering pair is at least epsilon apart where both GIFs are 1, with the
+    layers listed pant-first or shirt-first (sorting by index left s_pant - s_shirt at 0)."""
+    from lgnprep.net.infer import covering_order, parse_covers
+
+    covers = parse_covers("pant>shirt,coat>shirt", list(layers))
+    rng = np.random.default_rng(0)
+    s = rng.normal(0, 0.01, size=(500, len(layers)))
+    h = np.ones_like(s)
+    fixed = postprocess(s, h, covers, epsilon=1e-3)
+    for j, i in covers:
+        assert (fixed[:, j] - fixed[:, i]).max() <= -1e-3 + 1e-12, (layers[j], layers[i])
+    order = [pair for pair in covering_order(covers)]
+    shirt, pant = layers.index("shirt"), layers.index("pant")
+    assert order.index((shirt, 0)) < order.index((pant, shirt))
+
+
+def test_a_covering_cycle_is_an_error():
+    from lgnprep.errors import LgnprepError
+    from lgnprep.net.infer import covering_order
+
+    with pytest.raises(LgnprepError, match="cycle"):
+        covering_order([(1, 2), (2, 1)])
