@@ -157,9 +157,8 @@ def make_garment(out, garment_id, category, variant, item_seed, seed, spacing, p
         if not cloth:
             break
         try:
-            vertices, faces, pattern, _, report = make_cloth(
-                vertices, faces, category, body, Landmarks.from_body(body), cloth, garment_id,
-                sleeveless=category in SLEEVED and variant == "none")
+            vertices, faces, pattern, _, report = make_cloth(vertices, faces, category, body,
+                                                             Landmarks.from_body(body), cloth, garment_id)
             topology = mesh_topology(faces, len(vertices))
             break
         except LgnprepError as error:

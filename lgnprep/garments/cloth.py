@@ -31,11 +31,6 @@ from lgnprep.geometry.triangles import self_intersecting_faces
 #: What a draped garment must satisfy (docs/garments.md): stretch of its 3-D edges against the
 #: pattern, penetration into the body (m), the share of vertices that had come to rest.
 LIMITS = {"stretch_median": (0.97, 1.04), "stretch_p95": 1.10, "penetration_m": 0.0, "settled_fraction": 0.985}
-#: Edge length (m) of sleeveless tops at most: their shoulder straps are a few triangles wide, and
-#: at 2-3 cm edges the shoulder slipped between the strap's vertices and the whole garment fell
-#: through (measured on a sleeveless dress: at 2 cm every draw fell; at 1.2 cm it hung from its
-#: straps, 98.9% settled after 1.5 s).
-STRAP_EDGE = 0.012
 #: After the drape, cloth vertices closer to the body than this (the cloth's contact radius
 #: lets a few dip in by a millimetre) are set this far out along the body's normal.
 BODY_CLEARANCE = 0.002
@@ -123,21 +118,14 @@ def check_cloth(report, name):
         raise LgnprepError(f"{name}: rejected after draping: " + "; ".join(problems))
 
 
-def cloth_edge(config, sleeveless):
-    """The edge length of a garment's cloth: the config's, at most :data:`STRAP_EDGE` for a
-    sleeveless top."""
-    return min(config.edge, STRAP_EDGE) if sleeveless else config.edge
-
-
 def make_cloth(shell_vertices, shell_faces, category, body, marks, config=ClothConfig(), name="garment",
-               log=None, sleeveless=False):
+               log=None):
     """The cloth garment of one shell: ``(vertices, faces, pattern (F, 3, 2), panels (F,), report)``.
 
     Raises :class:`~lgnprep.errors.LgnprepError` naming the problem when the remeshed shell
     changed its openings or the draped garment misses :data:`LIMITS`.
     """
-    edge = cloth_edge(config, sleeveless)
-    vertices, faces = remesh(shell_vertices, shell_faces, edge)
+    vertices, faces = remesh(shell_vertices, shell_faces, config.edge)
     before = mesh_topology(shell_faces, len(shell_vertices))
     after = mesh_topology(faces, len(vertices))
     if (after.boundary_loops, after.components, after.non_manifold_edges) != (before.boundary_loops, 1, 0):
@@ -152,7 +140,7 @@ def make_cloth(shell_vertices, shell_faces, category, body, marks, config=ClothC
     report = {
         "panels": int(panels.max() + 1),
         "pattern": "pattern.npy",
-        "edge_m": float(edge),
+        "edge_m": float(config.edge),
         "stretch": stretch_summary(draped, faces, pattern),
         "stretch_before_drape": stretch_summary(vertices, faces, pattern),
         "penetration_m": float(max(0.0, -depth.min())),

@@ -48,14 +48,6 @@ def test_a_cylinder_lies_flat_without_stretch():
     assert np.corrcoef(pattern[..., 1].ravel(), vertices[faces][..., 1].ravel())[0, 1] > 0.999
 
 
-def test_sleeveless_tops_get_cloth_fine_enough_to_hold_on_their_straps():
-    from lgnprep.garments.cloth import STRAP_EDGE, ClothConfig, cloth_edge
-
-    assert cloth_edge(ClothConfig(edge=0.03), sleeveless=True) == STRAP_EDGE
-    assert cloth_edge(ClothConfig(edge=0.03), sleeveless=False) == 0.03
-    assert cloth_edge(ClothConfig(edge=0.01), sleeveless=True) == 0.01
-
-
 def test_panels_are_discs_without_slivers(making_body):
     from lgnprep.garments.build import garment_parameters
     from lgnprep.garments.cloth import remesh
