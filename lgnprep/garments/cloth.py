@@ -25,7 +25,6 @@ from lgnprep.errors import LgnprepError
 from lgnprep.garments.drape import DrapeSettings, drape
 from lgnprep.garments.pattern import flatten, panel_labels, stretch_summary
 from lgnprep.geometry import mesh_topology, signed_distance
-from lgnprep.geometry.topology import boundary_edges
 from lgnprep.geometry.triangles import self_intersecting_faces
 
 #: What a draped garment must satisfy (docs/garments.md): stretch of its 3-D edges against the
@@ -65,24 +64,10 @@ def remesh(vertices, faces, edge):
 
 def waist_loop(vertices, faces):
     """Vertices of the highest boundary loop (a skirt's or a pant's waistband), ``(W,) int64``."""
-    edges = boundary_edges(faces)
-    graph_labels = _edge_components(edges, len(vertices))
-    best, best_y = None, -np.inf
-    for label in np.unique(graph_labels):
-        loop = np.unique(edges[graph_labels == label])
-        height = vertices[loop, 1].mean()
-        if height > best_y:
-            best, best_y = loop, height
-    return best.astype(np.int64)
+    from lgnprep.garments.repair import boundary_loops
 
-
-def _edge_components(edges, count):
-    import scipy.sparse
-    import scipy.sparse.csgraph
-
-    graph = scipy.sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(count, count))
-    _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
-    return label[edges[:, 0]]
+    loops = [np.unique(half_edges) for half_edges, _ in boundary_loops(vertices, faces)]
+    return max(loops, key=lambda loop: vertices[loop, 1].mean()).astype(np.int64)
 
 
 def clear_body(vertices, body, clearance=BODY_CLEARANCE):
