@@ -22,6 +22,13 @@ COLOURS = ((0.06, 0.08, 0.3, 0.6, 0.04, 0.12), (0.05, 0.09, 0.4, 0.7, 0.12, 0.35
 GRID_M = 0.006
 
 
+def hair_bound(style):
+    """How far (m) any vertex of a hair of ``style`` may lie from the skin, in every pose: its
+    thickness plus its nape drop, plus half a grid cell for the marching cubes."""
+    thickness, nape_drop = STYLES[style]
+    return thickness + nape_drop + GRID_M / 2
+
+
 def sample_hair(rng):
     """Hair parameters: ``{"style", "rgb"}``."""
     style = list(STYLES)[rng.integers(len(STYLES))]
@@ -31,12 +38,16 @@ def sample_hair(rng):
 
 
 def hair_mesh(rest_body, style):
-    """``(vertices, faces)`` of the hair on the body in its rest pose."""
+    """``(vertices, faces)`` of the hair on the body in its rest pose.
+
+    Built on ``rest_body.vertices`` (the rest pose, where its bone heads are), never on
+    ``rest_body.rest_vertices`` (anny's bind shape, whose head lies elsewhere: hair built there
+    floated up to 21 cm off the head)."""
     thickness, nape_drop = STYLES[style]
     labels, heads = rest_body.bone_labels, rest_body.bone_heads
     head = heads[labels.index("head")]
     eyes = (heads[labels.index("eye.L")] + heads[labels.index("eye.R")]) / 2
-    vertices = rest_body.rest_vertices
+    vertices = rest_body.vertices
     top = vertices[:, 1].max()
     forehead_y, nape_y = eyes[1] + 0.045, head[1] - nape_drop
     front_z, back_z = eyes[2], head[2] - 0.09

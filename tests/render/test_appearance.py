@@ -100,3 +100,41 @@ def test_fabrics_follow_the_seed(tmp_path, anny_available):
     assert sum(f != g for f, g in fabrics) >= len(fabrics) - 1
     kinds = {f["kind"] for f, _ in fabrics} | {g["kind"] for _, g in fabrics}
     assert len(kinds) >= 3
+
+
+def test_the_hair_lies_on_the_scalp_for_many_bodies_in_every_pose(anny_available):
+    """Every hair vertex within its style's bound of the skin: 6 phenotypes (the default and 5
+    drawn), each style, all 7 poses (the hair was once built on anny's bind shape and floated
+    up to 21 cm off the head)."""
+    from lgnprep.appearance.hair import STYLES, hair_bound, hair_mesh, pose_hair
+    from lgnprep.body.anny_body import make_body, sample_phenotype
+    from lgnprep.body.poses import pose_names
+    from lgnprep.geometry import signed_distance
+
+    rng = np.random.default_rng(11)
+    for k in range(6):
+        phenotype = sample_phenotype(rng) if k else None
+        style = list(STYLES)[k % len(STYLES)]
+        rest = make_body(phenotype, "rest")
+        vertices, faces = hair_mesh(rest, style)
+        for pose in pose_names():
+            body = rest if pose == "rest" else make_body(phenotype, pose)
+            distance = signed_distance(body.vertices, body.faces, pose_hair(vertices, rest, body))
+            assert distance.max() <= hair_bound(style), (k, style, pose, distance.max())
+            assert np.median(distance) > STYLES[style][0] / 2  # a shell on the scalp, not inside the head
+
+
+def test_each_outfits_hair_lies_on_its_body(combined):
+    import trimesh
+
+    from lgnprep.appearance.hair import hair_bound
+    from lgnprep.geometry import signed_distance
+
+    root, ids = combined
+    for outfit in ids:
+        folder = root / "outfits" / outfit
+        style = json.loads((folder / "outfit.json").read_text())["appearance"]["hair"]["style"]
+        hair = trimesh.load(folder / "hair.ply", process=False)
+        body = trimesh.load(folder / "layer_00_body.ply", process=False)
+        distance = signed_distance(np.asarray(body.vertices), np.asarray(body.faces), np.asarray(hair.vertices))
+        assert distance.max() <= hair_bound(style), (outfit, distance.max())
