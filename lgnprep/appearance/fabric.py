@@ -83,11 +83,6 @@ def fabric_texture(fabric, size=TILE_PIXELS):
     return (np.clip(image, 0, 1) * 255).round().astype(np.uint8)
 
 
-def mean_colour(fabric):
-    """The fabric's average colour (RGB 0-1): for flat previews."""
-    return fabric_texture(fabric, 64).reshape(-1, 3).mean(axis=0) / 255.0
-
-
 def face_colours(fabric, uv):
     """``(F, 3)`` RGB (0-1) of each face: the fabric tile sampled at its UV centroid (for flat
     previews; the renders use the texture itself)."""
@@ -95,3 +90,22 @@ def face_colours(fabric, uv):
     size = texture.shape[0]
     coords = np.floor((np.asarray(uv).mean(axis=1) / TILE_M % 1.0) * size).astype(int) % size
     return texture[coords[:, 1], coords[:, 0]] / 255.0
+
+
+def fabric_for_skin(fabric, skin_rgb, distance=None):
+    """The fabric of a garment worn by a body of skin tone ``skin_rgb``: its colours that lie
+    within :data:`~lgnprep.appearance.colour.MIN_SKIN_DELTA_E` of the skin moved away from it
+    (:func:`~lgnprep.appearance.colour.away_from_skin`; ``moved_from_skin`` lists them), the
+    fabric itself where none does."""
+    from lgnprep.appearance.colour import MIN_SKIN_DELTA_E, away_from_skin
+
+    if not fabric:
+        return fabric
+    distance = MIN_SKIN_DELTA_E if distance is None else distance
+    colours, moved = [], []
+    for k, colour in enumerate(fabric["colours"]):
+        new = away_from_skin(colour, skin_rgb, distance)
+        if not np.array_equal(new, np.asarray(colour, np.float64)):
+            moved.append(k)
+        colours.append([float(c) for c in new])
+    return dict(fabric, colours=colours, moved_from_skin=moved) if moved else fabric

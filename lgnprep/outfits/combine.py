@@ -20,6 +20,7 @@ import yaml
 
 from lgnprep import __version__, conventions
 from lgnprep.appearance.colour import skin_tone
+from lgnprep.appearance.fabric import fabric_for_skin
 from lgnprep.appearance.hair import hair_mesh, pose_hair, sample_hair
 from lgnprep.appearance.lighting import sample_lights
 from lgnprep.body.anny_body import PHENOTYPE_LABELS, check_phenotype, load_body_model, make_body, sample_phenotype
@@ -209,7 +210,7 @@ def pose_job(spec, posing):
             "licence": garment.meta.get("licence"),
             "library_path": str(garment.path), "sha256": garment.meta["sha256"],
             "vertices": tangle.vertices, "faces": garment.faces, "skinned": skinned,
-            "uv": garment.uv, "fabric": garment.fabric,
+            "uv": garment.uv, "fabric": fabric_for_skin(garment.fabric, appearance["skin_rgb"]),
             "posing": {"skinned_self_intersecting_faces": tangle.faces_before,
                        "posed_self_intersecting_faces": tangle.faces_after,
                        "posing_untangle_rounds": tangle.rounds,

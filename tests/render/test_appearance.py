@@ -138,3 +138,51 @@ def test_each_outfits_hair_lies_on_its_body(combined):
         body = trimesh.load(folder / "layer_00_body.ply", process=False)
         distance = signed_distance(np.asarray(body.vertices), np.asarray(body.faces), np.asarray(hair.vertices))
         assert distance.max() <= hair_bound(style), (outfit, distance.max())
+
+
+def test_cielab_matches_published_values():
+    from lgnprep.appearance.colour import delta_e, lab_to_rgb, rgb_to_lab
+
+    assert np.allclose(rgb_to_lab([1.0, 1.0, 1.0]), [100, 0, 0], atol=0.05)
+    assert np.allclose(rgb_to_lab([1.0, 0.0, 0.0]), [53.24, 80.09, 67.20], atol=0.1)  # sRGB red, D65
+    assert np.allclose(rgb_to_lab([0.0, 0.0, 1.0]), [32.30, 79.19, -107.86], atol=0.1)
+    colours = np.random.default_rng(0).uniform(0, 1, (200, 3))
+    assert np.allclose(lab_to_rgb(rgb_to_lab(colours)), colours, atol=1e-6)
+    assert delta_e([0.5, 0.5, 0.5], [0.5, 0.5, 0.5]) == 0.0
+
+
+def test_fabric_colours_keep_away_from_the_skin_tone():
+    """Seeded fabrics (prints and every other kind) against skin tones along the whole ramp:
+    every colour of the fabric as worn is at least MIN_SKIN_DELTA_E from the skin, and no texel
+    of its texture within half of it; fabrics that were far already are unchanged."""
+    from lgnprep.appearance.colour import MIN_SKIN_DELTA_E, delta_e, skin_tone
+    from lgnprep.appearance.fabric import fabric_for_skin, fabric_texture, sample_fabric
+
+    rng = np.random.default_rng(4)
+    moved = 0
+    for k in range(300):
+        fabric, skin = sample_fabric(rng), skin_tone(rng)
+        near = delta_e(np.asarray(fabric["colours"]), skin) < MIN_SKIN_DELTA_E
+        worn = fabric_for_skin(fabric, skin)
+        assert (delta_e(np.asarray(worn["colours"]), skin) >= MIN_SKIN_DELTA_E).all()
+        assert worn.get("moved_from_skin", []) == list(np.flatnonzero(near))
+        if not near.any():
+            assert worn is fabric
+            continue
+        moved += 1
+        if k % 5 == 0:  # the texture: grain and shading of the kinds stay far from the skin too
+            texels = fabric_texture(worn, 64).reshape(-1, 3) / 255.0
+            assert (delta_e(texels, skin) >= MIN_SKIN_DELTA_E / 2).all(), worn["kind"]
+    assert moved > 20  # the draws do come near the skin without the guard
+
+
+def test_combined_outfits_wear_fabrics_away_from_their_skin(combined):
+    from lgnprep.appearance.colour import MIN_SKIN_DELTA_E, delta_e
+
+    root, ids = combined
+    for outfit in ids:
+        meta = json.loads((root / "outfits" / outfit / "outfit.json").read_text())
+        skin = meta["appearance"]["skin_rgb"]
+        for layer in meta["layers"][1:]:
+            if layer.get("fabric"):
+                assert (delta_e(np.asarray(layer["fabric"]["colours"]), skin) >= MIN_SKIN_DELTA_E).all()
