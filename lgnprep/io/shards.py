@@ -21,9 +21,11 @@ from lgnprep import __version__, conventions
 from lgnprep.errors import LgnprepError, ShardError
 from lgnprep.io.atomic import atomic_path
 
-#: 2: rows of the sample groups in a seeded shuffled order, Zstandard compression (1: rows in
-#: sampling order, gzip). A shard of another version is not complete (it is written again).
-SCHEMA_VERSION = 2
+#: 3: indicator masks sampled along the ray, without specks (2: at the midpoint of the layer's
+#: front and back); 2: rows of the sample groups in a seeded shuffled order, Zstandard
+#: compression (1: rows in sampling order, gzip). A shard of another version is not complete
+#: (it is written again).
+SCHEMA_VERSION = 3
 #: Compression of every dataset: Zstandard level 3, as small as gzip-4 and 3-4x faster to read
 #: and write (measured in bench/shard_codecs.py; docs/shards.md).
 COMPRESSION = "zstd"

@@ -22,9 +22,11 @@ triangle double-sided); only the lit RGB image goes through OpenGL (pyrender, he
   ``mask_complete`` = a front surface found, or one of the layer's edges drawn there (cloth
   seen edge-on, thinner than a pixel);
 * ``mask_visible``: the layer whose front depth is nearest; their union is the silhouette;
-* ``mask_indicator``: the layer's GIF (SPEC.md) at the midpoint between its front and back
-  surface along the pixel's ray — the garment's region "seen from the camera", 0 in the plugs
-  of its openings; the body's is its complete mask (its GIF is 1 everywhere);
+* ``mask_indicator``: whether the pixel's ray meets the layer inside its GIF region (SPEC.md):
+  the majority of the GIF at 4 points spread over the layer's segment on the ray (from 5 mm
+  in front of its front surface to its back surface) — the garment's region "seen from the
+  camera", 0 in the plugs of its openings; the body's is its complete mask (its GIF is 1
+  everywhere);
 * ``normal_front`` / ``normal_back``: smooth vertex normals of the nearest / farthest surface in
   camera space (x right, y up, z towards the camera), encoded ``uint8 = round((n + 1) * 127.5)``,
   0 outside the silhouette;
@@ -48,6 +50,15 @@ RenderConfig = RenderViewsConfig
 DATASETS = ("rgb", "normal_front", "normal_back", "segmentation", "mask_complete", "mask_visible",
             "mask_indicator", "depth", "calib", "azimuth_deg")
 HEAD_FRACTION = 0.125
+#: The indicator mask: GIF samples per pixel along the layer's segment on the ray, and how far
+#: (m) in front of the layer's front surface the segment starts (a single sheet seen through an
+#: opening, or cloth seen edge-on, is judged on its near side instead of on the sheet itself,
+#: where W jumps by 1). docs/shards.md, "Indicator masks".
+INDICATOR_SAMPLES = 4
+INDICATOR_LEAD_M = 0.005
+#: Pieces of an indicator mask (or of its complement) smaller than this many pixels, away from
+#: the layer's outline, are specks and take their surroundings' value.
+INDICATOR_MIN_PIXELS = 4
 __all__ = ["DATASETS", "LABELS", "LABEL_RGB", "RenderConfig", "cameras", "decode_normals", "render_outfit"]
 
 
@@ -281,20 +292,36 @@ class OutfitScene:
         return front, back, edges, front_face, back_face, np.concatenate(corners)
 
     def indicator_pass(self, pose, front, back, complete, fields):
-        """Each garment's GIF at the midpoint of its front and back surface on every pixel's ray
-        (where both exist); the body's is its complete mask (its GIF is 1 everywhere)."""
+        """Each garment's indicator (docs/shards.md): the majority of its GIF at
+        :data:`INDICATOR_SAMPLES` points spread over its segment on the pixel's ray, from
+        :data:`INDICATOR_LEAD_M` in front of its front surface to its back surface; a pixel
+        where only the layer's edges are drawn takes its nearest evaluated pixel's value; the
+        body's is its complete mask (its GIF is 1 everywhere)."""
+        import scipy.ndimage
+
         right, up, back_axis, eye = pose[:3, 0], pose[:3, 1], pose[:3, 2], pose[:3, 3]
         indicator = np.zeros_like(complete)
         indicator[0] = complete[0]
+        steps = (np.arange(INDICATOR_SAMPLES) + 0.5) / INDICATOR_SAMPLES
         for index in range(1, len(self.layers)):
             inside = complete[index] & np.isfinite(back[index])
             if not inside.any():
                 continue
             rows, cols = np.nonzero(inside)
-            middle = (front[index][rows, cols] + back[index][rows, cols]) / 2
-            points = (eye[None] + self.x_cam[cols, None] * right + self.y_cam[rows, None] * up
-                      - middle[:, None] * back_axis)
-            indicator[index][rows, cols] = fields[index].gif(points, reorder=False) == 1  # rows: coherent
+            start = front[index][rows, cols] - INDICATOR_LEAD_M
+            length = back[index][rows, cols] - start
+            base = eye[None] + self.x_cam[cols, None] * right + self.y_cam[rows, None] * up
+            votes = np.zeros(len(rows), np.int64)
+            for step in steps:
+                points = base - (start + step * length)[:, None] * back_axis
+                votes += fields[index].gif(points, reorder=False) == 1  # rows: coherent
+            layer = indicator[index]
+            layer[rows, cols] = 2 * votes >= INDICATOR_SAMPLES
+            edges_only = complete[index] & ~inside
+            if edges_only.any():
+                nearest = scipy.ndimage.distance_transform_edt(~inside, return_distances=False, return_indices=True)
+                layer[edges_only] = layer[nearest[0][edges_only], nearest[1][edges_only]]
+            _drop_specks(layer, complete[index])
         return indicator
 
     def normal_pass(self, pose, faces, layer, corners, silhouette):
@@ -387,6 +414,27 @@ def render_outfit(folder, config=RenderViewsConfig(), seed=0, timings=None, fram
         scene.close()
     return {"meta": meta, "layer_names": [l.name for l in layers],
             "layer_categories": [l.category for l in layers], **out}
+
+
+def _drop_specks(mask, layer, smallest=INDICATOR_MIN_PIXELS):
+    """Flip, in place, the 8-connected pieces of ``mask`` and of its complement within
+    ``layer`` under ``smallest`` pixels that lie 2 or more pixels inside the layer's outline
+    (where the layer is thicker than them): the specks a region boundary grazing a pixel
+    centre leaves. Nearer the outline the layer itself is that thin, and they stay."""
+    import scipy.ndimage
+
+    eight = np.ones((3, 3), bool)
+    core = scipy.ndimage.binary_erosion(layer, structure=eight, iterations=2)
+    for value in (True, False):
+        labels, count = scipy.ndimage.label((mask == value) & layer, structure=eight)
+        if not count:
+            continue
+        sizes = np.bincount(labels.ravel())
+        outline = np.zeros(count + 1, bool)
+        outline[np.unique(labels[layer & ~core])] = True
+        speck = (sizes < smallest) & ~outline
+        speck[0] = False
+        mask[speck[labels]] = not value
 
 
 @numba.njit(cache=True, nogil=True)

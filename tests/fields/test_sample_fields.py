@@ -66,7 +66,7 @@ def test_shards_have_the_configured_counts_and_schema(serial):
     assert names == [f"fields-0000{k}-of-00003.h5" for k in range(3)]
     assert [r["outfits"] for r in reports] == [2, 2, 1] and not any(r["failed"] for r in reports)
     with h5py.File(out / names[0], "r") as handle:
-        assert handle.attrs["schema_version"] == 2 and handle.attrs["units"] == "m"
+        assert handle.attrs["schema_version"] == 3 and handle.attrs["units"] == "m"
         assert handle.attrs["sdf_sign"] == "negative inside" and handle.attrs["complete"]
         group = handle["outfits/o0000_rest"]
         assert group["sdf/points"].dtype == np.float32 and group["sdf/values"].shape[1] == 3

@@ -277,3 +277,77 @@ def test_meshes_are_drawn_and_lights_summed_in_the_order_they_were_added():
     assert [node.mesh for node in scene.mesh_nodes] == meshes
     assert [node.light for node in scene.light_nodes] == lights
     assert [node.mesh for node in pyrender.Renderer._sorted_mesh_nodes(None, scene)] == meshes
+
+
+def test_indicator_masks_match_a_ray_cast_reference(layered, layered_views):
+    """Each garment's indicator, against its definition computed independently: trimesh's ray
+    casts give the layer's front and back on every pixel's ray, exact winding numbers the GIF
+    at 4 points from 5 mm before the front to the back, the majority decides. Compared away from
+    the layer's outline, where the reference's and the rasteriser's hits agree."""
+    import igl
+    import trimesh
+
+    from lgnprep.conventions import GIF_DELTA, W_H
+    from lgnprep.geometry.gif import gif
+    from lgnprep.outfits.folder import load_outfit
+
+    _, layers = load_outfit(layered / "o0000_rest")
+    views = layered_views
+    for v in range(len(views["calib"])):
+        calib = views["calib"][v].astype(np.float64)
+        half = 1.0 / np.linalg.norm(calib[0, :3])
+        centres = _pixel_centres(calib, SIZE)[..., :3].reshape(-1, 3)
+        towards = -calib[2, :3]  # the camera's viewing direction (depth grows along it)
+        towards = towards / np.linalg.norm(towards)
+        origins = centres - 4 * half * towards
+        for k in range(1, len(layers)):
+            mesh = trimesh.Trimesh(layers[k].vertices, layers[k].faces, process=False)
+            where, ray, _ = mesh.ray.intersects_location(origins, np.tile(towards, (len(origins), 1)),
+                                                         multiple_hits=True)
+            depth = (where - origins[ray]) @ towards
+            front = np.full(len(origins), np.inf)
+            back = np.full(len(origins), -np.inf)
+            np.minimum.at(front, ray, depth)
+            np.maximum.at(back, ray, depth)
+            complete = views["mask_complete"][v, k]
+            core = scipy.ndimage.binary_erosion(complete, np.ones((3, 3), bool), iterations=2).ravel()
+            hit = np.isfinite(front) & core
+            start = front[hit] - 0.005
+            votes = np.zeros(hit.sum(), int)
+            for step in (np.arange(4) + 0.5) / 4:
+                points = origins[hit] + (start + step * (back[hit] - start))[:, None] * towards
+                winding = igl.winding_number(layers[k].vertices, layers[k].faces, points)
+                votes += gif(np.asarray(winding), W_H, GIF_DELTA) == 1
+            expected = 2 * votes >= 4
+            agree = views["mask_indicator"][v, k].ravel()[hit] == expected
+            assert agree.mean() > 0.99, (v, k, agree.mean())
+
+
+def test_indicator_masks_have_no_specks(layered):
+    """At 192 px: no piece of an indicator mask or of its complement under 4 pixels away from
+    the layer's outline, and a half-pixel shift of the camera flips few more pixels than the
+    layer's own outline moves."""
+    from lgnprep.outfits.folder import load_outfit
+    from lgnprep.render.views import fit_frame
+
+    size = 192
+    folder = layered / "o0000_rest"
+    _, layers = load_outfit(folder)
+    config = RenderConfig(views=4, size=size)
+    centre, half = fit_frame(layers, config.margin)
+    a = render_outfit(folder, config, seed=0, frame=(centre, half))
+    b = render_outfit(folder, config, seed=0, frame=(centre + [0.0, half / size, 0.0], half))
+    eight = np.ones((3, 3), bool)
+    for v in range(4):
+        for k in range(1, len(layers)):
+            indicator, complete = a["mask_indicator"][v, k], a["mask_complete"][v, k]
+            core = scipy.ndimage.binary_erosion(complete, eight, iterations=2)
+            for piece in (indicator, complete & ~indicator):
+                labels, _ = scipy.ndimage.label(piece, eight)
+                sizes = np.bincount(labels.ravel())
+                small = np.setdiff1d(np.flatnonzero(sizes < 4), np.unique(labels[~core]))
+                assert len(small) == 0, (v, k)
+            union = complete | b["mask_complete"][v, k]
+            flips = (indicator ^ b["mask_indicator"][v, k]).sum() / union.sum()
+            outline = (complete ^ b["mask_complete"][v, k]).sum() / union.sum()
+            assert flips <= 2.5 * outline + 0.01, (v, k, flips, outline)
