@@ -138,7 +138,7 @@ class LayeredDataset(torch.utils.data.Dataset):
         floats where the batch is used (on the GPU when there is one)."""
         k = len(SLOTS)
         complete_layers = views["mask_complete"][view]
-        silhouette = complete_layers.any(axis=0)
+        silhouette = body_mask(views["mask_visible"][view])
 
         def by_slot(masks):
             out = np.zeros((k,) + masks.shape[1:], np.uint8)
@@ -169,6 +169,15 @@ class LayeredDataset(torch.utils.data.Dataset):
             **self._samples(outfit["fields"], slot, rng),
             "covers": list(outfit["covers"]),
         }
+
+
+def body_mask(visible):
+    """The body's mask, ``(H, W) bool``, from the view's visible masks ``(L, H, W)``: the clothed
+    silhouette, where a pixel's centre ray meets a surface. The same pixels as
+    ``segmentation != 0``, the body mask inference builds from a segmentation
+    (:func:`lgnprep.net.infer.encode_view`); the union of the complete masks also held the pixels
+    drawn for triangle edges, a 1.6% rim where normals and image are background."""
+    return np.asarray(visible).any(axis=0)
 
 
 def collate(items):

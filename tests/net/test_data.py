@@ -80,7 +80,7 @@ def test_prepare_gives_the_network_floats_of_the_stored_pixels(shards):
     dataset = LayeredDataset(shards, sdf_points=64, gif_points=64, surface_points=64)
     view = dataset.items[1][1]
     batch = prepare(collate([dataset[1]]))
-    silhouette = views["mask_complete"][view].any(axis=0)
+    silhouette = views["segmentation"][view] != 0  # what inference takes for the body's mask
     rgb = views["rgb"][view].astype(np.float64)
     assert np.allclose(batch["image"][0].numpy().transpose(1, 2, 0), rgb / 127.5 - 1, atol=1e-6)
     front = views["normal_front"][view].astype(np.float64) / 127.5 - 1
@@ -95,6 +95,26 @@ def test_prepare_gives_the_network_floats_of_the_stored_pixels(shards):
     assert batch["complete"].dtype.is_floating_point
     assert np.array_equal(batch["complete"][0, shirt].numpy(), views["mask_complete"][view, 1].astype(np.float32))
     assert np.array_equal(batch["visible"][0, 0].numpy(), silhouette.astype(np.float32))
+    assert np.array_equal(batch["complete"][0, 0].numpy(), silhouette.astype(np.float32))
+
+
+def test_training_and_inference_take_the_same_body_mask(shards):
+    """Pixel for pixel on every view: the loader's body mask, the masked inputs there, and the
+    silhouette inference builds from the segmentation (issue 29: the union of the complete masks
+    added a rim of edge pixels where normals decode to (-1, -1, -1))."""
+    import torch
+
+    from lgnprep.net.data import LayeredDataset, collate, prepare
+
+    _, views = _stored(shards)
+    dataset = LayeredDataset(shards, sdf_points=64, gif_points=64, surface_points=64)
+    for index, (_, view) in enumerate(dataset.items):
+        batch = prepare(collate([dataset[index]]))
+        inference = torch.as_tensor(views["segmentation"][view] != 0, dtype=torch.float32)
+        assert torch.equal(batch["complete"][0, 0], inference)
+        rim = views["mask_complete"][view].any(axis=0) & ~(views["segmentation"][view] != 0)
+        assert rim.any()  # the edge pixels exist, and are background for both
+        assert (batch["normal_front"][0][:, torch.from_numpy(rim)] == 0).all()
 
 
 def test_a_field_shard_of_the_old_schema_is_refused_and_rewritten(shards, tmp_path):
