@@ -38,6 +38,8 @@ DATASET_CONFIG = "lgnprep.yaml"
 GARMENTS_DIR, OUTFITS_DIR, SHARDS_DIR, RUNS_DIR = "garments", "outfits", "shards", "runs"
 #: Packaged network presets (``lgnprep/presets/<name>.yaml``).
 PRESETS = ("tiny", "paper")
+#: How pixel-aligned features are read where a point projects off the image (``model.feature_padding``).
+FEATURE_PADDINGS = ("border", "zeros")
 
 
 class _Section:
@@ -246,6 +248,14 @@ class ModelConfig(_Section):
     generator_base: int = 64  # Pix2PixHD global generators: ngf 64
     generator_down: int = 4  # n_downsample_global 4
     generator_blocks: int = 9  # n_blocks_global 9
+    init_std: float = 0.02  # encoders and generators: weights N(0, init_std) as theirs (0: PyTorch's defaults)
+    feature_padding: str = "border"  # pixel-aligned features off the image: the border's (theirs clamps), or "zeros"
+
+    def check(self, where):
+        if self.feature_padding not in FEATURE_PADDINGS:
+            raise ConfigError(f"{where}: key 'feature_padding': {safety.quote(self.feature_padding)} is not one of "
+                              f"{', '.join(FEATURE_PADDINGS)}")
+        _within(where, init_std=(self.init_std, 0.0, 1.0))
 
 
 @dataclass(frozen=True)

@@ -174,10 +174,28 @@ def project(points, calib):
     return torch.einsum("bij,bpj->bpi", calib[:, :3, :3], points) + calib[:, None, :3, 3]
 
 
-def sample_features(features, xy):
-    """Bilinear pixel-aligned features ``(B, P, C)`` at image coordinates ``xy (B, P, 2)``."""
-    sampled = F.grid_sample(features, xy[:, :, None, :], mode="bilinear", align_corners=False)
+def sample_features(features, xy, padding="border"):
+    """Bilinear pixel-aligned features ``(B, P, C)`` at image coordinates ``xy (B, P, 2)``;
+    ``padding``: off the pixel centres' grid (within half a pixel of the border, or outside),
+    the border's features (the authors' ``libs/geometry.py: grid_sample`` clamps its corner
+    indices) or zeros."""
+    sampled = F.grid_sample(features, xy[:, :, None, :], mode="bilinear", padding_mode=padding, align_corners=False)
     return sampled[..., 0].transpose(1, 2)
+
+
+def init_normal(module, std, zero_bias=True):
+    """The authors' initialisation (PIFu's ``init_net``, Pix2PixHD's ``weights_init``): every
+    convolution and linear weight ``N(0, std)``, batch-norm scales ``N(1, std)``; biases 0 with
+    ``zero_bias`` (``init_net``; ``weights_init`` leaves a convolution's bias as it was)."""
+    with torch.no_grad():
+        for m in module.modules():
+            if isinstance(m, (nn.Conv2d, nn.ConvTranspose2d, nn.Linear, nn.Conv1d)):
+                m.weight.normal_(0.0, std)
+                if zero_bias and m.bias is not None:
+                    m.bias.zero_()
+            elif isinstance(m, nn.BatchNorm2d):
+                m.weight.normal_(1.0, std)
+                m.bias.zero_()
 
 
 class LayeredGarmentNet(nn.Module):
@@ -201,6 +219,11 @@ class LayeredGarmentNet(nn.Module):
         hidden = tuple(c.decoder_hidden)
         self.sdf_decoders = nn.ModuleList([SurfaceDecoder(c.feature_dim + 1, hidden) for _ in SLOTS])
         self.gif_decoders = nn.ModuleList([SurfaceDecoder(c.feature_dim + 1 + 3, hidden) for _ in GARMENT_SLOTS])
+        if c.init_std > 0:  # as theirs: the encoders and the generators; the decoders keep PyTorch's
+            for generators in (self.mask_generators, self.indicator_generators):
+                init_normal(generators, c.init_std, zero_bias=False)
+            for module in (self.normal_front, self.normal_back, self.sdf_encoder, self.gif_encoder):
+                init_normal(module, c.init_std)
 
     # image-to-image networks
     def masks(self, pgn, visible, slots):
@@ -230,7 +253,7 @@ class LayeredGarmentNet(nn.Module):
         xyz = project(points, calib)
         inside = (xyz[..., 0].abs() < 1) & (xyz[..., 1].abs() < 1)
         depth = xyz[..., 2:] * self.config.depth_scale
-        return sample_features(features, xyz[..., :2]), depth, inside
+        return sample_features(features, xyz[..., :2], self.config.feature_padding), depth, inside
 
     def query_sdf(self, features, calib, points, slots):
         """SDF ``(N, P)`` (metres, bounded by 1) of ``N`` layers at world ``points (N, P, 3)``;

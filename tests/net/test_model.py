@@ -88,3 +88,56 @@ def test_one_step_of_each_phase_of_the_paper_structure(tmp_path):
     generator = {k: v.clone() for k, v in run.model.mask_generators.state_dict().items()}
     run.train_step(batch, "fields")
     assert all(torch.equal(generator[k], v) for k, v in run.model.mask_generators.state_dict().items())
+
+
+def _their_grid_sample(image, uv):
+    """The authors' bilinear sampling (``libs/geometry.py: grid_sample``), written out again:
+    the four corner pixels' indices clamped to the image, the weights from the unclamped ones."""
+    n, c, height, width = image.shape
+    x = (uv[..., 0] + 1) / 2 * width - 0.5
+    y = (uv[..., 1] + 1) / 2 * height - 0.5
+    x0, y0 = torch.floor(x), torch.floor(y)
+    out = 0
+    for dx, dy in ((0, 0), (1, 0), (0, 1), (1, 1)):
+        xi, yi = x0 + dx, y0 + dy
+        weight = (1 - (x - xi).abs()) * (1 - (y - yi).abs())
+        index = (yi.clamp(0, height - 1) * width + xi.clamp(0, width - 1)).long()
+        values = torch.gather(image.view(n, c, -1), 2, index.view(n, 1, -1).expand(n, c, -1))
+        out = out + values * weight.view(n, 1, -1)
+    return out.transpose(1, 2)
+
+
+def test_features_near_and_off_the_border_are_the_authors_clamped_ones():
+    from lgnprep.net.model import sample_features
+
+    generator = torch.Generator().manual_seed(0)
+    features = torch.randn(2, 5, 8, 8, generator=generator, dtype=torch.float64)
+    xy = torch.rand(2, 300, 2, generator=generator, dtype=torch.float64) * 2.4 - 1.2  # some off the image
+    ours = sample_features(features, xy)
+    assert torch.allclose(ours, _their_grid_sample(features, xy), atol=1e-12)
+    border = xy.abs().max(dim=-1).values > 1 - 1 / 8  # within half a pixel of the border or outside
+    zeros = sample_features(features, xy, padding="zeros")
+    assert not torch.allclose(zeros[border], ours[border])
+    assert torch.allclose(zeros[~border], ours[~border], atol=1e-12)
+
+
+def test_encoders_and_generators_start_from_the_authors_normal_init():
+    from lgnprep.config import ModelConfig
+    from lgnprep.net.model import LayeredGarmentNet
+
+    torch.manual_seed(0)
+    sizes = dict(width=16, stacks=1, gif_stacks=1, hourglass_depth=1, feature_dim=16, norm_groups=8,
+                 decoder_hidden=[32, 16, 8], generator_base=8, generator_down=2, generator_blocks=1)
+    model = LayeredGarmentNet(ModelConfig(**sizes))
+    for module in (model.sdf_encoder, model.gif_encoder, model.normal_front, model.mask_generators["shirt"]):
+        weights = torch.cat([m.weight.flatten() for m in module.modules()
+                             if isinstance(m, (torch.nn.Conv2d, torch.nn.ConvTranspose2d))])
+        assert abs(weights.std().item() - 0.02) < 0.002 and abs(weights.mean().item()) < 0.002
+    assert all(m.bias is None or not m.bias.any() for m in model.sdf_encoder.modules()
+               if isinstance(m, torch.nn.Conv2d))
+    decoder = torch.cat([p.flatten() for p in model.sdf_decoders[0].parameters()])
+    assert decoder.std().item() > 0.05  # PyTorch's default, as theirs (their decoders sit in a plain dict)
+    default = LayeredGarmentNet(ModelConfig(**sizes, init_std=0.0))  # PyTorch's: uniform, 1/sqrt(fan-in)
+    fan_in = default.sdf_encoder.conv1.weight[0].numel()
+    bound = 1 / fan_in ** 0.5
+    assert abs(default.sdf_encoder.conv1.weight.std().item() - bound / 3 ** 0.5) < 0.2 * bound
