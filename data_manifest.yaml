@@ -36,10 +36,10 @@ inputs:
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247
     licence: same as lgnprep
   - path: pipelines/demo.yaml
-    sha256: f281974b96b26dc0562b512aa594328fd81779b9abe7e13bbded727487abbe7c
+    sha256: 0b48cb7fff4d926a35dcfa9c7f4ce15f76f0cf44c73062f6259b90f04419ec71
     licence: same as lgnprep
   - path: lgnprep/presets/tiny.yaml
-    sha256: 8401e6e4d49bb826c7de244d900a30bf664b0a3e432bf932c096fbf4e3118b9d
+    sha256: eaca46681435ee1a81146f75740ace2c2dcc46a894bb22ff7910c97bfc58bd86
     licence: same as lgnprep
   - path: pipelines/paper.yaml
     sha256: cee96ee43a2c915676634f550aa9bdf9b1e2d71cd36f2c2a2d4a9f510816395e

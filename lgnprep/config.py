@@ -270,6 +270,9 @@ class DataConfig(_Section):
     workers: int = 4
     holdout_combinations: int = 0  # the last N garment combinations (every pose) are kept for evaluation
     holdout_views: list[int] = field(default_factory=list)  # views never trained on (default: none)
+    # train on the views within this many degrees of the front (0 deg, the authors' camera): 45 takes
+    # 0, 45 and 315 of the 8 rendered views; 180: all of them; 0: the front view alone
+    azimuth_band: float = 45.0
     outfits: typing.Optional[list[str]] = None  # train on these outfit ids only
 
     def check(self, where):
@@ -277,7 +280,7 @@ class DataConfig(_Section):
                   surface_points=self.surface_points, batch_size=self.batch_size)
         _within(where, sdf_points=(self.sdf_points, 1, MAX_SAMPLES), gif_points=(self.gif_points, 1, MAX_SAMPLES),
                 surface_points=(self.surface_points, 1, MAX_SAMPLES), batch_size=(self.batch_size, 1, 4096),
-                workers=(self.workers, 0, 256))
+                workers=(self.workers, 0, 256), azimuth_band=(self.azimuth_band, 0.0, 180.0))
         if self.holdout_combinations < 0:
             raise ConfigError(f"{where}: key 'holdout_combinations': must be 0 or more")
 

@@ -46,6 +46,7 @@ data:
   batch_size: 2
   workers: 0
   holdout_combinations: 1   # the last combination (both poses) is never trained on: infer runs on it
+  azimuth_band: 180         # all 8 views (the paper preset: the near-front 0, 45 and 315)
 train:
   lr: 0.001
   seed: 0

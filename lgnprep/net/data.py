@@ -41,6 +41,30 @@ VIEW_DATASETS = ("rgb", "segmentation", "mask_visible", "mask_complete", "mask_i
                  "normal_back", "calib")
 
 
+def off_front(azimuth):
+    """Degrees (0-180) between each azimuth and the front (0 deg): 315 is 45 off."""
+    return np.abs((np.asarray(azimuth, np.float64) + 180.0) % 360.0 - 180.0)
+
+
+def near_front_views(index, band):
+    """``{outfit id: [view, ...]}``: the views of each outfit whose azimuth lies within ``band``
+    degrees of the front (0 deg); ``index``: :func:`~lgnprep.io.shards.index_shards`'."""
+    import h5py
+
+    if band >= 180:
+        return {o: list(range(n)) for o, (_, _, n) in index.items()}
+    by_file = {}
+    for outfit_id, (_, views_path, _) in index.items():
+        by_file.setdefault(views_path, []).append(outfit_id)
+    out = {}
+    for path, outfit_ids in by_file.items():
+        with h5py.File(path, "r") as handle:
+            for outfit_id in outfit_ids:
+                azimuth = np.asarray(handle["outfits"][outfit_id]["views"]["azimuth_deg"], np.float64)
+                out[outfit_id] = [int(v) for v in np.flatnonzero(off_front(azimuth) <= band + 1e-6)]
+    return out
+
+
 def split_outfits(outfit_ids, holdout_combinations):
     """``(training ids, held-out ids)``: the last ``holdout_combinations`` garment combinations
     (the ``o<NNNN>`` prefix of an id, in every pose) are held out."""
@@ -52,11 +76,12 @@ def split_outfits(outfit_ids, holdout_combinations):
 
 class LayeredDataset(torch.utils.data.Dataset):
     def __init__(self, folder, sdf_points=2048, gif_points=1024, surface_points=1024, seed=0, outfits=None,
-                 exclude_views=()):
+                 exclude_views=(), azimuth_band=180.0):
         self.index = index_shards(folder)
         if outfits is not None:
             self.index = {o: self.index[o] for o in outfits}
-        self.items = [(o, v) for o, (_, _, n) in self.index.items() for v in range(n) if v not in exclude_views]
+        near = near_front_views(self.index, azimuth_band)
+        self.items = [(o, v) for o in self.index for v in near[o] if v not in exclude_views]
         self.counts = (sdf_points, gif_points, surface_points)
         self.seed = seed
         self.epoch = 0

@@ -237,10 +237,11 @@ class Run:
         torch.manual_seed(self.seed)
         data = config.data
         self.dataset = LayeredDataset(shards, data.sdf_points, data.gif_points, data.surface_points, self.seed,
-                                      training_outfits(shards, data), exclude_views=tuple(data.holdout_views))
+                                      training_outfits(shards, data), exclude_views=tuple(data.holdout_views),
+                                      azimuth_band=data.azimuth_band)
         if not len(self.dataset):
             raise LgnprepError(f"{shards}: no item to train on (check data.outfits, holdout_combinations and "
-                               "holdout_views)")
+                               "holdout_views, azimuth_band)")
         self.model = LayeredGarmentNet(config.model).to(self.device)
         self.optimiser = torch.optim.Adam(self.model.parameters(), lr=config.train.lr)
         self.schedule = _schedule(config.train)

@@ -19,6 +19,7 @@ data:
   surface_points: 512
   batch_size: 2
   workers: 0
+  azimuth_band: 180   # all 8 views: a few minutes of CPU training needs every view it can get (the paper preset: 45)
 train:
   lr: 0.001
   seed: 0

@@ -139,3 +139,25 @@ def test_a_field_shard_of_the_old_schema_is_refused_and_rewritten(shards, tmp_pa
     with pytest.raises(ShardError, match=rf"{path.name}: field shard of schema 1.*sample-fields again"):
         index_shards(old)
     assert not shard_is_complete(path, ["o0000_rest"], config_hash, DATASETS)
+
+
+def test_the_paper_preset_trains_on_near_front_views(shards):
+    """Views 0 and 180 deg in the test shards: the paper preset's band (45 deg about the front,
+    the authors' camera) keeps the front one; the tiny preset keeps both."""
+    from lgnprep.config import load_config, preset_path
+    from lgnprep.net.data import LayeredDataset, near_front_views
+    from lgnprep.io.shards import index_shards
+
+    paper, tiny = (load_config(preset_path(name)).data for name in ("paper", "tiny"))
+    assert paper.azimuth_band == 45 and tiny.azimuth_band == 180
+    _, views = _stored(shards)
+    assert views["azimuth_deg"].tolist() == [0.0, 180.0]
+    near = LayeredDataset(shards, 64, 64, 64, azimuth_band=paper.azimuth_band)
+    every = LayeredDataset(shards, 64, 64, 64, azimuth_band=tiny.azimuth_band)
+    assert sorted({v for _, v in near.items}) == [0] and sorted({v for _, v in every.items}) == [0, 1]
+    index = index_shards(shards)
+    assert near_front_views(index, 179.0)["o0000_rest"] == [0]
+    assert near_front_views(index, 180.0)["o0000_rest"] == [0, 1]
+    from lgnprep.net.data import off_front
+
+    assert off_front(np.arange(0, 360, 45)).tolist() == [0, 45, 90, 135, 180, 135, 90, 45]
