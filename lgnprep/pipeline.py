@@ -136,7 +136,8 @@ def stage_fields(ctx):
 
 def stage_views(ctx):
     from lgnprep.io.shards import index_shards
-    from lgnprep.render.stage import contact_sheet, gallery_strip, render_views
+    from lgnprep.render.stage import VIEWS, contact_sheet, gallery_strip, render_views
+    from lgnprep.run.stage import stage_seed
 
     render_views(ctx.outfits, ctx.shards, seed=ctx.config.seed, config=ctx.config.render_views,
                  workers=ctx.config.workers, threads=ctx.config.threads, log=_quiet)
@@ -147,7 +148,8 @@ def stage_views(ctx):
     gallery = []
     for outfit_id in sample_evenly(sorted(index), GALLERY):
         gallery.append(ctx.shards / "gallery" / f"{outfit_id}.png")
-        gallery_strip(index[outfit_id][1], outfit_id, gallery[-1])
+        gallery_strip(ctx.outfits / outfit_id, gallery[-1], ctx.config.render_views,
+                      stage_seed(VIEWS.name, ctx.config.seed, outfit_id))
     return {"files": paths, "pictures": [ctx.shards / "views_sheet.png"], "gallery": gallery,
             "summary": f"{len(paths)} view shards"}
 

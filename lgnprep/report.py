@@ -45,6 +45,8 @@ code { font-size: .9em; background: var(--band); padding: 0 .25em; border-radius
 .grid figure { margin: 0; border: 1px solid var(--rule); border-radius: 4px; padding: .35rem; break-inside: avoid; }
 .grid img { width: 100%; height: 170px; object-fit: contain; display: block; }
 .grid.wide { grid-template-columns: repeat(auto-fill, minmax(340px, 1fr)); } .grid.wide img { height: auto; }
+.grid.gallery { grid-template-columns: 1fr; overflow-x: auto; }
+.grid.gallery img { width: auto; max-width: none; height: auto; }
 figcaption { font-size: .78rem; color: var(--muted); overflow-wrap: anywhere; margin-top: .2rem; }
 details { border: 1px solid var(--rule); border-radius: 4px; margin: .5rem 0; padding: .4rem .8rem; }
 details > summary { cursor: pointer; font-weight: 600; }
@@ -314,7 +316,8 @@ def write_report(path, results, root, config=None):
         "<h2>Summary</h2>", table.html(),
         "<h2>Gallery</h2>", '<p class="lead">Rendered view 0 of sampled outfits (image, front normals, '
         "segmentation), then the outfit previews.</p>",
-        _grid(gallery, root, lambda p: Path(p).stem, "grid wide"), _grid(previews, root, lambda p: Path(p).parent.name),
+        _grid(gallery, root, lambda p: Path(p).stem, "grid gallery"),
+        _grid(previews, root, lambda p: Path(p).parent.name),
         "<h2>Stages</h2>", *sections,
         "</body></html>"])
     write_text(path, page)

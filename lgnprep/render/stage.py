@@ -96,11 +96,20 @@ def contact_sheet(shard, outfit_id, path):
     plt.close(fig)
 
 
-def gallery_strip(shard, outfit_id, path, view=0, gap=4):
-    """One outfit as the network sees it: the RGB image, the front normals and the segmentation
-    of one view side by side (white gaps), at the rendered size; written to ``path``."""
-    data = read_views(shard, outfit_id)
-    panels = [data["rgb"][view], data["normal_front"][view], label_image(data["segmentation"][view])]
+#: The report's gallery renders its outfits' front view again at this size (px).
+GALLERY_SIZE = 512
+
+
+def gallery_strip(folder, path, config=None, seed=0, size=GALLERY_SIZE, gap=4):
+    """One outfit as the network sees it, at ``size`` px whatever the shards' size: the RGB
+    image, the front normals and the segmentation of its front view (the first of the shards'
+    views, rendered again with the same config and seed) side by side (white gaps); written to
+    ``path``."""
+    from dataclasses import replace
+
+    config = config if isinstance(config, RenderViewsConfig) else RenderViewsConfig.from_dict(config or {})
+    data = render_outfit(folder, replace(config, views=1, size=size), seed)
+    panels = [data["rgb"][0], data["normal_front"][0], label_image(data["segmentation"][0])]
     height = panels[0].shape[0]
     spacer = np.full((height, gap, 3), 255, np.uint8)
     strip = [panels[0]]

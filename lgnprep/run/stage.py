@@ -75,6 +75,11 @@ def parse_shard(text):
     return index, count
 
 
+def stage_seed(name, seed, outfit_id):
+    """The seed stage ``name`` gives outfit ``outfit_id`` of a run seeded ``seed``."""
+    return derive_seed(seed, f"{name}-{outfit_id}")
+
+
 def config_hash(config, seed, outfits_per_shard):
     text = json.dumps({"config": config, "seed": seed, "outfits_per_shard": outfits_per_shard}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -87,7 +92,7 @@ def build_shard(stage, path, folders, config, seed, hash_, index, count):
     cfg = stage.config_class.from_dict(config)
     for folder in folders:
         outfit_id = Path(folder).name
-        outfit_seed = derive_seed(seed, f"{stage.name}-{outfit_id}")
+        outfit_seed = stage_seed(stage.name, seed, outfit_id)
         try:
             result = stage.work(folder, cfg, outfit_seed, timings)
         except Exception as error:  # noqa: BLE001 - reported by id, the others go on

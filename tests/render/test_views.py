@@ -351,3 +351,18 @@ def test_indicator_masks_have_no_specks(layered):
             flips = (indicator ^ b["mask_indicator"][v, k]).sum() / union.sum()
             outline = (complete ^ b["mask_complete"][v, k]).sum() / union.sum()
             assert flips <= 2.5 * outline + 0.01, (v, k, flips, outline)
+
+
+def test_the_gallery_renders_the_shards_front_view_again_at_its_own_size(layered, layered_views, tmp_path):
+    from PIL import Image
+
+    from lgnprep.render.stage import GALLERY_SIZE, gallery_strip, label_image
+
+    config = RenderConfig(views=4, size=SIZE)
+    path = gallery_strip(layered / "o0000_rest", tmp_path / "same.png", config, seed=3, size=SIZE)
+    strip = np.asarray(Image.open(path))
+    panels = [layered_views["rgb"][0], layered_views["normal_front"][0], label_image(layered_views["segmentation"][0])]
+    for k, panel in enumerate(panels):  # at the shards' size: the shards' own pixels
+        assert np.array_equal(strip[:, k * (SIZE + 4):k * (SIZE + 4) + SIZE], panel)
+    large = np.asarray(Image.open(gallery_strip(layered / "o0000_rest", tmp_path / "large.png", config, seed=3)))
+    assert large.shape == (GALLERY_SIZE, 3 * GALLERY_SIZE + 2 * 4, 3) and GALLERY_SIZE == 512
