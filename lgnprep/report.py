@@ -314,7 +314,7 @@ def write_report(path, results, root, config=None):
         f'<p class="lead">{len(results)} stages, {total:.0f} s in all; {outfits} outfits. Every figure below is '
         "read from the stage's own output file; pictures open at full size.</p>",
         "<h2>Summary</h2>", table.html(),
-        "<h2>Gallery</h2>", '<p class="lead">Rendered view 0 of sampled outfits (image, front normals, '
+        "<h2>Gallery</h2>", '<p class="lead">The front view of sampled outfits at 512 px (image, front normals, '
         "segmentation), then the outfit previews.</p>",
         _grid(gallery, root, lambda p: Path(p).stem, "grid gallery"),
         _grid(previews, root, lambda p: Path(p).parent.name),

@@ -15,7 +15,8 @@ from lgnprep.garments.library import check_variant, load_garment, save_garment
 from lgnprep.garments.skinning import dense_weights, top_bones, transfer_weights
 from lgnprep.garments.cloth import make_cloth
 from lgnprep.garments.synth import (
-    CLOTH_LOOSENESS, MAKING_POSE, BodyDistance, Landmarks, check_garment, sample_parameters, synthesize,
+    CLOTH_LOOSENESS, MAKING_POSE, BodyDistance, Landmarks, check_extremities, check_garment, sample_parameters,
+    synthesize,
 )
 from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.topology import face_components
@@ -157,8 +158,9 @@ def make_garment(out, garment_id, category, variant, item_seed, seed, spacing, p
         if not cloth:
             break
         try:
-            vertices, faces, pattern, _, report = make_cloth(vertices, faces, category, body,
-                                                             Landmarks.from_body(body), cloth, garment_id)
+            vertices, faces, pattern, _, report = make_cloth(
+                vertices, faces, category, body, Landmarks.from_body(body), cloth, garment_id,
+                sleeved=not (category in SLEEVED and variant == "none"))
             topology = mesh_topology(faces, len(vertices))
             break
         except LgnprepError as error:
@@ -233,7 +235,9 @@ def synthesize_garment(body, distance, category, variant, item_seed, name, cloth
         params = garment_parameters(category, variant, item_seed, attempt, distance.spacing, cloth, stratum)
         try:
             vertices, faces = synthesize(body, distance, params)
-            return params, vertices, faces, check_garment(vertices, faces, category, name)
+            topology = check_garment(vertices, faces, category, name)
+            check_extremities(vertices, faces, body, category, variant, name)
+            return params, vertices, faces, topology
         except LgnprepError as error:
             problems.append(str(error))
     raise LgnprepError(f"{name}: no clean garment in {SYNTH_ATTEMPTS} draws: " + "; ".join(problems))

@@ -104,7 +104,7 @@ def check_cloth(report, name):
 
 
 def make_cloth(shell_vertices, shell_faces, category, body, marks, config=ClothConfig(), name="garment",
-               log=None):
+               log=None, sleeved=True):
     """The cloth garment of one shell: ``(vertices, faces, pattern (F, 3, 2), panels (F,), report)``.
 
     Raises :class:`~lgnprep.errors.LgnprepError` naming the problem when the remeshed shell
@@ -116,7 +116,7 @@ def make_cloth(shell_vertices, shell_faces, category, body, marks, config=ClothC
     if (after.boundary_loops, after.components, after.non_manifold_edges) != (before.boundary_loops, 1, 0):
         raise LgnprepError(f"{name}: remeshing changed the cloth ({after.boundary_loops} loops, {after.components} "
                            f"components, {after.non_manifold_edges} non-manifold edges)")
-    panels = panel_labels(vertices, faces, category, marks)
+    panels = panel_labels(vertices, faces, category, marks, sleeved)
     pattern = flatten(vertices, faces, panels, name)
     pinned = waist_loop(vertices, faces) if category in ("skirt", "pant") else np.zeros(0, np.int64)
     draped, drape_report = drape(vertices, faces, pattern, pinned, body.vertices, body.faces, config.drape, log)

@@ -31,7 +31,7 @@ import numpy as np
 from lgnprep.errors import LgnprepError
 
 #: Format of a cached drape (bump when what is stored changes).
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,7 @@ class DrapeSettings:
     stretch_ke: tuple = (100.0, 100.0, 10.0)  # Style3D's anisotropic stretch (warp, weft, shear)
     bend_ke: tuple = (2e-5, 1e-5, 5e-6)  # and bending
     particle_radius: float = 0.004  # m: the cloth's thickness for contacts
-    contact_ke: float = 10.0
+    contact_ke: float = 1000.0  # N/m: at 10 (newton's example) a sleeveless dress hanging on its straps sank through the shoulders
     contact_kd: float = 1e-5
     friction: float = 0.2
     air_damping: float = 2.0  # 1/s: the velocities decay by exp(-air_damping * t) (air drag; Style3D has none)
@@ -109,6 +109,23 @@ def _panel_points(pattern):
     return points, indices.reshape(-1)
 
 
+def seam_edges(edge_indices, faces, panel_indices):
+    """``(E,) bool``: the bending stencils (newton's ``edge_indices`` rows: the two opposite
+    vertices, then the edge's two) whose triangles lie on different panels: the seams."""
+    corners = {}
+    for face, (a, b, c) in enumerate(faces):
+        for k, vertex in enumerate((a, b, c)):
+            corners[face, int(vertex)] = int(panel_indices[3 * face + k])
+    by_vertices = {tuple(sorted(map(int, f))): i for i, f in enumerate(faces)}
+    seams = np.zeros(len(edge_indices), bool)
+    for e, (o0, o1, v0, v1) in enumerate(np.asarray(edge_indices, np.int64)):
+        if o0 < 0 or o1 < 0:
+            continue
+        f0, f1 = by_vertices[tuple(sorted((o0, v0, v1)))], by_vertices[tuple(sorted((o1, v0, v1)))]
+        seams[e] = corners[f0, v0] != corners[f1, v0] or corners[f0, v1] != corners[f1, v1]
+    return seams
+
+
 def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=DrapeSettings(), log=None):
     """Drape the cloth; returns ``(vertices (V, 3) float64, report dict)``.
 
@@ -139,6 +156,13 @@ def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settin
     builder.add_shape_mesh(body=-1, mesh=newton.Mesh(np.asarray(body_vertices, np.float32),
                                                      np.asarray(body_faces, np.int32).reshape(-1)))
     model = builder.finalize(device=device)
+    # A seam is a hinge: Style3D's bending stencil takes its rest shape from the panels, and
+    # across a seam the two triangles lie on different panels (their stencil mixes two flat
+    # layouts), so seams bend freely. With them stiff, side seams stood out as fins.
+    seams = seam_edges(model.edge_indices.numpy(), faces, panel_indices)
+    bending = model.edge_bending_properties.numpy()
+    bending[seams] = 0.0
+    model.edge_bending_properties = wp.array(bending, dtype=model.edge_bending_properties.dtype, device=device)
     if len(pinned):
         flags = model.particle_flags.numpy()
         flags[np.asarray(pinned)] &= ~newton.ParticleFlags.ACTIVE
@@ -198,6 +222,7 @@ def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settin
         "setup_seconds": setup,
         "seconds_per_simulated_second": (seconds - setup) / max(simulated, 1e-9),
         "pinned_vertices": int(len(pinned)),
+        "seam_edges": int(seams.sum()),
         "settings": settings.as_dict(),
     }
     return draped, report

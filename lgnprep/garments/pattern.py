@@ -18,10 +18,15 @@ import igl
 import numpy as np
 
 from lgnprep.errors import LgnprepError
+from lgnprep.garments.synth import ARMHOLE_DEPTH
 from lgnprep.geometry.topology import face_components
 
 
-def panel_labels(vertices, faces, category, marks):
+#: Sleeve panels start this far (m) below a sleeveless armhole's depth under the shoulder.
+ARMPIT_MARGIN = 0.05
+
+
+def panel_labels(vertices, faces, category, marks, sleeved=True):
     """A panel id per face ``(F,) int64`` (0..P-1, each a connected piece of cloth).
 
     Parameters
@@ -35,7 +40,8 @@ def panel_labels(vertices, faces, category, marks):
     Notes
     -----
     Seams, by position on the T-pose body: sleeves are what lies beyond the shoulder joints
-    (``|x|`` past the armhole), split into an upper and an under panel by the arm's axis;
+    (``|x|`` past the armhole) above the armpit (a loose torso below it is torso), split into
+    an upper and an under panel by the arm's axis (``sleeved=False``: none, a sleeveless top);
     the torso (and a skirt) is split into front and back at the body's mid-depth; skirts,
     pants and coats also at ``x = 0`` (the centre seams). A label region in several pieces
     gives one panel per piece.
@@ -46,9 +52,11 @@ def panel_labels(vertices, faces, category, marks):
     label += 1 * (centres[:, 2] > mid_z)  # front / back
     if category in ("skirt", "pant", "coat"):
         label += 2 * (centres[:, 0] > 0)  # left / right (the centre seams)
-    if category in ("shirt", "coat", "dress"):
+    if category in ("shirt", "coat", "dress") and sleeved:
         armhole_x = np.abs(marks.shoulder[:, 0]).mean()
-        sleeve = np.abs(centres[:, 0]) > armhole_x
+        upper_arm = np.linalg.norm(marks.elbow - marks.shoulder, axis=1).mean()
+        armpit_y = marks.shoulder[:, 1].mean() - ARMHOLE_DEPTH * upper_arm - ARMPIT_MARGIN
+        sleeve = (np.abs(centres[:, 0]) > armhole_x) & (centres[:, 1] > armpit_y)
         arm_y = np.interp(np.abs(centres[:, 0]), [armhole_x, np.abs(marks.wrist[:, 0]).mean()],
                           [marks.shoulder[:, 1].mean(), marks.wrist[:, 1].mean()])
         upper = centres[:, 1] > arm_y

@@ -127,6 +127,69 @@ def _cut(vertices, faces, point, normal, radius, clearance):
     return merged_v, merged_f
 
 
+def _split(vertices, faces, point, normal, near, clearance):
+    """The faces ``near`` (bool per face) split along the plane through ``point`` with
+    ``normal`` (both sides kept; vertices within ``clearance`` of it pushed off first so that no
+    sliver is made), the other faces as they are."""
+    import trimesh
+
+    normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+    vertices = vertices.copy()
+    touched = np.zeros(len(vertices), bool)
+    touched[faces[near].ravel()] = True
+    distance = (vertices - point) @ normal
+    close = touched & (np.abs(distance) < clearance)
+    vertices[close] += (np.where(distance[close] >= 0, clearance, -clearance) - distance[close])[:, None] * normal
+    parts_v, parts_f, offset = [vertices], [faces[~near]], len(vertices)
+    for sign in (1.0, -1.0):
+        v, f = trimesh.intersections.slice_faces_plane(vertices, faces[near], plane_normal=sign * normal,
+                                                       plane_origin=point)[:2]
+        parts_v.append(np.asarray(v))
+        parts_f.append(np.asarray(f, dtype=np.int64) + offset)
+        offset += len(v)
+    merged_v, merged_f, _ = clean_mesh(np.concatenate(parts_v), np.concatenate(parts_f), "garment cut",
+                                       merge_tolerance=1e-9)
+    return merged_v, merged_f
+
+
+def _cut_corner(vertices, faces, planes, clearance):
+    """Remove the region on the positive side of every plane in ``planes`` (``[(point,
+    normal), ...]``): a corner of space, e.g. a sleeveless top's arm beyond its armhole and
+    above its armpit, cut along both faces of the corner."""
+    for point, normal in planes:  # every face crossing a plane is split (a partial split leaves cracks)
+        unit = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+        side = (vertices - point) @ unit
+        crossing = (side[faces].min(axis=1) < clearance) & (side[faces].max(axis=1) > -clearance)
+        if crossing.any():
+            vertices, faces = _split(vertices, faces, point, unit, crossing, clearance)
+    centres = vertices[faces].mean(axis=1)
+    inside = np.ones(len(faces), bool)
+    for point, normal in planes:
+        inside &= (centres - point) @ np.asarray(normal, float) > 0
+    faces = faces[~inside]
+    used = np.unique(faces)
+    remap = np.full(len(vertices), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    return vertices[used], remap[faces]
+
+
+#: A sleeveless top's armhole reaches this share of the upper arm's length below the shoulder
+#: joint (about the armpit), plus half the looseness and its seeded ``armhole_drop``.
+ARMHOLE_DEPTH = 0.4
+
+
+def _armhole(shoulder, elbow, params):
+    """The corner a sleeveless top's armhole removes: beyond the plane across the arm
+    ``armhole_offset`` out from the shoulder joint, and above the armpit. Below the armpit the
+    side of the garment goes on down whole, however loose: a plane cut limited to a ball used
+    to leave flaps of it hanging under the arm."""
+    axis = (elbow - shoulder) / np.linalg.norm(elbow - shoulder)
+    depth = (ARMHOLE_DEPTH * np.linalg.norm(elbow - shoulder) + 0.5 * params["looseness"]
+             + params.get("armhole_drop", 0.0))
+    return [(shoulder + params.get("armhole_offset", 0.02) * axis, axis),
+            (shoulder - np.array([0.0, depth, 0.0]), np.array([0.0, 1.0, 0.0]))]
+
+
 def _limb_cut(start, end, fraction, radius):
     """A cut across the bone from joint ``start`` to joint ``end``, ``fraction`` of the way
     along, keeping the side towards ``start``: ``(point, normal, radius)``."""
@@ -156,7 +219,7 @@ WAVES = 24
 
 #: Looseness ranges of cloth garments (m): a draped garment rests on the shoulders or the waist
 #: and hangs, so it may start looser (docs/garments.md).
-CLOTH_LOOSENESS = {"shirt": (0.01, 0.06), "coat": (0.03, 0.08), "dress": (0.015, 0.07), "pant": (0.01, 0.04),
+CLOTH_LOOSENESS = {"shirt": (0.01, 0.07), "coat": (0.015, 0.08), "dress": (0.015, 0.07), "pant": (0.01, 0.04),
                    "skirt": (0.015, 0.07)}
 
 
@@ -178,6 +241,8 @@ def sample_parameters(category, variant, rng, looseness=None, stratum=None):
         p["sleeve_fraction"] = {"none": 0.0, "short": rng.uniform(0.15, 0.85),
                                 "long": rng.uniform(0.45, 0.95)}[variant]
         p["armhole_offset"] = rng.uniform(0.01, 0.04) if variant == "none" else 0.0
+        if variant == "none":
+            p["armhole_drop"] = rng.uniform(0.0, 0.04)
     if category == "shirt":
         # a long tunic to hip length: the hem stays >= 3 cm inside any pant's waist (tucked outfits)
         p["hem_above_crotch"] = rng.uniform(-0.08, 0.08)
@@ -283,7 +348,7 @@ def synthesize(body, distance, params):
     clearance = 0.25 * distance.spacing
     # a loose sleeve or leg is wider than the default ball of its cut: cloth cuts reach further
     reach = params.get("cut_reach", 0.0)
-    cuts = []
+    cuts, corners = [], []
     up = np.array([0.0, 1.0, 0.0])
     torso_centre = np.array([0.0, (marks.waist_y + marks.neck[1]) / 2, marks.neck[2]])
     if category in SLEEVED:
@@ -292,9 +357,8 @@ def synthesize(body, distance, params):
         cuts.append((neck, -(np.cos(tilt) * up + np.sin(tilt) * np.array([0.0, 0.0, 1.0])), 0.16))
         for side in range(2):
             shoulder, elbow, wrist = marks.shoulder[side], marks.elbow[side], marks.wrist[side]
-            if params["sleeve_fraction"] == 0.0:  # armhole: out from the shoulder joint
-                fraction = params.get("armhole_offset", 0.02) / np.linalg.norm(elbow - shoulder)
-                cuts.append(_limb_cut(shoulder, elbow, fraction, 0.13))
+            if params["sleeve_fraction"] == 0.0:  # armhole: out from the shoulder joint, down to the armpit
+                corners.append(_armhole(shoulder, elbow, params))
             elif variant == "short":
                 cuts.append(_limb_cut(shoulder, elbow, params["sleeve_fraction"], 0.13 + 0.5 * reach))
             else:
@@ -325,6 +389,8 @@ def synthesize(body, distance, params):
         for point, normal, radius in cuts:
             unit = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
             vertices, faces = _cut(vertices, faces, point - shift * unit, normal, radius, clearance)
+        for planes in corners:
+            vertices, faces = _cut_corner(vertices, faces, [(q - shift * n, n) for q, n in planes], clearance)
         if category == "coat":
             vertices, faces = _open_front(vertices, faces, params["slit_half_width"] + shift, marks, clearance)
         vertices, faces = _keep_component_near(vertices, faces, torso_centre)
@@ -362,6 +428,35 @@ def _open_front(vertices, faces, half_width, marks, clearance):
         np.concatenate(parts_v), np.concatenate(parts_f), "coat slit", merge_tolerance=1e-9
     )
     return merged_v, merged_f
+
+
+def extremity_points(body, marks, category, variant):
+    """``{name: point}``: the parts of the body a garment of this kind leaves out: the top of
+    the head and the fingertips always, the toes, and for a sleeveless top the upper arm."""
+    v = body.vertices
+    points = {"top of the head": v[np.argmax(v[:, 1])], "left fingertips": v[np.argmax(v[:, 0])],
+              "right fingertips": v[np.argmin(v[:, 0])]}
+    for side, name in ((v[:, 0] > 0, "left toes"), (v[:, 0] < 0, "right toes")):
+        low = v[side][v[side][:, 1] < v[:, 1].min() + 0.03]
+        points[name] = low[np.argmax(low[:, 2])]
+    if category in SLEEVED and variant == "none":
+        for k, name in enumerate(("left upper arm", "right upper arm")):
+            points[name] = marks.shoulder[k] + 0.5 * (marks.elbow[k] - marks.shoulder[k])
+    return points
+
+
+def check_extremities(vertices, faces, body, category, variant, name="garment"):
+    """Raise when a part of the body the garment must leave out lies inside it (its winding
+    number there above 0.5): a cut that did not go all the way round leaves a slit instead of
+    an opening, and the head (or a hand) stays wrapped, e.g. a dress drawn as a hood."""
+    marks = Landmarks.from_body(body)
+    parts = extremity_points(body, marks, category, variant)
+    winding = np.asarray(igl.winding_number(np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
+                                            np.asarray(list(parts.values()), np.float64)))
+    wrapped = [f"the {part} (winding number {w:.2f})" for part, w in zip(parts, winding) if w > 0.5]
+    if wrapped:
+        raise LgnprepError(f"{name}: the garment wraps " + ", ".join(wrapped)
+                           + ": a cut did not open it all the way round")
 
 
 def check_garment(vertices, faces, category, name="garment"):

@@ -1,5 +1,7 @@
 import hashlib
 
+import igl
+
 import numpy as np
 import pytest
 import trimesh
@@ -63,3 +65,34 @@ def test_synth_library_is_deterministic_and_resumes(tmp_path, anny_available):
     assert garment.meta["body"]["pose"] == "t_pose" and garment.meta["licence"].startswith("CC0")
     digest = hashlib.sha256((first[0] / "mesh.ply").read_bytes()).hexdigest()
     assert garment.meta["sha256"] == digest
+
+
+@pytest.mark.parametrize("category, variant", VARIANTS, ids=[f"{c}-{v}" for c, v in VARIANTS])
+def test_synthesized_garments_leave_the_head_hands_and_feet_out(synthesized, making_body, category, variant):
+    from lgnprep.garments.synth import Landmarks, extremity_points
+
+    _, vertices, faces = synthesized[category, variant]
+    parts = extremity_points(making_body, Landmarks.from_body(making_body), category, variant)
+    winding = igl.winding_number(vertices, faces, np.asarray(list(parts.values())))
+    assert (winding < 0.5).all(), dict(zip(parts, winding))
+
+
+def test_a_garment_that_wraps_the_head_is_refused(making_body):
+    """The seed-0 library once held a sleeveless dress whose neck cut left a slit: the dress
+    went over the head like a hood. Here: the body's 2 cm offset surface opened only below the
+    hips, which wraps the head and the hands."""
+    from lgnprep.errors import LgnprepError
+    from lgnprep.garments.synth import check_extremities
+
+    body = trimesh.Trimesh(making_body.vertices, making_body.faces, process=False)
+    shell = body.vertices + 0.02 * body.vertex_normals
+    hips = _hip_y(making_body)
+    keep = shell[body.faces].min(axis=1)[:, 1] > hips
+    with pytest.raises(LgnprepError, match=r"wraps the top of the head \(winding number 0\.9\d*\).*fingertips"):
+        check_extremities(shell, body.faces[keep], making_body, "dress", "long", "hood")
+
+
+def _hip_y(body):
+    from lgnprep.garments.synth import Landmarks
+
+    return float(Landmarks.from_body(body).hip[0, 1])
