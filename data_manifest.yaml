@@ -30,7 +30,7 @@ inputs:
     licence: Apache-2.0
   files:
   - path: lgnprep/outfits/rules.yaml
-    sha256: e4fd24f9ee293019936bdeab214c12ff1453a6ef9e6e513533ff5f32cfee7665
+    sha256: c06276486aed3a1f3e1daa08793fa4e35db5b09de1884e787bfb7eb05e5c5f75
     licence: same as lgnprep
   - path: lgnprep/body/poses.yaml
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247

@@ -10,6 +10,7 @@ from lgnprep.errors import LgnprepError
 from lgnprep.categories import CATEGORIES, SLEEVE_ORDER
 
 SLEEVE_RULES = ("inner_not_shorter", "none")
+LOOSENESS_RULES = ("outer_not_tighter", "none")
 
 
 @dataclass(frozen=True)
@@ -26,6 +27,7 @@ class Rules:
     combinations: tuple
     sleeve_rule: str
     source: str
+    looseness_rule: str = "outer_not_tighter"
 
 
 def _error(source, where, message):
@@ -39,6 +41,10 @@ def parse_rules(data, source):
     sleeve_rule = data.get("sleeve_rule", "inner_not_shorter")
     if sleeve_rule not in SLEEVE_RULES:
         raise LgnprepError(f"{source}: sleeve_rule {sleeve_rule!r} (expected one of {', '.join(SLEEVE_RULES)})")
+    looseness_rule = data.get("looseness_rule", "outer_not_tighter")
+    if looseness_rule not in LOOSENESS_RULES:
+        raise LgnprepError(f"{source}: looseness_rule {looseness_rule!r} "
+                           f"(expected one of {', '.join(LOOSENESS_RULES)})")
     entries = data["combinations"]
     if not isinstance(entries, list) or not entries:
         raise LgnprepError(f"{source}: 'combinations' must be a non-empty list")
@@ -74,7 +80,7 @@ def parse_rules(data, source):
         else:
             covers = [(j, i) for j in range(1, count + 1) for i in range(j)]
         combinations.append(Combination(name, tuple(layers), tuple(sorted(set(covers)))))
-    return Rules(tuple(combinations), sleeve_rule, str(source))
+    return Rules(tuple(combinations), sleeve_rule, str(source), looseness_rule)
 
 
 def load_rules(path=None):
@@ -95,6 +101,23 @@ def sleeves_allowed(garments, rule="inner_not_shorter"):
         return True
     lengths = [SLEEVE_ORDER[g["sleeve"]] for g in garments if g.get("sleeve") is not None]
     return all(inner >= outer for inner, outer in zip(lengths, lengths[1:]))
+
+
+def looseness_allowed(garments, covers, rule="outer_not_tighter"):
+    """True if no garment lies closer to the body (its ``fit.median_gap_m`` in the making pose)
+    than a garment it covers: draped one by one, a tight coat over a loose dress had the dress
+    pushed in by up to 25 cm. ``garments`` inside out (layer k = ``garments[k - 1]``);
+    ``covers``: the combination's ``(outer, inner)`` layer numbers; garments without a fit
+    record (imported, MakeHuman) pass."""
+    if rule == "none":
+        return True
+    for outer, inner in covers:
+        if inner == 0:
+            continue
+        gaps = [(garments[k - 1].get("fit") or {}).get("median_gap_m") for k in (outer, inner)]
+        if None not in gaps and gaps[0] < gaps[1]:
+            return False
+    return True
 
 
 def sample_outfits(garments, rules, count, rng, max_tries=1000):
@@ -121,9 +144,11 @@ def sample_outfits(garments, rules, count, rng, max_tries=1000):
         for _ in range(max_tries):
             combination = usable[rng.integers(len(usable))]
             chosen = [by_category[k][rng.integers(len(by_category[k]))] for k in combination.layers]
-            if sleeves_allowed(chosen, rules.sleeve_rule):
+            if sleeves_allowed(chosen, rules.sleeve_rule) and looseness_allowed(chosen, combination.covers,
+                                                                                rules.looseness_rule):
                 outfits.append((combination, chosen))
                 break
         else:
-            raise LgnprepError(f"{rules.source}: no outfit obeys the sleeve rule after {max_tries} draws")
+            raise LgnprepError(f"{rules.source}: no outfit obeys the sleeve and looseness rules after {max_tries} "
+                               "draws")
     return outfits

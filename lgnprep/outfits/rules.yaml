@@ -4,7 +4,11 @@
 # layer covers every layer inside it.
 # `sleeve_rule: inner_not_shorter`: an inner layer's sleeves are never shorter than an outer
 # layer's (else nothing in the image shows the inner sleeve's length).
+# `looseness_rule: outer_not_tighter`: a garment lies no closer to the body (its median gap in the
+# library) than any garment it covers (each is draped alone: a tight coat over a loose dress
+# squeezed the dress in by up to 25 cm). `none` turns it off.
 sleeve_rule: inner_not_shorter
+looseness_rule: outer_not_tighter
 combinations:
   - name: shirt_tucked_into_pant      # the pant covers the tucked shirt at the waist
     layers: [shirt, pant]

@@ -4,7 +4,7 @@ import yaml
 
 from lgnprep.errors import LgnprepError
 from lgnprep.categories import SLEEVE_ORDER
-from lgnprep.outfits.rules import load_rules, sample_outfits, sleeves_allowed
+from lgnprep.outfits.rules import looseness_allowed, load_rules, sample_outfits, sleeves_allowed
 
 
 def _library():
@@ -45,6 +45,25 @@ def test_sleeve_rule_truth():
     assert sleeves_allowed([short, {"length": "long"}, short])
 
 
+def test_no_garment_is_tighter_than_one_it_covers():
+    def fitted(gap, **meta):
+        return {**meta, "fit": {"median_gap_m": gap}}
+
+    dress, coat = fitted(0.06, category="dress"), fitted(0.04, category="coat")
+    covers = ((1, 0), (2, 0), (2, 1))
+    assert not looseness_allowed([dress, coat], covers)
+    assert looseness_allowed([coat, dress], covers) and looseness_allowed([dress, coat], covers, "none")
+    assert looseness_allowed([dress, {"category": "coat"}], covers)  # no fit record (imported): allowed
+    assert looseness_allowed([dress, coat], ((1, 0), (2, 0)))  # not a covering pair
+    rng = np.random.default_rng(1)
+    library = [fitted(float(g), id=f"{c}{k}", category=c, **({"sleeve": "long"} if c != "pant" else {"length": "long"}))
+               for k, g in enumerate(rng.uniform(0.01, 0.07, 12)) for c in ("shirt", "pant", "coat")]
+    for combination, garments in sample_outfits(library, load_rules(), 300, rng):
+        for outer, inner in combination.covers:
+            if inner:
+                assert garments[outer - 1]["fit"]["median_gap_m"] >= garments[inner - 1]["fit"]["median_gap_m"]
+
+
 @pytest.mark.parametrize(
     "content, message",
     [
@@ -54,6 +73,7 @@ def test_sleeve_rule_truth():
         ("combinations: [{name: a, layers: [shirt, pant], covers: [[1, 2]]}]", "need 0 <= inner < outer"),
         ("combinations: [{layers: [shirt]}]", "combination 1: needs 'name' and 'layers'"),
         ("sleeve_rule: sometimes\ncombinations: [{name: a, layers: [shirt]}]", "sleeve_rule 'sometimes'"),
+        ("looseness_rule: tight\ncombinations: [{name: a, layers: [shirt]}]", "looseness_rule 'tight'"),
         ("combinations: []", "non-empty list"),
         ("combinations: [unclosed", "not valid YAML"),
     ],
