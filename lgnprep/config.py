@@ -169,6 +169,7 @@ class CombineConfig(_Section):
     rings: int = 6  # smoothing rings of the correction
     preview: bool = True  # a PNG per outfit
     reject_self_intersections: bool = True  # reject an outfit whose garment still folds through itself
+    drape_poses: bool = False  # drape cloth garments again on every posed body (a GPU's work), not skinning alone
 
     def check(self, where):
         _positive(where, count=self.count, max_iterations=self.max_iterations)

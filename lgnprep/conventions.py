@@ -10,8 +10,6 @@ Every stage imports these names instead of repeating literals, and every output 
 - Geometry is computed in float64; stored fields are float32; indices are int64.
 """
 
-import numpy as np
-
 UNITS = "m"
 UP_AXIS = "+Y"
 FRONT_AXIS = "+Z"
@@ -19,11 +17,6 @@ SDF_SIGN = "negative inside"
 
 #: Metres per unit of each accepted input unit.
 UNIT_SCALE = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001}
-
-#: dtypes at the compute/storage boundary.
-COMPUTE_DTYPE = np.float64
-STORE_DTYPE = np.float32
-INDEX_DTYPE = np.int64
 
 #: Open-region threshold ``w_h`` of SPEC.md (any value in (0.5, 1)).
 W_H = 0.75

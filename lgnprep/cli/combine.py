@@ -34,6 +34,9 @@ def register(commands):
     parser.add_argument("--keep-self-intersections", action="store_const", const=False,
                         dest="reject_self_intersections",
                         help="write outfits whose garments still intersect themselves (rejected by default)")
+    parser.add_argument("--drape-poses", action="store_const", const=True, dest="drape_poses",
+                        help="drape each cloth garment again on the body of every pose (instead of skinning "
+                             "alone; a GPU's work: docs/garments.md has the cost)")
     add_config_flag(parser)
     parser.set_defaults(run=run)
 
@@ -44,7 +47,8 @@ def run(args):
     config, seed, workers = resolve(args)
     section = override(config.combine, poses=args.poses, count=args.count, body_params=args.body_params,
                        clearance=args.clearance, rules=args.rules, max_iterations=args.max_iterations,
-                       preview=args.preview, reject_self_intersections=args.reject_self_intersections)
+                       preview=args.preview, reject_self_intersections=args.reject_self_intersections,
+                       drape_poses=args.drape_poses)
     records = combine(args.garments, args.out, section, seed=seed, workers=workers, threads=threads(args, config),
                       log=log)
     written = sum(r["status"] == "ok" for r in records)

@@ -17,7 +17,7 @@ from lgnprep import __version__
 from lgnprep.categories import BODY, LABEL_RGB
 from lgnprep.cli.common import log, run_command
 from lgnprep.config import (DATASET_CONFIG, NET_SECTIONS, RUNS_DIR, Config, dataset_config, load_config,
-                            merged, preset_path)
+                            PRESETS, merged, preset_path)
 from lgnprep.errors import ConfigError, LgnprepError
 
 
@@ -39,7 +39,7 @@ def _info(_args):
 def net_config(config_arg, device=None, folder="."):
     """``(Config, name, description)`` of ``lgn train``'s network (module docstring)."""
     if config_arg is not None:
-        path = preset_path(str(config_arg)) if str(config_arg) in ("tiny", "paper") else Path(config_arg)
+        path = preset_path(str(config_arg)) if str(config_arg) in PRESETS else Path(config_arg)
         return load_config(path), Path(path).stem, str(path)
     import torch
 

@@ -9,6 +9,7 @@ correct intersections inside out
 outfit folder, or a rejection record with its reason. See ``docs/outfits.md``.
 """
 
+import dataclasses
 import json
 import time
 from concurrent.futures import as_completed
@@ -122,14 +123,37 @@ class PosedGarments:
         self.bodies = bodies
         self._posed = Bounded(size)
 
-    def get(self, garment, phenotype, pose):
-        key = (garment.id, tuple(sorted(check_phenotype(phenotype).items())), pose)
+    def get(self, garment, phenotype, pose, drape=False):
+        """``drape``: a cloth garment (one with a pattern) is draped again on the posed body,
+        from its skinned and untangled shape (:func:`drape_on_pose`)."""
+        drape = bool(drape) and garment.pattern is not None
+        key = (garment.id, tuple(sorted(check_phenotype(phenotype).items())), pose, drape)
 
         def make():
             skinned = dress_garment(garment, phenotype, pose, self.bodies)
-            return skinned, untangle(skinned, garment.faces)
+            tangle = untangle(skinned, garment.faces)
+            if drape:
+                tangle = dataclasses.replace(tangle, vertices=drape_on_pose(
+                    garment, tangle.vertices, self.bodies.get(phenotype, pose)))
+            return skinned, tangle
 
         return self._posed.get(key, make)
+
+
+def drape_on_pose(garment, vertices, body):
+    """``garment`` (a cloth garment: its ``pattern`` the rest shape) draped on ``body`` from
+    ``vertices`` (its skinned shape there), as the library drapes it on the making pose (the
+    waist of skirts and pants held, the same settings, cached by content); ``combine
+    --drape-poses``. The cloth's vertices nearer the body than its clearance are set off it."""
+    from lgnprep.garments.cloth import ClothConfig, clear_body, waist_loop
+    from lgnprep.garments.drape import DrapeSettings, drape
+
+    settings = DrapeSettings(**{k: tuple(v) if isinstance(v, list) else v
+                                for k, v in ((garment.meta.get("cloth") or {}).get("config") or {})
+                                .get("drape", ClothConfig().drape.as_dict()).items()})
+    pinned = waist_loop(vertices, garment.faces) if garment.category in ("skirt", "pant") else np.zeros(0, np.int64)
+    draped, _ = drape(vertices, garment.faces, garment.pattern, pinned, body.vertices, body.faces, settings)
+    return clear_body(draped, body)[0]
 
 
 class Posing:
@@ -202,7 +226,7 @@ def pose_job(spec, posing):
         "vertices": body.vertices, "faces": body.faces,
     }]
     for garment in spec["garments"]:
-        skinned, tangle = posing.garments.get(garment, phenotype, pose)
+        skinned, tangle = posing.garments.get(garment, phenotype, pose, drape=spec.get("drape_poses", False))
         layers.append({
             "category": garment.category, "name": garment.id,
             "variant": variant_of(garment.meta),
@@ -492,6 +516,8 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     remove_stale_temps(out, log)
     jobs = plan_specs(library, config.poses, config.count, seed, parse_body_params(config.body_params),
                       config.rules, log)
+    for job in jobs:
+        job["drape_poses"] = config.drape_poses
     write_text(out / CONFIG_FILE, yaml.safe_dump({"combine": config.as_dict(), "seed": seed,
                                                  "garments": str(library)}, sort_keys=False))
     records = {}

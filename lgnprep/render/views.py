@@ -63,7 +63,8 @@ __all__ = ["DATASETS", "LABELS", "LABEL_RGB", "RenderConfig", "cameras", "decode
 
 
 def cameras(center, half, views):
-    """``[(azimuth_deg, pose (4, 4) camera-to-world, calib (4, 4)), ...]`` (module docstring)."""
+    """``(views, distance)``: ``views = [(azimuth_deg, pose (4, 4) camera-to-world, calib (4, 4)),
+    ...]`` (module docstring) and the cameras' distance from ``center`` (m)."""
     out = []
     distance = 4.0 * half
     for k in range(views):

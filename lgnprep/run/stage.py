@@ -114,7 +114,9 @@ def shard_cost(folders):
 
 
 def plan_shards(stage, folders, out, hash_, runner):
-    """``(todo, count)``: the shards of this run still to write, ``[(path, folders, index)]``."""
+    """``(todo, count, mine)``: the shards of this run still to write, ``[(path, folders,
+    index)]``, the number of shards of the whole stage, and how many of them this run owns
+    (``runner.shard``: every n-th)."""
     per = runner.outfits_per_shard
     count = math.ceil(len(folders) / per)
     mine = range(count) if runner.shard is None else range(runner.shard[0], count, runner.shard[1])

@@ -203,3 +203,26 @@ def test_the_library_sheet_shows_the_panels(cloth_library, tmp_path):
     root, folders, _, _ = cloth_library
     assert library_sheet(root / "lib", tmp_path / "sheet.png") == len(folders)
     assert (tmp_path / "sheet.png").stat().st_size > 10_000
+
+
+def test_drape_poses_drapes_the_skinned_garment_on_the_posed_body(cloth_library):
+    """``combine --drape-poses``: the skirt skinned to the walk pose, then draped there: outside
+    the body, within the stretch limit, moved by the drape, and the same garment twice (cache)."""
+    from lgnprep.garments.library import load_garment
+    from lgnprep.garments.pattern import stretch_summary
+    from lgnprep.geometry import signed_distance
+    from lgnprep.geometry.triangles import self_intersecting_faces
+    from lgnprep.outfits.combine import Posing
+
+    _, folders, _, _ = cloth_library
+    skirt = load_garment(folders[0])
+    posing = Posing()
+    skinned, tangle = posing.garments.get(skirt, None, "walk")
+    _, draped = posing.garments.get(skirt, None, "walk", drape=True)
+    body = posing.bodies.get(None, "walk")
+    assert signed_distance(body.vertices, body.faces, draped.vertices).min() > 0
+    assert stretch_summary(draped.vertices, skirt.faces, skirt.pattern)["p95"] < 1.1
+    assert self_intersecting_faces(draped.vertices, skirt.faces) == 0
+    assert np.abs(draped.vertices - tangle.vertices).max() > 0.005
+    again = Posing().garments.get(skirt, None, "walk", drape=True)[1]
+    assert np.array_equal(again.vertices, draped.vertices)
