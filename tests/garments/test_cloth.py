@@ -226,3 +226,17 @@ def test_drape_poses_drapes_the_skinned_garment_on_the_posed_body(cloth_library)
     assert np.abs(draped.vertices - tangle.vertices).max() > 0.005
     again = Posing().garments.get(skirt, None, "walk", drape=True)[1]
     assert np.array_equal(again.vertices, draped.vertices)
+
+
+def test_seams_are_found_where_the_faces_of_an_edge_lie_on_different_panels():
+    """Two squares of two triangles each, side by side and sewn along x = 1: the bending
+    stencils across the sewn edge are the seam, those across each square's diagonal are not."""
+    from lgnprep.garments.drape import _panel_points, seam_edges
+
+    faces = np.array([[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]])
+    pattern = np.array([[[0, 0], [1, 0], [1, 1]], [[0, 0], [1, 1], [0, 1]],  # panel A
+                        [[5, 0], [6, 0], [6, 1]], [[5, 0], [6, 1], [5, 1]]], float)  # panel B, elsewhere
+    _, panel_indices = _panel_points(pattern)
+    # stencils (opposite, opposite, edge, edge): the diagonals 0-4 and 1-5, the seam 1-4
+    stencils = np.array([[1, 3, 0, 4], [2, 4, 1, 5], [0, 5, 1, 4], [-1, 0, 3, 4]])
+    assert seam_edges(stencils, faces, panel_indices).tolist() == [False, False, True, False]
