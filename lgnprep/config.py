@@ -310,6 +310,9 @@ class TrainConfig(_Section):
     cov_lambda: float = 0.2  # lambda of L_cov (the paper)
     gif_loss: str = "bce"  # "bce" (the authors' code) or "l1" (SPEC.md's |h - h^|)
     device: typing.Optional[str] = None  # cpu or cuda (default: cuda when available)
+    # PIFuHD's pretrained normal networks (their pifuhd.pt, CC BY-NC 4.0; lgnprep/net/weights.py):
+    # loaded and frozen, as the authors start; None: trained from scratch in the masks phase
+    normal_weights: typing.Optional[str] = None
     phases: list[PhaseConfig] = field(default_factory=lambda: [
         PhaseConfig("masks", 20000), PhaseConfig("fields", 100000), PhaseConfig("cov", 20000)])
 

@@ -59,6 +59,12 @@ def _train(args):
     from lgnprep.net.train import train
 
     config, name, description = net_config(args.config, args.device)
+    if args.normal_weights is not None:
+        from dataclasses import replace
+
+        from lgnprep.config import override
+
+        config = replace(config, train=override(config.train, normal_weights=str(args.normal_weights)))
     out = args.out or Path(RUNS_DIR) / name
     previous = out / "config.yaml"
     if previous.exists() and (out / "checkpoints" / "last.pt").exists():
@@ -155,6 +161,9 @@ def build_parser():
                                                 f"(default {RUNS_DIR}/<config name>)")
     train.add_argument("--device", help="cpu or cuda (default: cuda when available)")
     train.add_argument("--max-steps", type=int, help="stop after this many steps (resume later)")
+    train.add_argument("--normal-weights", type=Path,
+                       help="PIFuHD's pifuhd.pt (CC BY-NC 4.0; never downloaded by lgn): its normal networks, "
+                            "loaded and frozen as the authors start (the paper preset's sizes)")
     train.set_defaults(run=_train)
     infer = commands.add_parser("infer", help="layered meshes from one image")
     infer.add_argument("image", nargs="?", type=Path)

@@ -20,7 +20,7 @@ from lgnprep.garments.synth import (
 )
 from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.topology import face_components
-from lgnprep.io.atomic import write_text
+from lgnprep.io.atomic import remove_folder, write_text
 from lgnprep.io.mesh import load_mesh
 from lgnprep.io.safety import confined, read_yaml, remove_stale_temps, safe_component
 from lgnprep.run.seeds import derive_seed
@@ -99,6 +99,10 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print, c
             rejected.update(refused)
             if folder is not None:
                 folders[garment_id] = Path(folder)
+    for garment_id, *_ in todo:  # not made now: an earlier version of it is stale (other parameters)
+        if garment_id not in folders and (out / garment_id).exists():
+            remove_folder(out / garment_id)
+            log(f"  {garment_id}: removed the earlier garment of that name (parameters changed, no draw made)")
     write_text(out / REJECTED_FILE, json.dumps(rejected, indent=1))
     if rejected:
         log(f"  {len(rejected)} draws rejected (reasons in {out / REJECTED_FILE})")

@@ -219,7 +219,7 @@ WAVES = 24
 
 #: Looseness ranges of cloth garments (m): a draped garment rests on the shoulders or the waist
 #: and hangs, so it may start looser (docs/garments.md).
-CLOTH_LOOSENESS = {"shirt": (0.008, 0.09), "coat": (0.015, 0.10), "dress": (0.015, 0.07), "pant": (0.01, 0.04),
+CLOTH_LOOSENESS = {"shirt": (0.008, 0.09), "coat": (0.01, 0.085), "dress": (0.015, 0.07), "pant": (0.01, 0.04),
                    "skirt": (0.015, 0.07)}
 
 

@@ -58,6 +58,17 @@ def atomic_folder(folder):
             shutil.rmtree(tmp)
 
 
+def remove_folder(folder):
+    """Remove ``folder`` (a symlink: the link itself, never what it points to); nothing if absent."""
+    import shutil
+
+    folder = Path(folder)
+    if folder.is_symlink():
+        folder.unlink()
+    elif folder.exists():
+        shutil.rmtree(folder)
+
+
 def write_text(path, text):
     """Write ``text`` to ``path`` atomically; returns ``path``."""
     with atomic_path(path) as tmp:

@@ -56,8 +56,9 @@ def layer_rows(present, garments_only=False):
     return items, slots.tolist()
 
 
-def mask_losses(model, batch):
-    """``(l_mask, l_normal)``: the generators against the ground-truth masks and normals."""
+def mask_losses(model, batch, normals=True):
+    """``(l_mask, l_normal)``: the generators against the ground-truth masks and normals
+    (``normals=False``: pretrained, frozen normal networks; ``l_normal`` is 0)."""
     items, slots = layer_rows(batch["present"], garments_only=True)
     rows = torch.arange(len(items), device=items.device)
     index = torch.as_tensor(slots, device=items.device)
@@ -65,6 +66,8 @@ def mask_losses(model, batch):
     complete, indicator = model.masks(batch["pgn"][items], visible, slots)
     l_mask = ((complete - batch["complete"][items, index][:, None]).abs().mean()
               + (indicator - batch["indicator"][items, index][:, None]).abs().mean()) if len(rows) else 0
+    if not normals:
+        return l_mask, torch.zeros((), device=batch["image"].device)
     front, back = model.normals(batch["image"])
     l_normal = (front - batch["normal_front"]).abs().mean() + (back - batch["normal_back"]).abs().mean()
     return l_mask, l_normal
@@ -243,7 +246,14 @@ class Run:
             raise LgnprepError(f"{shards}: no item to train on (check data.outfits, holdout_combinations and "
                                "holdout_views, azimuth_band)")
         self.model = LayeredGarmentNet(config.model).to(self.device)
-        self.optimiser = torch.optim.Adam(self.model.parameters(), lr=config.train.lr)
+        self.frozen_normals = config.train.normal_weights is not None
+        if self.frozen_normals:
+            from lgnprep.net.weights import load_normal_weights
+
+            load_normal_weights(self.model, config.train.normal_weights)
+            for network in (self.model.normal_front, self.model.normal_back):
+                network.requires_grad_(False)
+        self.optimiser = torch.optim.Adam([p for p in self.model.parameters() if p.requires_grad], lr=config.train.lr)
         self.schedule = _schedule(config.train)
         self.total = sum(n for _, n in self.schedule)
         self.step = self.epoch = self.position = 0
@@ -294,7 +304,7 @@ class Run:
         terms = dict.fromkeys(COLUMNS[3:-1], zero)
         weights = self.config.train
         if phase == "masks":
-            terms["l_mask"], terms["l_normal"] = mask_losses(self.model, batch)
+            terms["l_mask"], terms["l_normal"] = mask_losses(self.model, batch, normals=not self.frozen_normals)
             loss = terms["l_mask"] + terms["l_normal"]
         else:
             terms["l_sdf"], terms["l_gif"], terms["l_igr"], terms["l_cov"] = field_losses(

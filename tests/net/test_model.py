@@ -141,3 +141,67 @@ def test_encoders_and_generators_start_from_the_authors_normal_init():
     fan_in = default.sdf_encoder.conv1.weight[0].numel()
     bound = 1 / fan_in ** 0.5
     assert abs(default.sdf_encoder.conv1.weight.std().item() - bound / 3 ** 0.5) < 0.2 * bound
+
+
+def _pifuhd_checkpoint(path, model, scale=1.0):
+    """A file laid out as PIFuHD's pifuhd.pt: ``opt`` (an argparse.Namespace) and the multi-level
+    model's state, the coarse network's ``netF`` / ``netB`` Pix2PixHD generators inside
+    (``model.K...``, ``conv_block``), built here from ``model``'s own generators."""
+    import argparse
+
+    state = {}
+    for ours, theirs in (("normal_front", "netG.netF.model."), ("normal_back", "netG.netB.model.")):
+        for key, value in getattr(model, ours).state_dict().items():
+            state[theirs + key[len("net."):].replace(".block.", ".conv_block.")] = value * scale
+    state["netG.image_filter.conv1.weight"] = torch.zeros(1)  # the rest of PIFuHD's model
+    torch.save({"opt": argparse.Namespace(loadSize=1024), "model_state_dict": state}, path)
+
+
+def test_pifuhd_normal_networks_load_into_the_generators_and_stay_frozen(tmp_path):
+    from lgnprep.errors import LgnprepError
+    from lgnprep.net.weights import load_normal_weights
+
+    sizes = dict(width=16, stacks=1, gif_stacks=1, hourglass_depth=1, feature_dim=16, norm_groups=8,
+                 decoder_hidden=[32, 16, 8], generator_base=8, generator_down=2, generator_blocks=1)
+    torch.manual_seed(1)
+    donor = LayeredGarmentNet(ModelConfig(**sizes))
+    _pifuhd_checkpoint(tmp_path / "pifuhd.pt", donor, scale=1.5)
+    model = LayeredGarmentNet(ModelConfig(**sizes))
+    assert load_normal_weights(model, tmp_path / "pifuhd.pt") == 2 * len(donor.normal_front.state_dict())
+    image = torch.rand(1, 3, 32, 32) * 2 - 1
+    with torch.no_grad():
+        for ours, theirs in ((model.normal_front, donor.normal_front), (model.normal_back, donor.normal_back)):
+            for p in theirs.parameters():
+                p.mul_(1.5)
+            assert torch.allclose(ours(image), theirs(image), atol=1e-6)
+    other = LayeredGarmentNet(ModelConfig(**dict(sizes, generator_blocks=2)))
+    with pytest.raises(LgnprepError, match="pifuhd.pt: its normal_front does not match .* paper preset"):
+        load_normal_weights(other, tmp_path / "pifuhd.pt")
+    wider = LayeredGarmentNet(ModelConfig(**dict(sizes, generator_base=16)))
+    with pytest.raises(LgnprepError, match="shape .* paper preset"):
+        load_normal_weights(wider, tmp_path / "pifuhd.pt")
+
+
+def test_a_weights_file_that_would_run_code_is_refused(tmp_path):
+    import os
+    import pickle
+
+    from lgnprep.errors import LgnprepError
+    from lgnprep.net.weights import load_normal_weights
+
+    marker = tmp_path / "ran"
+
+    class Payload:
+        def __reduce__(self):
+            return (os.system, (f"touch {marker}",))
+
+    with open(tmp_path / "evil.pt", "wb") as handle:
+        pickle.dump({"model_state_dict": Payload()}, handle)
+    model = LayeredGarmentNet(ModelConfig(width=16, stacks=1, gif_stacks=1, hourglass_depth=1, feature_dim=16,
+                                          norm_groups=8, decoder_hidden=[8], generator_base=8, generator_down=2,
+                                          generator_blocks=1))
+    with pytest.raises(LgnprepError, match="evil.pt: (refused|damaged)"):
+        load_normal_weights(model, tmp_path / "evil.pt")
+    assert not marker.exists()
+    with pytest.raises(LgnprepError, match="no such weights file"):
+        load_normal_weights(model, tmp_path / "absent.pt")

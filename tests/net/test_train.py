@@ -145,3 +145,39 @@ def test_resume_reproduces_the_uninterrupted_run(shards, tmp_path):
         assert torch.equal(value, b["model"][key]), key
     losses = [[r["loss"] for r in csv.DictReader(open(tmp_path / run / "metrics.csv"))] for run in ("straight", "resumed")]
     assert losses[0] == losses[1]
+
+
+def test_pretrained_normal_networks_stay_frozen_while_the_rest_trains(shards, tmp_path):
+    """``train.normal_weights`` (``lgn train --normal-weights``): the normal networks start
+    from the file and do not move; the mask generators do; ``l_normal`` is 0."""
+    import torch
+
+    from lgnprep.config import load_config
+    from lgnprep.net.model import LayeredGarmentNet
+    from lgnprep.net.train import train
+    from tests.net.test_model import _pifuhd_checkpoint
+
+    config = yaml.safe_load(open("pipelines/tiny.yaml"))
+    config["train"].update(checkpoint_every=3, phases=[{"name": "masks", "steps": 3}])
+    config["data"].update(sdf_points=128, gif_points=64, surface_points=64, batch_size=1)
+    torch.manual_seed(5)
+    donor = LayeredGarmentNet(load_config(_write(tmp_path / "c0.yaml", config)).model)
+    _pifuhd_checkpoint(tmp_path / "pifuhd.pt", donor)
+    config["train"]["normal_weights"] = str(tmp_path / "pifuhd.pt")
+    train(shards / "shards", _write(tmp_path / "c.yaml", config), tmp_path / "run", log=lambda m: None)
+    state = torch.load(tmp_path / "run" / "checkpoints" / "last.pt", weights_only=True)["model"]
+    for key, value in donor.state_dict().items():
+        if key.startswith(("normal_front.", "normal_back.")):
+            assert torch.equal(state[key], value), key
+    torch.manual_seed(config["train"]["seed"])  # the run's own initial weights
+    start = LayeredGarmentNet(load_config(tmp_path / "c.yaml").model).state_dict()
+    assert not torch.equal(start["normal_front.net.1.weight"], donor.state_dict()["normal_front.net.1.weight"])
+    moved = [not torch.equal(state[k], start[k]) for k in state if k.startswith("mask_generators.shirt.")]
+    assert any(moved)
+    rows = list(csv.DictReader(open(tmp_path / "run" / "metrics.csv")))
+    assert rows and all(float(r["l_normal"]) == 0 for r in rows)
+
+
+def _write(path, config):
+    path.write_text(yaml.safe_dump(config))
+    return path
