@@ -173,6 +173,11 @@ def _cut_corner(vertices, faces, planes, clearance):
     return vertices[used], remap[faces]
 
 
+#: The neck cut acts within this radius (m) of the neck, plus this share of a cloth garment's
+#: looseness (``cut_reach``): around a loose garment the shell over the neck and the shoulders
+#: is wider, and a cut that stops short leaves a slit, the garment a hood (every draw of the seed-0
+#: loose long shirt, at 8 cm). Not for sleeveless tops: their wider ball cut through the straps.
+NECK_BALL, NECK_REACH = 0.16, 0.5
 #: A sleeveless top's armhole reaches this share of the upper arm's length below the shoulder
 #: joint (about the armpit), plus half the looseness and its seeded ``armhole_drop``.
 ARMHOLE_DEPTH = 0.4
@@ -354,7 +359,8 @@ def synthesize(body, distance, params):
     if category in SLEEVED:
         neck = marks.neck - up * params["neck_drop"]
         tilt = params.get("neck_tilt", 0.0)  # the plane turned about +X: its front lower
-        cuts.append((neck, -(np.cos(tilt) * up + np.sin(tilt) * np.array([0.0, 0.0, 1.0])), 0.16))
+        neck_ball = NECK_BALL + (NECK_REACH * reach if params["sleeve_fraction"] > 0 else 0.0)
+        cuts.append((neck, -(np.cos(tilt) * up + np.sin(tilt) * np.array([0.0, 0.0, 1.0])), neck_ball))
         for side in range(2):
             shoulder, elbow, wrist = marks.shoulder[side], marks.elbow[side], marks.wrist[side]
             if params["sleeve_fraction"] == 0.0:  # armhole: out from the shoulder joint, down to the armpit
