@@ -14,6 +14,7 @@ garments:
   count: 1
   spacing: 0.015
   edge: 0.03       # cloth of 3 cm triangles: the 12 drapes take a few minutes on 2 cores
+  drape_seconds: 2.5   # every demo garment that settles does so by 2.25 s: a draw still moving is given up sooner
 combine:
   poses: [rest, t_pose]
   count: 6
@@ -53,9 +54,9 @@ train:
   checkpoint_every: 100
   igr_weight: 1.0   # the authors' weight: held-out Chamfer better in 10 of 12 paired measures against 0.1, 2 seeds (docs/speed.md)
   phases:
-    - {name: masks, steps: 600}
-    - {name: fields, steps: 900}
-    - {name: cov, steps: 120}
+    - {name: masks, steps: 450}
+    - {name: fields, steps: 800}
+    - {name: cov, steps: 100}
 infer:
   resolution: 64
   epsilon: 0.001
