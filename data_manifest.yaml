@@ -36,7 +36,7 @@ inputs:
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247
     licence: same as lgnprep
   - path: pipelines/demo.yaml
-    sha256: 5d87954b1859a44f121378361c9ec51c8fbc0a4420f30c9b1e371d4d7f73d872
+    sha256: ec8fecf2f31e68c7ca0ba2f724da4dbba83da2691ce6e502a9573d008b18d0c6
     licence: same as lgnprep
   - path: lgnprep/presets/tiny.yaml
     sha256: eaca46681435ee1a81146f75740ace2c2dcc46a894bb22ff7910c97bfc58bd86
