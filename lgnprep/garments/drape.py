@@ -57,6 +57,11 @@ class DrapeSettings:
     def as_dict(self):
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
+    @classmethod
+    def from_dict(cls, data):
+        """The settings :meth:`as_dict` wrote (a garment.yaml's ``cloth.config.drape``)."""
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+
 
 def engine_version():
     """``"newton X / warp Y"``, or an error naming what to install."""

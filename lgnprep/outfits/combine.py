@@ -145,12 +145,11 @@ def drape_on_pose(garment, vertices, body):
     ``vertices`` (its skinned shape there), as the library drapes it on the making pose (the
     waist of skirts and pants held, the same settings, cached by content); ``combine
     --drape-poses``. The cloth's vertices nearer the body than its clearance are set off it."""
-    from lgnprep.garments.cloth import ClothConfig, clear_body, waist_loop
+    from lgnprep.garments.cloth import clear_body, waist_loop
     from lgnprep.garments.drape import DrapeSettings, drape
 
-    settings = DrapeSettings(**{k: tuple(v) if isinstance(v, list) else v
-                                for k, v in ((garment.meta.get("cloth") or {}).get("config") or {})
-                                .get("drape", ClothConfig().drape.as_dict()).items()})
+    recorded = ((garment.meta.get("cloth") or {}).get("config") or {}).get("drape")
+    settings = DrapeSettings.from_dict(recorded) if recorded else DrapeSettings()
     pinned = waist_loop(vertices, garment.faces) if garment.category in ("skirt", "pant") else np.zeros(0, np.int64)
     draped, _ = drape(vertices, garment.faces, garment.pattern, pinned, body.vertices, body.faces, settings)
     return clear_body(draped, body)[0]
