@@ -34,6 +34,15 @@ VARIANTS = (
 #: Boundary loops of each category (a coat's neck, front slit and hem are one loop).
 EXPECTED_LOOPS = {"shirt": 4, "dress": 4, "coat": 3, "pant": 3, "skirt": 2}
 
+
+def opening_counts(category, sleeve=None):
+    """The numbers of openings a garment of this kind may have: ``EXPECTED_LOOPS``, and for a
+    sleeveless shirt or dress also 2 (strapless: the arms leave through the top) and 3 (halter:
+    one strap round the neck)."""
+    if category in ("shirt", "dress") and sleeve == "none":
+        return (2, 3, 4)
+    return (EXPECTED_LOOPS[category],)
+
 #: Network layer slots: one decoder per kind of layer, the body first.
 NET_SLOTS = (BODY, "shirt", "pant", "coat", "skirt", "dress")
 

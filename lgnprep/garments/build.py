@@ -8,7 +8,7 @@ import numpy as np
 import yaml
 
 from lgnprep.body.anny_body import check_phenotype, make_body
-from lgnprep.categories import EXPECTED_LOOPS, SLEEVED, VARIANTS
+from lgnprep.categories import EXPECTED_LOOPS, SLEEVED, VARIANTS, opening_counts
 from lgnprep.errors import LgnprepError
 from lgnprep.garments import makehuman
 from lgnprep.garments.library import check_variant, load_garment, save_garment
@@ -310,7 +310,7 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     * ``place``: ``"auto"`` (:func:`lgnprep.garments.place.place_on_body`; the default without
       ``offset`` or ``floor``) or ``"none"`` (where the file puts it, plus ``offset`` and ``floor``).
     """
-    from lgnprep.garments.place import place_on_body
+    from lgnprep.garments.place import place_on_body, rough_offset, skeleton
     from lgnprep.garments.repair import orientation, repair_garment
 
     log = log or (lambda message: None)
@@ -320,38 +320,57 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     topology = loaded.topology
     if topology.boundary_loops == 0:
         raise LgnprepError(f"{mesh_path}: a closed mesh has no openings: not a garment (expected an open surface)")
-    expected = EXPECTED_LOOPS[category] if expect_loops is None else int(expect_loops)
-    if topology.boundary_loops < expected or (topology.boundary_loops != expected and not repair):
+    counts = opening_counts(category, sleeve) if expect_loops is None else (int(expect_loops),)
+    if topology.boundary_loops < min(counts) or (topology.boundary_loops not in counts and not repair):
         raise LgnprepError(
-            f"{mesh_path}: {topology.boundary_loops} boundary loops, a {category} has {expected} "
+            f"{mesh_path}: {topology.boundary_loops} boundary loops, a {category} has {_either(counts)} "
             f"(pass --expect-loops N if this garment is made differently)"
         )
+    phenotype, pose = parse_body_spec(body)
+    person = make_body(phenotype, pose=pose)
+    place = place or ("none" if offset is not None or floor else "auto")
+    if place not in ("auto", "none"):
+        raise LgnprepError(f"--place {place!r}: expected auto or none")
+    shift = np.asarray(offset if offset is not None else (0.0, 0.0, 0.0), dtype=np.float64)
+    if floor:
+        shift = shift + [0.0, person.vertices[:, 1].min(), 0.0]
+    lines = skeleton(person)
+
+    def body_lines(cleaned):
+        """The body's lines in the file's frame: where the placement will put the garment."""
+        moved = rough_offset(cleaned, category, person) if place == "auto" else shift
+        return {part: [line - moved for line in copies] for part, copies in lines.items()}
+
     vertices, faces = loaded.vertices, loaded.faces
     repair_report = None
     if repair:
-        vertices, faces, repair_report = repair_garment(vertices, faces, expected, str(mesh_path))
-        changed = {k: v for k, v in repair_report.items() if v and k not in ("pieces", "boundary_loops")}
-        log(f"{mesh_path}: repair: " + (", ".join(f"{k.replace('_', ' ')} {v}" for k, v in changed.items())
-                                        or "nothing to repair"))
+        vertices, faces, repair_report = repair_garment(vertices, faces, str(mesh_path), expected_loops=expect_loops,
+                                                        skeleton=body_lines, usual_loops=EXPECTED_LOOPS[category])
+        changed = {k: v for k, v in repair_report.items() if v and k not in ("pieces", "boundary_loops", "openings")}
+        log(f"{mesh_path}: repair: " + (", ".join(f"{k.replace('_', ' ')} {len(v) if isinstance(v, list) else v}"
+                                                  for k, v in changed.items()) or "nothing to repair"))
+        found = repair_report["openings"]
+        if len(found) not in counts:
+            names = ", ".join(o["part"] + (f" ({o['span_cm']:.1f} cm across)" if o["part"] == "no part of the body"
+                                           else "") for o in found)
+            raise LgnprepError(
+                f"{mesh_path}: {len(found)} openings ({names}), a {category}"
+                + (f" with {sleeve} sleeves" if sleeve else "") + f" has {_either(counts)}"
+                + ("; each arm needs its own opening: pass --sleeve none for a strapless or halter top"
+                   if category in SLEEVED and sleeve != "none" and len(found) < EXPECTED_LOOPS[category] else "")
+                + " (or --expect-loops N if this garment is made differently)")
     inside_out = orientation(vertices, faces, str(mesh_path)) < 0
     if inside_out:
         faces = faces[:, ::-1].copy()
         log(f"{mesh_path}: inside out (winding number about -1 inside it): faces flipped")
-    phenotype, pose = parse_body_spec(body)
-    person = make_body(phenotype, pose=pose)
-    place = place or ("none" if offset is not None or floor else "auto")
     placement = None
     if place == "auto":
         vertices, placement = place_on_body(vertices, faces, category, sleeve, person, str(mesh_path))
         log(f"{mesh_path}: placed on the body: scale {placement['scale']:.3f}, rotation "
             f"{placement['rotation_deg']:.1f} deg, looseness {placement['looseness_m'] * 100:.1f} cm, "
             f"residual {placement['median_residual_m'] * 100:.1f} cm (median)")
-    elif place == "none":
-        vertices = vertices + np.asarray(offset if offset is not None else (0.0, 0.0, 0.0), dtype=np.float64)
-        if floor:
-            vertices[:, 1] += person.vertices[:, 1].min()
     else:
-        raise LgnprepError(f"--place {place!r}: expected auto or none")
+        vertices = vertices + shift
     bones, weights = transfer_weights(vertices, faces, person)
     garment_id = safe_component(mesh_path.stem, mesh_path, "file name (the garment id)")
     final = mesh_topology(faces, len(vertices))
@@ -376,6 +395,10 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     }
     return save_garment(Path(out) / garment_id, vertices, faces, meta, bones, weights, person.bone_labels,
                         fabric=fabric)
+
+
+def _either(counts):
+    return " or ".join(str(n) for n in counts)
 
 
 def guess_category(vertices, faces, marks):

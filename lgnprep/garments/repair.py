@@ -6,9 +6,14 @@ Repair, in order: duplicate faces dropped; non-manifold edges repaired by removi
 that make them non-manifold (vcglib through pymeshlab), non-manifold vertices split; pieces
 smaller than ``PIECE_FRACTION`` of the garment's area dropped; orientation made coherent (faces
 where it cannot be, a twisted collar, dropped);
-holes filled — the ``expected`` longest boundary loops are the garment's openings, any other
-loop shorter than ``HOLE_FRACTION`` of the shortest opening is filled (a fan from its centroid);
-unreferenced vertices dropped. A result that still does not have the expected openings, one
+holes filled — a boundary loop is an opening when a part of the body passes through it (the
+lines of :func:`lgnprep.garments.place.skeleton`, the neck, arms, legs and torso, with the
+garment roughly where it is worn), else it is a hole: filled by a fan from its centroid when at
+most ``MAX_HOLE_SPAN`` across, kept (and named ``no part of the body``, a tear) when wider; a
+mesh left with its category's loop count has no holes; ``expected_loops`` (``--expect-loops``)
+instead keeps that many loops of largest span. Perimeter is not used: a scan's jagged rim makes
+a 5 cm hole as long as a wrist. Unreferenced vertices dropped. A result that still does not
+have its openings, one
 piece and manifold edges is refused with its counts.
 
 Orientation: a garment's faces must point out of it, so that its generalized winding number is
@@ -25,8 +30,9 @@ from lgnprep.geometry.winding import winding_number
 
 #: Pieces below this fraction of the garment's area are dropped (scan debris).
 PIECE_FRACTION = 0.01
-#: Boundary loops shorter than this fraction of the shortest opening are holes, filled.
-HOLE_FRACTION = 0.5
+#: A boundary loop no part of the body passes through is a hole; it is filled when at most this
+#: wide (its span: the largest distance between two of its vertices), else refused.
+MAX_HOLE_SPAN = 0.15
 #: Winding-number grid for the orientation test, and the share of it that must be enclosed.
 ORIENTATION_GRID = 24
 ENCLOSED_MIN = 0.002
@@ -86,11 +92,17 @@ def fill_hole(vertices, faces, half_edges):
     return vertices, np.concatenate([faces, fan])
 
 
-def repair_garment(vertices, faces, expected_loops, name="garment", piece_fraction=PIECE_FRACTION,
-                   hole_fraction=HOLE_FRACTION):
-    """Repair a garment mesh (module docstring). Returns ``(vertices, faces, report)``;
+def repair_garment(vertices, faces, name="garment", expected_loops=None, skeleton=None, usual_loops=None,
+                   piece_fraction=PIECE_FRACTION, max_hole_span=MAX_HOLE_SPAN):
+    """Repair a garment mesh (module docstring). ``skeleton``: a function of the cleaned
+    vertices giving ``{part: polyline (K, 3)}`` in their frame (:func:`lgnprep.garments.place.skeleton`):
+    the loops a part passes through are the openings. ``expected_loops``, if given, overrides
+    it: the loops of largest span are the openings. A mesh left with ``usual_loops`` loops (its
+    category's count) has no holes: every loop is an opening. Returns ``(vertices, faces, report)``;
     ``report`` counts what each step changed. Raises :class:`LgnprepError` with the counts when
-    the result is still not a one-piece, edge-manifold garment with ``expected_loops`` openings."""
+    the result is still not a one-piece, edge-manifold garment with its openings."""
+    if expected_loops is None and skeleton is None:
+        raise ValueError("repair_garment needs the expected loop count or the body's skeleton")
     vertices = np.asarray(vertices, np.float64)
     faces = np.asarray(faces, np.int64)
     report = {}
@@ -106,25 +118,30 @@ def repair_garment(vertices, faces, expected_loops, name="garment", piece_fracti
     n_vertices = len(vertices)
     vertices, faces = _pymeshlab(vertices, faces, ["meshing_repair_non_manifold_vertices"])
     report["non_manifold_vertices_split"] = len(vertices) - n_vertices
-    labels = face_components(faces)
-    area = np.bincount(labels, weights=_areas(vertices, faces))
-    small = area < piece_fraction * area.sum()
-    report["pieces"] = len(area)
-    report["small_pieces_dropped"] = int(small.sum())
-    report["faces_in_small_pieces"] = int(small[labels].sum())
-    faces = faces[~small[labels]]
+    faces, report["pieces"], report["pieces_dropped"] = _drop_pieces(vertices, faces, piece_fraction)
+    report["small_pieces_dropped"] = len(report["pieces_dropped"])
     if mesh_topology(faces, len(vertices)).inconsistent_edges:
-        before = faces
-        vertices, faces = _pymeshlab(vertices, faces, ["meshing_re_orient_faces_coherently"])
-        report["faces_reoriented_for_coherence"] = _reversed_faces(before, faces)
-        vertices, faces, report["faces_dropped_at_orientation_conflicts"] = _drop_conflicts(vertices, faces)
-    vertices, faces, report["holes_filled"], report["hole_perimeters_m"] = _fill_holes(
-        vertices, faces, expected_loops, hole_fraction, name)
+        # two ways to a coherent orientation; the one that drops fewer faces is kept: the
+        # faces at the few flipped edges of a mostly coherent scan dropped as they are, or the
+        # whole surface re-oriented from one face first (a flipped patch of an export)
+        direct = _drop_conflicts(vertices, faces, reorient=False)
+        oriented_v, oriented_f = _pymeshlab(vertices, faces, ["meshing_re_orient_faces_coherently"])
+        reoriented = _drop_conflicts(oriented_v, oriented_f)
+        if direct[2] <= reoriented[2] and not mesh_topology(direct[1], len(direct[0])).inconsistent_edges:
+            vertices, faces, report["faces_dropped_at_orientation_conflicts"] = direct
+        else:
+            report["faces_reoriented_for_coherence"] = _reversed_faces(faces, oriented_f)
+            vertices, faces, report["faces_dropped_at_orientation_conflicts"] = reoriented
+    vertices, faces, _ = _compact(vertices, faces)
+    parts = None if skeleton is None else skeleton(vertices)
+    vertices, faces, report["openings"], report["holes"] = _fill_holes(
+        vertices, faces, expected_loops, parts, max_hole_span, name, usual_loops)
+    report["holes_filled"] = len(report["holes"])
     vertices, faces, report["unreferenced_vertices"] = _compact(vertices, faces)
     final = mesh_topology(faces, len(vertices))
     problems = []
-    if final.boundary_loops != expected_loops:
-        problems.append(f"{final.boundary_loops} boundary loops (expected {expected_loops})")
+    if final.boundary_loops != len(report["openings"]):
+        problems.append(f"{final.boundary_loops} boundary loops (expected {len(report['openings'])})")
     if final.components != 1:
         problems.append(f"{final.components} pieces")
     if final.non_manifold_edges or final.inconsistent_edges:
@@ -136,9 +153,28 @@ def repair_garment(vertices, faces, expected_loops, name="garment", piece_fracti
     return vertices, faces, report
 
 
-def _drop_conflicts(vertices, faces, rounds=3):
+def _drop_pieces(vertices, faces, piece_fraction):
+    """Faces without the pieces below ``piece_fraction`` of the area; the piece count; per dropped
+    piece its area (cm^2) and its distance to what is kept (cm), largest first."""
+    import scipy.spatial
+
+    labels = face_components(faces)
+    area = np.bincount(labels, weights=_areas(vertices, faces))
+    small = area < piece_fraction * area.sum()
+    kept = faces[~small[labels]]
+    dropped = []
+    if small.any() and len(kept):
+        tree = scipy.spatial.cKDTree(vertices[np.unique(kept)])
+        for piece in np.flatnonzero(small)[np.argsort(-area[small])]:
+            gap = tree.query(vertices[np.unique(faces[labels == piece])])[0].min()
+            dropped.append({"area_cm2": round(float(area[piece]) * 1e4, 2), "distance_cm": round(float(gap) * 100, 2)})
+    return kept, len(area), dropped
+
+
+def _drop_conflicts(vertices, faces, rounds=3, reorient=True):
     """Where a surface cannot be oriented coherently (a twisted collar), drop the faces at the
-    edges whose two faces still disagree and orient again; the holes left are filled later."""
+    edges whose two faces still disagree and (``reorient``) orient again; the holes left are
+    filled later. Returns ``(vertices, faces, faces dropped)``."""
     dropped = 0
     for _ in range(rounds):
         edges, count, direction = edge_incidence(faces)
@@ -149,8 +185,8 @@ def _drop_conflicts(vertices, faces, rounds=3):
         sides = np.sort(faces[:, [[0, 1], [1, 2], [2, 0]]], axis=2)  # (F, 3, 2)
         drop = np.isin(sides[..., 0] * stride + sides[..., 1], conflict[:, 0] * stride + conflict[:, 1]).any(axis=1)
         dropped += int(drop.sum())
-        vertices, faces = _pymeshlab(vertices, faces[~drop], ["meshing_repair_non_manifold_vertices",
-                                                              "meshing_re_orient_faces_coherently"])
+        vertices, faces = _pymeshlab(vertices, faces[~drop], ["meshing_repair_non_manifold_vertices"]
+                                     + (["meshing_re_orient_faces_coherently"] if reorient else []))
     return vertices, faces, dropped
 
 
@@ -164,23 +200,101 @@ def _reversed_faces(before, after):
     return int(np.count_nonzero(~same))
 
 
-def _fill_holes(vertices, faces, expected_loops, hole_fraction, name):
-    loops = boundary_loops(vertices, faces)
-    openings, rest = loops[:expected_loops], loops[expected_loops:]
-    if not rest:
-        return vertices, faces, 0, []
-    limit = hole_fraction * min(perimeter for _, perimeter in openings)
-    too_large = [perimeter for _, perimeter in rest if perimeter > limit]
-    if too_large:
-        perimeters = ", ".join(f"{perimeter * 100:.1f}" for _, perimeter in loops)
+def loop_span(vertices, half_edges):
+    """The largest distance (m) between two vertices of a boundary loop: its size across."""
+    import scipy.spatial
+
+    points = vertices[half_edges[:, 0]]
+    if len(points) > 3:
+        try:
+            points = points[scipy.spatial.ConvexHull(points).vertices]
+        except scipy.spatial.QhullError:  # flat: every point is a candidate
+            pass
+    return float(np.linalg.norm(points[:, None] - points[None], axis=-1).max())
+
+
+def loop_parts(vertices, half_edges, skeleton):
+    """The names of the body parts whose polylines (``{name: [(K, 3), ...]}``, copies of a part
+    swung about its joint) pass through a boundary loop: those with a share of passing copies at
+    least half the largest share (a hanging arm's copies pass a hem too, but fewer than the
+    legs'). The loop is spanned by its projection on its plane (the Newell normal through its
+    centroid, so a jagged or wavy rim does not fold the spanning surface): each segment that
+    crosses the plane counts, signed, the 2-D winding number of the projected loop about the
+    crossing point; a non-zero total passes."""
+    start, end = vertices[half_edges[:, 0]], vertices[half_edges[:, 1]]
+    centre = start.mean(axis=0)
+    normal = np.cross(start - centre, end - centre).sum(axis=0)
+    normal /= np.linalg.norm(normal)
+    u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    w = np.cross(normal, u)
+    ring = np.stack([(start - centre) @ u, (start - centre) @ w], axis=1)
+    ring_next = np.stack([(end - centre) @ u, (end - centre) @ w], axis=1)
+    share = {part: np.mean([_passes(line, centre, normal, u, w, ring, ring_next) for line in lines])
+             for part, lines in skeleton.items()}
+    best = max(share.values())
+    return [part for part, value in share.items() if value > 0 and value >= 0.5 * best]
+
+
+def _passes(line, centre, normal, u, w, ring, ring_next):
+    """Whether the polyline crosses the plane inside the projected loop (a non-zero sum)."""
+    height = (line - centre) @ normal
+    a, b = height[:-1], height[1:]
+    crossing = a * b < 0
+    if not crossing.any():
+        return False
+    t = a[crossing] / (a[crossing] - b[crossing])
+    points = line[:-1][crossing] + t[:, None] * (line[1:][crossing] - line[:-1][crossing]) - centre
+    flat = np.stack([points @ u, points @ w], axis=1)  # (C, 2)
+    d0, d1 = ring[None] - flat[:, None], ring_next[None] - flat[:, None]  # (C, B, 2)
+    angle = np.arctan2(d0[..., 0] * d1[..., 1] - d0[..., 1] * d1[..., 0], (d0 * d1).sum(axis=-1))
+    winding = np.rint(angle.sum(axis=1) / (2 * np.pi))
+    return bool((np.sign(b[crossing] - a[crossing]) * winding).sum() != 0)
+
+
+def opening_name(parts):
+    """``["left leg", "right leg"]`` -> ``"legs"``; several parts joined by ``" + "``."""
+    parts = list(parts)
+    if {"left leg", "right leg"} <= set(parts):
+        parts = [p for p in parts if not p.endswith(" leg")] + ["legs"]
+    return " + ".join(parts)
+
+
+def _fill_holes(vertices, faces, expected_loops, skeleton, max_hole_span, name, expected_count=None):
+    """The openings kept and the holes filled: ``(vertices, faces, openings, holes)``, each a list
+    of ``{"part"?, "perimeter_cm", "span_cm"}``."""
+    loops = [(half, perimeter, loop_span(vertices, half)) for half, perimeter in boundary_loops(vertices, faces)]
+    if expected_loops is not None:
+        by_span = sorted(range(len(loops)), key=lambda k: -loops[k][2])
+        parts = {k: ("given" if k in by_span[:expected_loops] else None) for k in range(len(loops))}
+    elif len(loops) == expected_count:  # as many loops as the garment has openings: nothing to fill
+        parts = {k: opening_name(loop_parts(vertices, loops[k][0], skeleton)) or "no part of the body"
+                 for k in range(len(loops))}
+    else:  # wider than a hole: an opening, named or not (import_garment then checks the count)
+        parts = {k: opening_name(loop_parts(vertices, loops[k][0], skeleton))
+                 or (None if loops[k][2] <= max_hole_span else "no part of the body") for k in range(len(loops))}
+
+    def record(k):
+        half, perimeter, span = loops[k]
+        return {**({"part": parts[k]} if parts[k] else {}), "perimeter_cm": round(perimeter * 100, 1),
+                "span_cm": round(span * 100, 1)}
+
+    openings = [record(k) for k in range(len(loops)) if parts[k]]
+    holes = [k for k in range(len(loops)) if not parts[k]]
+    too_wide = [k for k in holes if loops[k][2] > max_hole_span]
+    if too_wide:
+        kept = ", ".join(f"{o.get('part', '?')} ({o['span_cm']:.1f} cm across)" for o in openings)
+        wide = ", ".join(f"{loops[k][2] * 100:.1f} cm across, centre at "
+                         f"({', '.join(f'{x:.2f}' for x in vertices[loops[k][0][:, 0]].mean(axis=0))}) m"
+                         for k in too_wide)
         raise LgnprepError(
-            f"{name}: {len(loops)} boundary loops (perimeters {perimeters} cm), a garment of this kind has "
-            f"{expected_loops}: beyond the {expected_loops} longest, {len(too_large)} are too long to be holes "
-            f"(holes are filled below {limit * 100:.1f} cm, half the shortest opening kept); pass --expect-loops N "
-            "if they are openings")
-    for half_edges, _ in rest:
-        vertices, faces = fill_hole(vertices, faces, half_edges)
-    return vertices, faces, len(rest), [round(perimeter, 4) for _, perimeter in rest]
+            f"{name}: {len(loops)} boundary loops; openings: {kept or 'none'}; "
+            f"{len(too_wide)} more no part of the body passes through, too wide to be filled as holes "
+            f"({wide}; holes are filled up to {max_hole_span * 100:.0f} cm across): a tear, or an opening the body was not "
+            "placed through; pass --expect-loops N if they are openings")
+    for k in holes:
+        vertices, faces = fill_hole(vertices, faces, loops[k][0])
+    return vertices, faces, openings, [record(k) for k in holes]
 
 
 def _summary(report):

@@ -30,3 +30,4 @@ def self_intersection_mask(vertices, faces):
 def self_intersecting_faces(vertices, faces):
     """Number of faces that intersect another face of the mesh (:func:`self_intersection_mask`)."""
     return int(np.count_nonzero(self_intersection_mask(vertices, faces)))
+

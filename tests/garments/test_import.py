@@ -194,11 +194,106 @@ def test_a_garment_that_cannot_be_repaired_is_refused_with_the_counts(shirt, tmp
     from lgnprep.garments.build import import_garment
 
     vertices, faces = shirt
-    torn_v, torn_f = _damaged(vertices, faces, 0.1, back=True)  # a tear longer than a sleeve opening
-    with pytest.raises(LgnprepError, match=r"torn\.ply: [56] boundary loops \(perimeters [0-9., ]+ cm\), a garment "
-                                           r"of this kind has 4: beyond the 4 longest, 1 are too long to be holes"):
+    torn_v, torn_f = _damaged(vertices, faces, 0.1, back=True)  # a tear 20 cm across: too wide for a hole
+    with pytest.raises(LgnprepError, match=r"torn\.ply: 5 openings \(.*no part of the body \(2\d\.\d cm across\).*\), "
+                                           r"a shirt with short sleeves has 4"):
         import_garment(_write(tmp_path / "torn.ply", torn_v, torn_f), "shirt", tmp_path / "lib", sleeve="short",
                        body="anny:pose=t_pose", place="none")
+
+
+def _messy(vertices, faces, seed=0):
+    """What a scan looks like: the garment with its vertices shaken (1.5 mm), its openings
+    jagged (rim shaken 3 mm, 30% of the rim faces dropped, not where two openings are within 4 cm
+    of each other), 30 jagged holes of 0.8-3 cm radius at least 6 cm from the rim and each other,
+    20 stray pieces 1-4 cm off the cloth, a duplicate face and a non-manifold edge.
+    Returns ``(vertices, faces, holes cut)``."""
+    import scipy.spatial
+
+    from lgnprep.garments.repair import boundary_loops
+
+    rng = np.random.default_rng(seed)
+    vertices = vertices + rng.normal(0, 0.0015, vertices.shape)
+    loop = np.full(len(vertices), -1)
+    for k, (half_edges, _) in enumerate(boundary_loops(vertices, faces)):
+        loop[half_edges[:, 0]] = k
+    rim = np.flatnonzero(loop >= 0)
+    vertices[rim] += rng.normal(0, 0.003, (len(rim), 3))
+    tree = scipy.spatial.cKDTree(vertices[rim])
+    alone = np.array([(loop[rim[tree.query_ball_point(vertices[i], 0.04)]] == loop[i]).all() for i in rim])
+    jagged = np.zeros(len(vertices), bool)
+    jagged[rim[alone]] = True
+    faces = faces[~((jagged[faces].sum(axis=1) >= 2) & (rng.random(len(faces)) < 0.3))]
+    centres = vertices[faces].mean(axis=1)
+    far = scipy.spatial.cKDTree(vertices[rim]).query(centres)[0] > 0.06
+    seeds = []
+    for k in rng.permutation(np.flatnonzero(far)):
+        if all(np.linalg.norm(centres[k] - centres[j]) > 0.06 for j in seeds):
+            seeds.append(k)
+        if len(seeds) == 30:
+            break
+    drop = np.zeros(len(faces), bool)
+    for k in seeds:
+        radius = rng.uniform(0.008, 0.022) * (1 + 0.35 * rng.random(len(faces)))
+        drop |= np.linalg.norm(centres - centres[k], axis=1) < radius
+    faces = faces[~drop]
+    normals = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    extra_v, extra_f = [], []
+    for k in rng.choice(len(faces), 20, replace=False):
+        base = vertices[faces[k]].mean(axis=0) + normals[k] * rng.uniform(0.01, 0.04)
+        n = len(vertices) + len(extra_v)
+        extra_v += [base, base + [0.008, 0, 0], base + [0, 0.008, 0], base + [0.008, 0.008, 0.002]]
+        extra_f += [[n, n + 1, n + 2], [n + 1, n + 3, n + 2]]
+    middle = len(faces) // 2
+    extra_v.append(vertices[faces[middle][:2]].mean(axis=0) + normals[middle] * 0.01)
+    extra_f.append([faces[middle][0], faces[middle][1], len(vertices) + len(extra_v) - 1])
+    return np.concatenate([vertices, extra_v]), np.concatenate([faces, extra_f, faces[:1]]), len(seeds)
+
+
+def test_a_messy_scan_of_a_dress_repairs_into_its_four_openings(synthesized, tmp_path):
+    """Openings are told from holes by the body passing through them, not by their perimeter:
+    the jagged armholes (about 1 m round) are kept, 30 holes up to 7 cm across are filled."""
+    from lgnprep.garments.build import import_garment
+    from lgnprep.garments.library import load_garment
+    from lgnprep.geometry import mesh_topology, signed_distance
+
+    _, clean_v, clean_f = synthesized["dress", "none"]
+    vertices, faces, cut = _messy(clean_v, clean_f)
+    before = mesh_topology(faces, len(vertices))
+    assert cut == 30 and before.components == 21 and before.boundary_loops > 50 and before.non_manifold_edges
+    garment = load_garment(import_garment(_write(tmp_path / "scan.ply", vertices, faces), "dress", tmp_path / "lib",
+                                          sleeve="none", body="anny:pose=t_pose", place="none"))
+    after = mesh_topology(garment.faces, len(garment.vertices))
+    clean = mesh_topology(clean_f, len(clean_v))
+    assert after.boundary_loops == 4 and after.components == 1 and after.is_edge_manifold
+    assert after.genus == clean.genus == 0
+    report = garment.meta["repair"]
+    assert sorted(o["part"] for o in report["openings"]) == ["left arm", "legs", "neck", "right arm"]
+    assert report["small_pieces_dropped"] >= 20 and report["duplicate_faces"] == 1 and report["non_manifold_edges"] == 1
+    assert report["holes_filled"] >= 30 and all(hole["span_cm"] < 8 for hole in report["holes"]), report["holes"]
+    assert sum(piece["distance_cm"] >= 0.4 for piece in report["pieces_dropped"]) >= 20  # the strays, off the cloth
+    # the filled cloth lies where the clean cloth was
+    gap = np.abs(signed_distance(clean_v, clean_f, garment.vertices))
+    assert np.median(gap) < 0.003 and gap.max() < 0.02, (np.median(gap), gap.max())
+
+
+def test_a_sleeved_garment_whose_arms_share_its_top_is_refused(tmp_path, anny_available):
+    """A strapless top imported as short-sleeved: its two openings are named, and the error says
+    what to pass."""
+    from lgnprep.body.anny_body import make_body
+    from lgnprep.garments.build import import_garment
+    from lgnprep.garments.synth import Landmarks
+    from lgnprep.geometry.shapes import open_tube
+
+    body = make_body(pose="rest")
+    marks = Landmarks.from_body(body)
+    v, f = open_tube(0.2, 0.35, 48, 12)  # round the chest and hips, open at both ends
+    v = v + [0.0, float(marks.shoulder[:, 1].mean()) - 0.12 - v[:, 1].max(), float(marks.neck[2])]
+    f = np.delete(f, [100, 400, 700], axis=0)  # three small holes: 5 boundary loops
+    path = _write(tmp_path / "tube.ply", v, f)
+    with pytest.raises(LgnprepError, match=r"tube\.ply: 2 openings \(.*\), a dress with short sleeves has 4; each arm "
+                                           r"needs its own opening: pass --sleeve none"):
+        import_garment(path, "dress", tmp_path / "lib", sleeve="short", place="none")
 
 
 def test_a_garment_moved_off_the_body_is_placed_back(shirt, tmp_path):
