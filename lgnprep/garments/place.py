@@ -92,7 +92,8 @@ def skeleton(body):
         lines[f"{side} arm"] = [np.concatenate([[chest], line])
                                 for line in _swung(arm, marks.shoulder[k], swings, arm_tilts, sign)]
         leg = np.array([marks.hip[k], marks.knee[k], marks.ankle[k], marks.ankle[k] - [0.0, BEYOND_M, 0.0]])
-        lines[f"{side} leg"] = [np.concatenate([[pelvis], line]) for line in _swung(leg, marks.hip[k], *leg_swings, sign)]
+        lines[f"{side} leg"] = [np.concatenate([[pelvis], line])
+                                for line in _swung(leg, marks.hip[k], *leg_swings, sign)]
     return lines
 
 

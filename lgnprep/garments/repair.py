@@ -290,7 +290,8 @@ def _fill_holes(vertices, faces, expected_loops, skeleton, max_hole_span, name, 
         raise LgnprepError(
             f"{name}: {len(loops)} boundary loops; openings: {kept or 'none'}; "
             f"{len(too_wide)} more no part of the body passes through, too wide to be filled as holes "
-            f"({wide}; holes are filled up to {max_hole_span * 100:.0f} cm across): a tear, or an opening the body was not "
+            f"({wide}; holes are filled up to {max_hole_span * 100:.0f} cm across): a tear, or an opening the body "
+            "was not "
             "placed through; pass --expect-loops N if they are openings")
     for k in holes:
         vertices, faces = fill_hole(vertices, faces, loops[k][0])
