@@ -371,6 +371,8 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
             f"residual {placement['median_residual_m'] * 100:.1f} cm (median)")
     else:
         vertices = vertices + shift
+    if repair_report is not None and expect_loops is None:
+        _name_openings(repair_report["openings"], vertices, faces, lines)
     bones, weights = transfer_weights(vertices, faces, person)
     garment_id = safe_component(mesh_path.stem, mesh_path, "file name (the garment id)")
     final = mesh_topology(faces, len(vertices))
@@ -395,6 +397,16 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     }
     return save_garment(Path(out) / garment_id, vertices, faces, meta, bones, weights, person.bone_labels,
                         fabric=fabric)
+
+
+def _name_openings(openings, vertices, faces, lines):
+    """Name the openings again by the body's lines now that the garment is on the body (the
+    repair named them on the rough placement); a name is kept where no line passes now."""
+    from lgnprep.garments.repair import boundary_loops, loop_parts, opening_name
+
+    loops = boundary_loops(vertices, faces)  # longest first, as the repair listed its openings
+    for opening, (half_edges, _) in zip(openings, loops):
+        opening["part"] = opening_name(loop_parts(vertices, half_edges, lines)) or opening["part"]
 
 
 def _either(counts):
