@@ -40,7 +40,7 @@ def time_posing(library, pose):
 def main():
     from lgnprep.garments.build import synth_library
     from lgnprep.outfits.combine import correct_outfit, plan
-    from lgnprep.outfits.correct import Surface, penetration
+    from lgnprep.geometry.contact import Surface, penetration
 
     parser = argparse.ArgumentParser()
     parser.add_argument("--spacing", type=float, default=0.01)

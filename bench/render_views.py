@@ -49,7 +49,8 @@ def raycast_masks_and_normals(layers, calib, size):
 
 def main():
     from lgnprep.outfits.folder import load_outfit
-    from lgnprep.render.views import RenderConfig, render_outfit
+    from lgnprep.config import RenderViewsConfig
+    from lgnprep.render.views import render_outfit
 
     parser = argparse.ArgumentParser()
     parser.add_argument("outfit", type=Path)
@@ -58,7 +59,7 @@ def main():
     args = parser.parse_args()
     timings = {}
     start = time.perf_counter()
-    views = render_outfit(args.outfit, RenderConfig(views=args.views, size=args.size), seed=0, timings=timings)
+    views = render_outfit(args.outfit, RenderViewsConfig(views=args.views, size=args.size), seed=0, timings=timings)
     total = time.perf_counter() - start
     print(f"render-views: {total:.1f} s for {args.views} views at {args.size} px, all passes: "
           + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()))

@@ -15,7 +15,8 @@ import numpy as np
 
 
 def main():
-    from lgnprep.fields.sample import DATASETS, SampleConfig, sample_outfit
+    from lgnprep.config import SampleFieldsConfig
+    from lgnprep.fields.sample import DATASETS, sample_outfit
     from lgnprep.io.shards import write_shard
     from lgnprep.outfits.folder import list_outfits
 
@@ -25,7 +26,7 @@ def main():
     parser.add_argument("--baseline-points", type=int, default=2000)
     args = parser.parse_args()
     folders = list_outfits(args.outfits)[: args.count]
-    config = SampleConfig()
+    config = SampleFieldsConfig()
     for folder in folders:
         timings = {}
         start = time.perf_counter()

@@ -74,11 +74,12 @@ def _child(kind, arguments):
         return {"seconds": time.perf_counter() - start, "peak_mb": _peak_mb(), "steps": timings}
     if kind == "stage":
         from lgnprep.fields.stage import sample_fields
+        from lgnprep.run.stage import RunnerOptions
 
         start = time.perf_counter()
         sample_fields(arguments["outfits"], arguments["out"], config=arguments["config"],
-                      workers=arguments["workers"], threads=arguments["threads"], outfits_per_shard=1,
-                      log=lambda message: None)
+                      runner=RunnerOptions(workers=arguments["workers"], threads=arguments["threads"],
+                                           outfits_per_shard=1), log=lambda message: None)
         return {"seconds": time.perf_counter() - start, "peak_mb": _peak_mb()}
     if kind == "loader":
         import numpy as np
@@ -194,10 +195,11 @@ def main():
             add("sample-fields per outfit", f"{workers} workers x {threads} threads", result)
             print(f"    speed-up over 1 x 1: {serial / result['seconds']:.2f}x")
         from lgnprep.render.stage import render_views
+        from lgnprep.run.stage import RunnerOptions
 
         shards = tmp / "shards-2x1"
-        render_views(tmp / "outfits", shards, config={"views": 8, "size": 512}, workers=2, outfits_per_shard=1,
-                     log=lambda m: None)
+        render_views(tmp / "outfits", shards, config={"views": 8, "size": 512},
+                     runner=RunnerOptions(workers=2, outfits_per_shard=1), log=lambda m: None)
         loader = measure("loader", shards=str(shards), epochs=1 if args.quick else 3)
         print(f"loader at paper sizes: {loader['items_per_second']:.1f} items/s ({loader['items']} items)")
         codecs = measure("codecs", shards=str(shards))["rows"]

@@ -116,12 +116,18 @@ def stage_combine(ctx):
             "inputs": {"body": body, "rules": rules_input}, "written": [r["id"] for r in written]}
 
 
+def _runner(ctx):
+    from lgnprep.run.stage import RunnerOptions
+
+    return RunnerOptions(workers=ctx.config.workers, threads=ctx.config.threads)
+
+
 def stage_fields(ctx):
     from lgnprep.fields.inspect import inspect, shard_checks
     from lgnprep.fields.stage import sample_fields
 
-    reports = sample_fields(ctx.outfits, ctx.shards, seed=ctx.config.seed, config=ctx.config.sample_fields,
-                            workers=ctx.config.workers, threads=ctx.config.threads, log=_quiet)
+    reports = sample_fields(ctx.outfits, ctx.shards, ctx.config.sample_fields, _runner(ctx), ctx.config.seed,
+                            log=_quiet)
     failed = [k for r in reports for k in r["failed"]]
     if failed:
         raise LgnprepError(f"sample-fields failed for {', '.join(failed)}")
@@ -139,8 +145,7 @@ def stage_views(ctx):
     from lgnprep.render.stage import VIEWS, contact_sheet, gallery_strip, render_views
     from lgnprep.run.stage import stage_seed
 
-    render_views(ctx.outfits, ctx.shards, seed=ctx.config.seed, config=ctx.config.render_views,
-                 workers=ctx.config.workers, threads=ctx.config.threads, log=_quiet)
+    render_views(ctx.outfits, ctx.shards, ctx.config.render_views, _runner(ctx), ctx.config.seed, log=_quiet)
     paths = sorted(ctx.shards.glob("views-*.h5"))
     index = index_shards(ctx.shards)
     first = sorted(index)[0]

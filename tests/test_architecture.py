@@ -105,3 +105,54 @@ def test_export_and_the_cli_import_without_torch():
             "except SystemExit as done:\n    assert done.code == 0\n")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
+
+
+#: The mesh-mesh queries, defined in geometry/contact.py only.
+CONTACT_NAMES = {"Surface", "distance_to", "truly_inside", "crossing_edges", "penetration"}
+#: Ray casting, used through geometry/ only.
+RAY_MODULES = ("lgnprep.geometry.rays", "embreex", "trimesh.ray")
+
+
+def _modules():
+    for path in PACKAGE.rglob("*.py"):
+        yield path.relative_to(PACKAGE).as_posix(), ast.parse(path.read_text())
+
+
+def test_geometry_holds_every_mesh_mesh_query():
+    for name, tree in _modules():
+        if name.startswith("geometry/"):
+            continue
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and node.col_offset == 0:
+                assert node.name not in CONTACT_NAMES, f"{name} defines {node.name}: it belongs in geometry/contact.py"
+            imported = ([alias.name for alias in node.names] if isinstance(node, ast.Import)
+                        else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            for module in imported:
+                assert not module.startswith(RAY_MODULES), f"{name} imports {module}: cast rays through geometry/"
+
+
+def test_the_rule_finds_a_query_outside_geometry(tmp_path):
+    tree = ast.parse("import embreex\n\ndef penetration(a, b):\n    pass\n")
+    names = {node.name for node in ast.walk(tree) if isinstance(node, ast.FunctionDef)}
+    imports = {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names}
+    assert names & CONTACT_NAMES and any(m.startswith(RAY_MODULES) for m in imports)
+
+
+def test_stage_modules_take_their_config_once():
+    """A stage takes its section (a dataclass) and a RunnerOptions, not the runner's fields one
+    by one; the runner refuses a section that is not its stage's dataclass."""
+    import inspect
+
+    import pytest
+
+    from lgnprep.fields.stage import FIELDS, sample_fields
+    from lgnprep.render.stage import render_views
+    from lgnprep.run.stage import RunnerOptions, run_stage
+
+    runner_fields = set(RunnerOptions.__dataclass_fields__)
+    for function in (sample_fields, render_views):
+        parameters = list(inspect.signature(function).parameters)
+        assert parameters[:5] == ["outfits", "out", "config", "runner", "seed"], parameters
+        assert not runner_fields & set(parameters), (function.__name__, parameters)
+    with pytest.raises(TypeError, match="config must be a SampleFieldsConfig"):
+        run_stage(FIELDS, [], "unused", {"surface_count": 8})

@@ -93,9 +93,10 @@ def resolve(args):
     return config, seed, workers
 
 
-def runner_options(args, workers):
+def runner_options(args, workers, threads=0):
+    """The runner flags as one :class:`~lgnprep.run.stage.RunnerOptions`."""
     return RunnerOptions(workers=workers, scheduler=args.scheduler, local_cluster=args.local_cluster,
-                         shard=args.shard, outfits_per_shard=args.outfits_per_shard)
+                         shard=args.shard, outfits_per_shard=args.outfits_per_shard, threads=threads)
 
 
 def config_line(config):

@@ -26,11 +26,8 @@ def run(args):
 
     config, seed, workers = resolve(args)
     section = override(config.render_views, views=args.views, size=args.size)
-    runner = runner_options(args, workers)
-    reports = render_views(args.outfits, args.out, seed=seed, config=section, workers=runner.workers,
-                           scheduler=runner.scheduler, local_cluster=runner.local_cluster, shard=runner.shard,
-                           outfits_per_shard=runner.outfits_per_shard, png=args.png, threads=threads(args, config),
-                           log=log)
+    runner = runner_options(args, workers, threads(args, config))
+    reports = render_views(args.outfits, args.out, section, runner, seed, png=args.png, log=log)
     report(f"{args.outfits}/; {config_line(config)}",
            f"{args.out}/{VIEWS.name}-*.h5 ({shards_written(reports)})"
            + (f", PNGs under {args.png}" if args.png else ""),

@@ -28,10 +28,8 @@ def run(args):
 
     config, seed, workers = resolve(args)
     section = override(config.sample_fields, **{key: getattr(args, key) for key, _ in FLAGS})
-    runner = runner_options(args, workers)
-    reports = sample_fields(args.outfits, args.out, seed=seed, config=section, workers=runner.workers,
-                            scheduler=runner.scheduler, local_cluster=runner.local_cluster, shard=runner.shard,
-                            outfits_per_shard=runner.outfits_per_shard, threads=threads(args, config), log=log)
+    runner = runner_options(args, workers, threads(args, config))
+    reports = sample_fields(args.outfits, args.out, section, runner, seed, log=log)
     report(f"{args.outfits}/; {config_line(config)}",
            f"{args.out}/{FIELDS.name}-*.h5 ({shards_written(reports)})",
            args.out / f"{FIELDS.name}_config.json")

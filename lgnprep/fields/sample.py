@@ -28,7 +28,6 @@ from lgnprep.geometry.winding import inside_out
 from lgnprep.outfits.folder import load_outfit
 
 #: The sample-fields section of the config (``lgnprep.config.SampleFieldsConfig``).
-SampleConfig = SampleFieldsConfig
 #: Datasets of one outfit in a field shard (``docs/shards.md``).
 DATASETS = ("sdf/points", "sdf/values", "sdf/gif", "sdf/source_layer", "surface/points", "surface/normals",
             "surface/layer", "gif/points", "gif/values", "gif/source_layer")

@@ -80,7 +80,7 @@ def gif_level_set(winding, bounds, resolution, w_h=W_H, delta=GIF_DELTA, mesh=No
     step = (high - low).max() / (resolution - 1)
     shape = np.maximum(np.ceil((high - low) / step).astype(int) + 1, 2)
     if mesh is not None:
-        from lgnprep.geometry.watertight import Grid, _marching_cubes, refine_level_set
+        from lgnprep.geometry.watertight import Grid, marching_cubes, refine_level_set
 
         cells = shape - 1
         grid = Grid(origin=low, spacing=float(step), shape=tuple(int(n) + 1 for n in -(-cells // block) * block))
@@ -90,7 +90,7 @@ def gif_level_set(winding, bounds, resolution, w_h=W_H, delta=GIF_DELTA, mesh=No
         if len(found) == 0:
             return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
         order = np.argsort(grid.node_key(found), kind="stable")  # the dense grid's cube order
-        vertices, faces, _ = _marching_cubes(grid, found[order], values[order])
+        vertices, faces, _ = marching_cubes(grid, found[order], values[order])
         return vertices, faces
     axes = [low[k] + step * np.arange(shape[k]) for k in range(3)]
     z, y, x = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")  # x varies fastest, as igl wants

@@ -406,7 +406,7 @@ def dense_crossing_cells(vertices, faces, grid, exact=False):
     return cells[straddle], values[straddle], int(np.prod(grid.shape))
 
 
-def _marching_cubes(grid, cells, values):
+def marching_cubes(grid, cells, values):
     """Zero level set over the given fine cells.
 
     Returns
@@ -562,7 +562,7 @@ def watertight(
         raise MeshError("the winding occupancy W - 0.5 has no zero level set: nothing is enclosed")
     if (cells.min() == 0) or (cells + 1 >= np.array(grid.shape) - 1).any():
         raise MeshError("the W = 0.5 surface reaches the grid border: increase padding")
-    out_v, out_f, edge_ends = _marching_cubes(grid, cells, values)
+    out_v, out_f, edge_ends = marching_cubes(grid, cells, values)
     if snap:
         out_v, _ = snap_to_cloth(out_v, edge_ends, vertices, faces)
     labels = face_components(out_f)

@@ -3,7 +3,7 @@
 Predicted layers (``layer_<k>_<category>.ply`` from ``lgn infer``) are matched to the ground-truth
 outfit's layers by category. P2S: mean distance from points sampled on the prediction to the
 ground-truth surface; Chamfer: the mean of that and the reverse (both in cm, 10,000 area-uniform
-samples, seeded). Penetration: :func:`lgnprep.outfits.correct.penetration` between predicted
+samples, seeded). Penetration: :func:`lgnprep.geometry.contact.penetration` between predicted
 layers for each covering pair of the ground truth whose layers were predicted (cm).
 """
 
@@ -15,7 +15,7 @@ import trimesh
 
 from lgnprep.errors import LgnprepError
 from lgnprep.geometry.sampling import area_sample
-from lgnprep.outfits.correct import Surface, penetration
+from lgnprep.geometry.contact import Surface, penetration
 from lgnprep.outfits.folder import categories as outfit_categories
 from lgnprep.outfits.folder import load_outfit
 

@@ -37,7 +37,8 @@ from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import inside_out
 from lgnprep.io.atomic import atomic_folder, write_text
 from lgnprep.io.safety import remove_stale_temps
-from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration, shared_work
+from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration, shared_work
+from lgnprep.outfits.correct import correct_layer
 from lgnprep.outfits.folder import HAIR, mesh_name, uv_name, write_outfit
 from lgnprep.outfits.rules import load_rules, sample_outfits
 from lgnprep.run.bounded import Bounded

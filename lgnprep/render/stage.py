@@ -11,21 +11,20 @@ from lgnprep.io.atomic import atomic_path, write_png
 from lgnprep.io.shards import outfit_ids, read_outfit
 from lgnprep.outfits.folder import list_outfits
 from lgnprep.render.views import DATASETS, render_outfit
-from lgnprep.run.stage import RunnerOptions, ShardStage, run_stage
+from lgnprep.run.stage import RunnerOptions, ShardStage, run_stage, section
 
 VIEWS = ShardStage(name="views", config_class=RenderViewsConfig, work=render_outfit, datasets=DATASETS,
                    prefix="views/")
 
 
-def render_views(outfits, out, seed=0, config=None, workers=1, scheduler=None, local_cluster=False,
-                 shard=None, outfits_per_shard=16, png=None, threads=0, log=print):
+def render_views(outfits, out, config=None, runner=None, seed=0, png=None, log=print):
     """Render every outfit folder under ``outfits`` into view shards under ``out`` (and PNGs
-    under ``png``); returns the task reports. ``config``: a mapping or a
-    :class:`~lgnprep.config.RenderViewsConfig`."""
-    if not isinstance(config, RenderViewsConfig):
-        config = RenderViewsConfig.from_dict(config or {})
-    runner = RunnerOptions(workers, scheduler, local_cluster, shard, outfits_per_shard, threads)
-    reports = run_stage(VIEWS, list_outfits(outfits), out, seed, config.as_dict(), runner, source=outfits, log=log)
+    under ``png``); returns the task reports. ``config``: the
+    :class:`~lgnprep.config.RenderViewsConfig` (a mapping is read into one; None: the
+    defaults); ``runner``: the :class:`~lgnprep.run.stage.RunnerOptions` (None: serial)."""
+    config = section(config, RenderViewsConfig)  # first: a bad config is told before the outfits are read
+    reports = run_stage(VIEWS, list_outfits(outfits), out, config,
+                        runner or RunnerOptions(), seed, source=outfits, log=log)
     if png:
         for path in sorted(Path(out).glob("views-*.h5")):
             export_png(path, png)

@@ -46,7 +46,6 @@ from lgnprep.outfits.folder import load_appearance, load_outfit
 from lgnprep.geometry.raster import edge_pixels, interpolate, nearest_and_farthest
 
 #: The render-views section of the config (``lgnprep.config.RenderViewsConfig``).
-RenderConfig = RenderViewsConfig
 DATASETS = ("rgb", "normal_front", "normal_back", "segmentation", "mask_complete", "mask_visible",
             "mask_indicator", "depth", "calib", "azimuth_deg")
 HEAD_FRACTION = 0.125
@@ -59,7 +58,7 @@ INDICATOR_LEAD_M = 0.005
 #: Pieces of an indicator mask (or of its complement) smaller than this many pixels, away from
 #: the layer's outline, are specks and take their surroundings' value.
 INDICATOR_MIN_PIXELS = 4
-__all__ = ["DATASETS", "LABELS", "LABEL_RGB", "RenderConfig", "cameras", "decode_normals", "render_outfit"]
+__all__ = ["DATASETS", "LABELS", "LABEL_RGB", "cameras", "decode_normals", "render_outfit"]
 
 
 def cameras(center, half, views):

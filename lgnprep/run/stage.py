@@ -63,6 +63,14 @@ class RunnerOptions:
     threads: int = 0  # per worker (lgnprep.run.executors.threads_per_worker; 0: the cores shared out)
 
 
+def section(config, config_class):
+    """A stage's config section: ``config`` itself if it is one, a mapping read once by
+    ``config_class.from_dict``, or the defaults for None."""
+    if isinstance(config, config_class):
+        return config
+    return config_class.from_dict(config or {})
+
+
 def parse_shard(text):
     """``"i/n"`` -> ``(i, n)`` with ``0 <= i < n``; a one-line error otherwise."""
     index, _, count = str(text).partition("/")
@@ -85,22 +93,22 @@ def config_hash(config, seed, outfits_per_shard):
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def build_shard(stage, path, folders, config, seed, hash_, index, count):
-    """Task: process every outfit of one shard and write it. Returns a report dict."""
+def build_shard(stage, path, folders, config, config_text, seed, hash_, index, count):
+    """Task: process every outfit of one shard and write it (``config``: the stage's section,
+    ``config_text``: its JSON as recorded). Returns a report dict."""
     start = time.perf_counter()
     results, failed, timings = [], {}, {}
-    cfg = stage.config_class.from_dict(config)
     for folder in folders:
         outfit_id = Path(folder).name
         outfit_seed = stage_seed(stage.name, seed, outfit_id)
         try:
-            result = stage.work(folder, cfg, outfit_seed, timings)
+            result = stage.work(folder, config, outfit_seed, timings)
         except Exception as error:  # noqa: BLE001 - reported by id, the others go on
             failed[outfit_id] = f"{type(error).__name__}: {error}"
             continue
         result["seed"] = outfit_seed
         results.append(result)
-    extra = {"config": json.dumps(config, sort_keys=True), "seed": seed,
+    extra = {"config": config_text, "seed": seed,
              "failed": json.dumps(failed), "complete_outfits": len(results)}
     attrs = root_attributes(stage.name, hash_, count, index, extra)
     write_shard(path, results, attrs, datasets=stage.datasets, prefix=stage.prefix)
@@ -131,13 +139,16 @@ def plan_shards(stage, folders, out, hash_, runner):
     return todo, count, len(mine)
 
 
-def run_stage(stage, folders, out, seed=0, config=None, runner=RunnerOptions(), source=None, log=print):
+def run_stage(stage, folders, out, config, runner=RunnerOptions(), seed=0, source=None, log=print):
     """Plan, skip complete shards, run the rest; returns the list of task reports (by shard).
 
     ``folders``: the outfit folders, sorted by id (``source``: the folder they were listed in,
-    recorded). The resolved config is written to ``OUT/<stage>_config.json``.
+    recorded); ``config``: the stage's section (an instance of ``stage.config_class``), handed
+    to every task as it is. The resolved config is written to ``OUT/<stage>_config.json``.
     """
-    config = stage.config_class.from_dict(config or {}).as_dict()
+    if not isinstance(config, stage.config_class):
+        raise TypeError(f"run_stage({stage.name}): config must be a {stage.config_class.__name__}")
+    section, config = config, config.as_dict()
     if runner.outfits_per_shard < 1:
         raise ConfigError(f"--outfits-per-shard {runner.outfits_per_shard}: must be at least 1")
     out = Path(out)
@@ -154,7 +165,8 @@ def run_stage(stage, folders, out, seed=0, config=None, runner=RunnerOptions(), 
     progress = Progress(len(todo), "shards")
     with make_executor(runner.workers, runner.scheduler, runner.local_cluster, threads=runner.threads) as executor:
         # the largest shards first, so that no worker is left with a big one at the end
-        futures = [executor.submit(build_shard, stage, str(path), chunk, config, seed, hash_, index, count)
+        text = json.dumps(config, sort_keys=True)
+        futures = [executor.submit(build_shard, stage, str(path), chunk, section, text, seed, hash_, index, count)
                    for path, chunk, index in sorted(todo, key=lambda t: -shard_cost(t[1]))]
         for future in as_completed(futures):
             report = future.result()

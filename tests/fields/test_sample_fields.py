@@ -11,6 +11,7 @@ import pytest
 from lgnprep.conventions import GIF_DELTA, W_H
 from lgnprep.io.shards import outfit_ids, read_outfit
 from lgnprep.fields.stage import sample_fields
+from lgnprep.run.stage import RunnerOptions
 from lgnprep.geometry.gif import gif
 from lgnprep.geometry.shapes import open_tube, sphere
 from lgnprep.geometry.winding import winding_number
@@ -40,7 +41,8 @@ def outfits(tmp_path_factory):
 @pytest.fixture(scope="module")
 def serial(outfits, tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
-    reports = sample_fields(outfits, out, seed=7, config=SMALL, outfits_per_shard=2, log=lambda m: None)
+    reports = sample_fields(outfits, out, seed=7, config=SMALL, runner=RunnerOptions(outfits_per_shard=2),
+                            log=lambda m: None)
     return out, reports
 
 
@@ -127,12 +129,13 @@ def test_gif_values_follow_the_formula_on_exact_winding_numbers(serial):
 def test_executors_agree(outfits, serial, tmp_path):
     out, _ = serial
     pool = tmp_path / "pool"
-    sample_fields(outfits, pool, seed=7, config=SMALL, outfits_per_shard=2, workers=2, log=lambda m: None)
+    sample_fields(outfits, pool, seed=7, config=SMALL, runner=RunnerOptions(outfits_per_shard=2, workers=2),
+                  log=lambda m: None)
     _equal(_arrays(pool), _arrays(out))
     pytest.importorskip("dask.distributed")
     dask_out = tmp_path / "dask"
-    sample_fields(outfits, dask_out, seed=7, config=SMALL, outfits_per_shard=2, workers=2,
-                  local_cluster=True, log=lambda m: None)
+    sample_fields(outfits, dask_out, seed=7, config=SMALL,
+                  runner=RunnerOptions(outfits_per_shard=2, workers=2, local_cluster=True), log=lambda m: None)
     _equal(_arrays(dask_out), _arrays(out))
 
 
@@ -145,7 +148,8 @@ def test_failure_then_resume_gives_the_uninterrupted_shards(outfits, serial, tmp
     meta_path.write_text("{not json")  # the third outfit fails
     shards = tmp_path / "shards"
     lines = []
-    reports = sample_fields(broken, shards, seed=7, config=SMALL, outfits_per_shard=2, log=lines.append)
+    reports = sample_fields(broken, shards, seed=7, config=SMALL, runner=RunnerOptions(outfits_per_shard=2),
+                            log=lines.append)
     assert {k for r in reports for k in r["failed"]} == {"o0002_rest"}
     assert any("outfit o0002_rest failed" in line and "outfit.json" in line for line in lines)
     assert outfit_ids(shards / "fields-00001-of-00003.h5") == ["o0003_rest"]
@@ -155,7 +159,7 @@ def test_failure_then_resume_gives_the_uninterrupted_shards(outfits, serial, tmp
     meta_path.write_text(good)
     before = {p.name: p.stat().st_mtime_ns for p in shards.glob("fields-*.h5")}
     lines = []
-    sample_fields(broken, shards, seed=7, config=SMALL, outfits_per_shard=2, log=lines.append)
+    sample_fields(broken, shards, seed=7, config=SMALL, runner=RunnerOptions(outfits_per_shard=2), log=lines.append)
     assert "1 to write, 2 complete (skipped)" in lines[0]
     after = {p.name: p.stat().st_mtime_ns for p in shards.glob("fields-*.h5")}
     assert after["fields-00000-of-00003.h5"] == before["fields-00000-of-00003.h5"]
@@ -164,7 +168,7 @@ def test_failure_then_resume_gives_the_uninterrupted_shards(outfits, serial, tmp
     path = shards / "fields-00002-of-00003.h5"
     path.write_bytes(path.read_bytes()[:1000])
     lines = []
-    sample_fields(broken, shards, seed=7, config=SMALL, outfits_per_shard=2, log=lines.append)
+    sample_fields(broken, shards, seed=7, config=SMALL, runner=RunnerOptions(outfits_per_shard=2), log=lines.append)
     assert "1 to write, 2 complete (skipped)" in lines[0]
     _equal(_arrays(shards), _arrays(out))
 

@@ -10,6 +10,7 @@ import pytest
 
 from lgnprep.cli import main
 from lgnprep.fields.stage import sample_fields
+from lgnprep.run.stage import RunnerOptions
 from lgnprep.geometry.shapes import open_tube, sphere
 from lgnprep.io.shards import check_shard, outfit_ids, read_outfit
 from tests.reference import write_outfit
@@ -30,7 +31,7 @@ def outfits(tmp_path_factory):
 @pytest.fixture(scope="module")
 def untouched(outfits, tmp_path_factory):
     out = tmp_path_factory.mktemp("untouched")
-    sample_fields(outfits, out, seed=3, config=SMALL, outfits_per_shard=1, log=lambda m: None)
+    sample_fields(outfits, out, seed=3, config=SMALL, runner=RunnerOptions(outfits_per_shard=1), log=lambda m: None)
     return out
 
 
@@ -65,7 +66,7 @@ def test_a_damaged_shard_is_redone_and_named(outfits, untouched, tmp_path, capsy
 
     before = {p.name: p.stat().st_mtime_ns for p in shards.glob("fields-*.h5")}
     lines = []
-    sample_fields(outfits, shards, seed=3, config=SMALL, outfits_per_shard=1, log=lines.append)
+    sample_fields(outfits, shards, seed=3, config=SMALL, runner=RunnerOptions(outfits_per_shard=1), log=lines.append)
     assert "1 to write, 2 complete (skipped)" in lines[0]
     after = {p.name: p.stat().st_mtime_ns for p in shards.glob("fields-*.h5")}
     assert [name for name in before if before[name] != after[name]] == [damaged.name]

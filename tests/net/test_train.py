@@ -62,7 +62,7 @@ def test_inference_on_its_own_view_gives_separated_layers(trained, shards, tmp_p
     from lgnprep.io.shards import read_outfit
     from lgnprep.net.evaluate import evaluate
     from lgnprep.net.infer import infer, load_model, write_meshes
-    from lgnprep.outfits.correct import Surface, penetration
+    from lgnprep.geometry.contact import Surface, penetration
     from lgnprep.render.views import DATASETS
 
     run, _ = trained

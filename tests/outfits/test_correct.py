@@ -6,7 +6,8 @@ import pytest
 from lgnprep.geometry.sdf import signed_distance
 from lgnprep.geometry.shapes import open_tube, sphere
 from lgnprep.geometry.watertight import watertight
-from lgnprep.outfits.correct import PENETRATION_TOLERANCE, Surface, correct_layer, penetration
+from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration
+from lgnprep.outfits.correct import correct_layer
 
 CLEARANCE = 0.003
 
@@ -91,13 +92,13 @@ def test_hand_beside_a_garment_is_not_penetration():
 
 @pytest.mark.parametrize("closed", [True, False], ids=["body", "garment"])
 def test_remembered_distances_equal_fresh_queries(closed):
-    from lgnprep.outfits.correct import _Remembered, distance_to
+    from lgnprep.geometry.contact import RememberedDistance, distance_to
 
     vertices, faces = sphere(radius=0.2, subdivisions=3) if closed else open_tube(sections=32, rings=6)
     surface = Surface(vertices, faces, closed=closed)
     rng = np.random.default_rng(2)
     points = rng.uniform(-0.3, 0.3, (5000, 3))
-    remembered = _Remembered(surface)
+    remembered = RememberedDistance(surface)
     for _ in range(3):
         got = remembered(points)
         for a, b in zip(got, distance_to(surface, points)):
@@ -107,10 +108,10 @@ def test_remembered_distances_equal_fresh_queries(closed):
         points = points.copy()
         points[moved] += rng.normal(0, 0.01, (moved.sum(), 3))
     # inside shared_work what it remembered is shared: a query of the same bytes finds it
-    from lgnprep.outfits.correct import _RESULTS, shared_distance_to, shared_work
+    from lgnprep.geometry.contact import _RESULTS, shared_distance_to, shared_work
 
     with shared_work():
-        remembered = _Remembered(surface)
+        remembered = RememberedDistance(surface)
         remembered(points)
         points = points + rng.normal(0, 0.01, points.shape) * (rng.random((len(points), 1)) < 0.1)
         got = remembered(points)
@@ -123,7 +124,7 @@ def test_remembered_distances_equal_fresh_queries(closed):
 
 
 def test_surfaces_of_equal_content_share_their_queries_inside_shared_work():
-    from lgnprep.outfits.correct import _RESULTS, _crossing_edges, crossing_edges, shared_work
+    from lgnprep.geometry.contact import _RESULTS, _crossing_edges, crossing_edges, shared_work
 
     outer, inner = _tube(0.10), Surface(*sphere(0.12, 4), closed=True)
     twin = Surface(outer.vertices.copy(), outer.faces.copy(), closed=False)
@@ -142,7 +143,7 @@ def test_surfaces_of_equal_content_share_their_queries_inside_shared_work():
 
 
 def _check_sharing(outer, twin, inner):
-    from lgnprep.outfits.correct import _RESULTS, _crossing_edges, crossing_edges
+    from lgnprep.geometry.contact import _RESULTS, _crossing_edges, crossing_edges
 
     # a repeated query gives the fresh result, and a copy the caller may write into
     fresh = _crossing_edges(inner, outer, outer.ray_engine())

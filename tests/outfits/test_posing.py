@@ -113,7 +113,8 @@ def test_complete_masks_contain_their_layer_in_all_views(tmp_path, anny_availabl
     from lgnprep.geometry.sampling import area_sample
     from lgnprep.outfits.combine import combine
     from lgnprep.outfits.folder import load_outfit
-    from lgnprep.render.views import RenderConfig, render_outfit
+    from lgnprep.config import RenderViewsConfig
+    from lgnprep.render.views import render_outfit
 
     library = tmp_path / "lib"
     synth_library(library, seed=3, count=1, spacing=0.02, log=lambda m: None, cloth=False)
@@ -129,7 +130,7 @@ def test_complete_masks_contain_their_layer_in_all_views(tmp_path, anny_availabl
     assert record["status"] == "ok"
     folder = Path(tmp_path / "outfits" / record["id"])
     size = 128
-    views = render_outfit(folder, RenderConfig(views=8, size=size), seed=0)
+    views = render_outfit(folder, RenderViewsConfig(views=8, size=size), seed=0)
     _, layers = load_outfit(folder)
     for k, layer in enumerate(layers):
         points, _ = area_sample(layer.vertices, layer.faces, 20000, np.random.default_rng(k))

@@ -22,7 +22,8 @@ def test_wrinkles_show_in_the_normal_maps(tmp_path, making_body, body_distance):
     """A shirt with its seeded wrinkles against the same shirt as a plain offset shell."""
     from lgnprep.garments.build import garment_parameters
     from lgnprep.garments.synth import synthesize
-    from lgnprep.render.views import RenderConfig, render_outfit
+    from lgnprep.config import RenderViewsConfig
+    from lgnprep.render.views import render_outfit
     from tests.reference import write_outfit
 
     params = garment_parameters("shirt", "short", 11, 0, body_distance.spacing)
@@ -33,7 +34,7 @@ def test_wrinkles_show_in_the_normal_maps(tmp_path, making_body, body_distance):
                                                        ("shirt", v, f)])
     detail = {}
     for name in ("wrinkled", "plain"):
-        views = render_outfit(tmp_path / name / "o0000_t_pose", RenderConfig(views=1, size=256), seed=0)
+        views = render_outfit(tmp_path / name / "o0000_t_pose", RenderViewsConfig(views=1, size=256), seed=0)
         mask = scipy.ndimage.binary_erosion(views["mask_visible"][0, 1], iterations=3)
         detail[name] = _detail(views["normal_front"][0], mask)
     assert detail["wrinkled"] > 1.5 * detail["plain"], detail
@@ -54,10 +55,11 @@ def combined(tmp_path_factory, anny_available):
 
 
 def test_the_hair_is_labelled_above_the_face_in_a_front_view(combined):
-    from lgnprep.render.views import RenderConfig, render_outfit
+    from lgnprep.config import RenderViewsConfig
+    from lgnprep.render.views import render_outfit
 
     root, ids = combined
-    views = render_outfit(root / "outfits" / ids[0], RenderConfig(views=1, size=192), seed=0)
+    views = render_outfit(root / "outfits" / ids[0], RenderViewsConfig(views=1, size=192), seed=0)
     segmentation = views["segmentation"][0]
     rows = np.arange(segmentation.shape[0])[:, None] * np.ones(segmentation.shape[1])
     hair, face = segmentation == LABELS["hair"], segmentation == LABELS["face"]
@@ -67,7 +69,8 @@ def test_the_hair_is_labelled_above_the_face_in_a_front_view(combined):
 
 def test_appearance_is_recorded_and_the_same_seed_gives_the_same_images(combined, tmp_path):
     from lgnprep.outfits.combine import combine
-    from lgnprep.render.views import RenderConfig, render_outfit
+    from lgnprep.config import RenderViewsConfig
+    from lgnprep.render.views import render_outfit
 
     root, ids = combined
     meta = json.loads((root / "outfits" / ids[0] / "outfit.json").read_text())
@@ -79,8 +82,8 @@ def test_appearance_is_recorded_and_the_same_seed_gives_the_same_images(combined
     rules = root / "rules.yaml"
     combine(root / "lib", again, poses=["rest"], count=2, seed=3, rules_path=rules, body_params="random",
             log=lambda m: None)
-    a = render_outfit(root / "outfits" / ids[0], RenderConfig(views=2, size=64), seed=1)
-    b = render_outfit(again / ids[0], RenderConfig(views=2, size=64), seed=1)
+    a = render_outfit(root / "outfits" / ids[0], RenderViewsConfig(views=2, size=64), seed=1)
+    b = render_outfit(again / ids[0], RenderViewsConfig(views=2, size=64), seed=1)
     assert np.array_equal(a["rgb"], b["rgb"]) and np.array_equal(a["segmentation"], b["segmentation"])
     others = [json.loads((root / "outfits" / i / "outfit.json").read_text())["appearance"] for i in ids[1:]]
     assert all(o["skin_rgb"] != appearance["skin_rgb"] for o in others)  # each combination its own

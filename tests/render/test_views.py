@@ -10,7 +10,8 @@ from tests.reference import sleeve_outfit_layers, write_outfit
 
 pytest.importorskip("pyrender", reason="rendering needs pyrender (pip install -e '.[test]')")
 
-from lgnprep.render.views import LABELS, RenderConfig, decode_normals, render_outfit  # noqa: E402
+from lgnprep.config import RenderViewsConfig  # noqa: E402
+from lgnprep.render.views import LABELS, decode_normals, render_outfit  # noqa: E402
 
 SIZE = 96
 RADIUS = 0.3
@@ -32,7 +33,7 @@ def layered(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def layered_views(layered):
-    return render_outfit(layered / "o0000_rest", RenderConfig(views=4, size=SIZE), seed=3)
+    return render_outfit(layered / "o0000_rest", RenderViewsConfig(views=4, size=SIZE), seed=3)
 
 
 def _pixel_centres(calib, size):
@@ -45,7 +46,7 @@ def _pixel_centres(calib, size):
 
 
 def test_sphere_normals_and_depth_match_the_analytic_ones(ball):
-    views = render_outfit(ball, RenderConfig(views=2, size=SIZE), seed=0)
+    views = render_outfit(ball, RenderViewsConfig(views=2, size=SIZE), seed=0)
     for v in range(2):
         calib = views["calib"][v].astype(np.float64)
         half = 1.0 / np.linalg.norm(calib[0, :3])
@@ -141,9 +142,9 @@ def test_surface_points_project_into_their_masks_at_the_stored_depth(layered, la
 
 
 def test_same_seed_same_views(layered):
-    a = render_outfit(layered / "o0000_rest", RenderConfig(views=2, size=48), seed=5)
-    b = render_outfit(layered / "o0000_rest", RenderConfig(views=2, size=48), seed=5)
-    c = render_outfit(layered / "o0000_rest", RenderConfig(views=2, size=48), seed=6)
+    a = render_outfit(layered / "o0000_rest", RenderViewsConfig(views=2, size=48), seed=5)
+    b = render_outfit(layered / "o0000_rest", RenderViewsConfig(views=2, size=48), seed=5)
+    c = render_outfit(layered / "o0000_rest", RenderViewsConfig(views=2, size=48), seed=6)
     for key in ("rgb", "normal_front", "normal_back", "segmentation", "mask_indicator", "depth", "calib"):
         assert np.array_equal(a[key], b[key]), key
     assert not np.array_equal(a["rgb"], c["rgb"])  # colours and light vary with the seed
@@ -154,11 +155,12 @@ def test_view_shards_resume_and_workers_agree(layered, tmp_path):
     from lgnprep.io.shards import read_outfit
     from lgnprep.render.stage import render_views
     from lgnprep.render.views import DATASETS
+    from lgnprep.run.stage import RunnerOptions
 
     config = {"views": 2, "size": 48}
     serial, pool = tmp_path / "serial", tmp_path / "pool"
     render_views(layered, serial, seed=1, config=config, png=tmp_path / "png", log=lambda m: None)
-    render_views(layered, pool, seed=1, config=config, workers=2, log=lambda m: None)
+    render_views(layered, pool, seed=1, config=config, runner=RunnerOptions(workers=2), log=lambda m: None)
     a = read_outfit(serial / "views-00000-of-00001.h5", "o0000_rest", DATASETS, "views/")
     b = read_outfit(pool / "views-00000-of-00001.h5", "o0000_rest", DATASETS, "views/")
     for key in DATASETS:
@@ -193,7 +195,7 @@ def test_complete_masks_hold_a_sleeve_seen_through_its_openings(tmp_path):
                 @ np.array([[0.0, 1, 0], [-1, 0, 0], [0, 0, 1]]))  # the tube's axis from +Y to about +X
     v = v @ rotation.T
     write_outfit(tmp_path, "o0000_rest", [("body", *sphere(0.05, 3)), ("shirt", v, f)])
-    views = render_outfit(tmp_path / "o0000_rest", RenderConfig(views=8, size=SIZE), seed=0)
+    views = render_outfit(tmp_path / "o0000_rest", RenderViewsConfig(views=8, size=SIZE), seed=0)
     points, _ = area_sample(v, f, 20000, np.random.default_rng(0))
     for k in range(8):
         projected = np.concatenate([points, np.ones((len(points), 1))], axis=1) @ views["calib"][k].astype(float).T
@@ -243,7 +245,7 @@ def test_the_rasterised_passes_agree_with_opengl(layered, layered_views):
     from lgnprep.outfits.folder import load_outfit
 
     _, layers = load_outfit(layered / "o0000_rest")
-    config = RenderConfig(views=4, size=SIZE)
+    config = RenderViewsConfig(views=4, size=SIZE)
     front, wire, distance = _gl_layer_depths(layers, config)
     views = layered_views
     covered = np.isfinite(front)
@@ -333,7 +335,7 @@ def test_indicator_masks_have_no_specks(layered):
     size = 192
     folder = layered / "o0000_rest"
     _, layers = load_outfit(folder)
-    config = RenderConfig(views=4, size=size)
+    config = RenderViewsConfig(views=4, size=size)
     centre, half = fit_frame(layers, config.margin)
     a = render_outfit(folder, config, seed=0, frame=(centre, half))
     b = render_outfit(folder, config, seed=0, frame=(centre + [0.0, half / size, 0.0], half))
@@ -358,7 +360,7 @@ def test_the_gallery_renders_the_shards_front_view_again_at_its_own_size(layered
 
     from lgnprep.render.stage import GALLERY_SIZE, gallery_strip, label_image
 
-    config = RenderConfig(views=4, size=SIZE)
+    config = RenderViewsConfig(views=4, size=SIZE)
     path = gallery_strip(layered / "o0000_rest", tmp_path / "same.png", config, seed=3, size=SIZE)
     strip = np.asarray(Image.open(path))
     panels = [layered_views["rgb"][0], layered_views["normal_front"][0], label_image(layered_views["segmentation"][0])]
