@@ -41,7 +41,7 @@ inputs:
   - path: lgnprep/presets/tiny.yaml
     sha256: eaca46681435ee1a81146f75740ace2c2dcc46a894bb22ff7910c97bfc58bd86
     licence: same as lgnprep
-  - path: pipelines/paper.yaml
+  - path: lgnprep/presets/pipeline_paper.yaml
     sha256: cee96ee43a2c915676634f550aa9bdf9b1e2d71cd36f2c2a2d4a9f510816395e
     licence: same as lgnprep
   - path: lgnprep/presets/paper.yaml

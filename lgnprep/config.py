@@ -26,7 +26,6 @@ from dataclasses import asdict, dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
-import yaml
 
 from lgnprep.conventions import GIF_DELTA, W_H
 from lgnprep.errors import ConfigError, LgnprepError
@@ -34,8 +33,6 @@ from lgnprep.io import safety
 
 #: The dataset-level config a command reads from the current directory, when present.
 DATASET_CONFIG = "lgnprep.yaml"
-#: Conventional folders of a dataset folder.
-GARMENTS_DIR, OUTFITS_DIR, SHARDS_DIR, RUNS_DIR = "garments", "outfits", "shards", "runs"
 #: Packaged network presets (``lgnprep/presets/<name>.yaml``).
 PRESETS = ("tiny", "paper")
 #: How pixel-aligned features are read where a point projects off the image (``model.feature_padding``).

@@ -13,13 +13,16 @@ import contextlib
 import json
 import time
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import yaml
 
 from lgnprep.categories import preview_rgb
-from lgnprep.config import GARMENTS_DIR, OUTFITS_DIR, SHARDS_DIR, Config, load_config
+from lgnprep.config import Config, load_config
+from lgnprep.names import (EVAL, FIELDS_CHECKS, GARMENTS_DIR, LOSS_PICTURE, MANIFEST, METRICS, OUTFITS_DIR, PRED_DIR,
+                           PROJECTION, REPORT, RUN_DIR, SHARDS_DIR, STAGE_SECONDS, resolved_config)
 from lgnprep.errors import LgnprepError
 from lgnprep.io import manifest
 from lgnprep.io.atomic import write_text
@@ -29,11 +32,9 @@ from lgnprep.run.executors import keep_workers
 #: Outfit previews and rendered gallery strips shown in the report (sampled evenly from the run).
 PREVIEWS = 12
 GALLERY = 6
-FIELDS_CHECKS = "fields_checks.json"
-PROJECTION = "projection.json"
-TIMES = "stage_seconds.json"
 #: The config whose cost the report projects for this machine (beside the run's config, else the repository's).
 PAPER = "paper.yaml"
+PAPER_PACKAGED = "pipeline_paper.yaml"
 
 
 def _quiet(message):
@@ -71,11 +72,11 @@ class Context:
 
     @property
     def run(self):
-        return self.out / "run"
+        return self.out / RUN_DIR
 
     @property
     def pred(self):
-        return self.out / "pred"
+        return self.out / PRED_DIR
 
 
 def stage_garments(ctx):
@@ -163,7 +164,7 @@ def stage_train(ctx):
     from lgnprep.net.train import train
 
     last = train(ctx.shards, ctx.config, ctx.run, log=_quiet)
-    return {"files": [last, ctx.run / "metrics.csv"], "pictures": [ctx.run / "loss.png"],
+    return {"files": [last, ctx.run / METRICS], "pictures": [ctx.run / LOSS_PICTURE],
             "summary": f"checkpoint {last.relative_to(ctx.out)}"}
 
 
@@ -199,17 +200,18 @@ def stage_eval(ctx):
 
     outfit_id = ctx.results[-1]["outfit"]
     result = evaluate(ctx.pred, ctx.outfits / outfit_id)
-    write_text(ctx.pred / "eval.json", json.dumps(result, indent=1))
-    return {"files": [ctx.pred / "eval.json"], "pictures": [], "summary": format_report(result), "metrics": result}
+    write_text(ctx.pred / EVAL, json.dumps(result, indent=1))
+    return {"files": [ctx.pred / EVAL], "pictures": [], "summary": format_report(result), "metrics": result}
 
 
 def paper_config(config_path):
     """The paper config whose cost the report projects: ``paper.yaml`` beside the run's config,
-    else the repository's ``pipelines/paper.yaml``; None when neither exists."""
-    for path in (Path(config_path).with_name(PAPER), Path(__file__).resolve().parents[1] / "pipelines" / PAPER):
-        if path.exists():
-            return path
-    return None
+    else the packaged one (``lgnprep/presets/pipeline_paper.yaml``, which ``pipelines/paper.yaml``
+    links to; shipped in the wheel as package data)."""
+    beside = Path(config_path).with_name(PAPER)
+    if beside.exists():
+        return beside
+    return Path(str(resources.files("lgnprep.presets").joinpath(PAPER_PACKAGED)))
 
 
 def project_paper(ctx, config_path):
@@ -220,8 +222,6 @@ def project_paper(ctx, config_path):
     from lgnprep.projection import project
 
     paper = paper_config(config_path)
-    if paper is None:
-        return {"skipped": f"no {PAPER} beside {config_path} nor in the repository's pipelines/"}
     stage = next(r for r in ctx.results if r["name"] == "combine")
     written = stage["written"]
     richest = max(written, key=lambda o: (len(read_meta(ctx.outfits / o)["layers"]), o))
@@ -243,9 +243,9 @@ def run_pipeline(config_path, out, log=print):
     config = load_config(config_path)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    write_text(out / "pipeline_config.yaml", yaml.safe_dump(config.as_dict(), sort_keys=False))
+    write_text(out / resolved_config("pipeline"), yaml.safe_dump(config.as_dict(), sort_keys=False))
     ctx = Context(config, out)
-    manifest_path = out / "data_manifest.yaml"
+    manifest_path = out / MANIFEST
     with contextlib.ExitStack() as workers:
         workers.enter_context(keep_workers())  # one process pool for the data stages
         for name, function in STAGES:
@@ -261,7 +261,7 @@ def run_pipeline(config_path, out, log=print):
     log("== projection")
     projection = project_paper(ctx, Path(config_path))
     write_text(out / PROJECTION, json.dumps(projection, indent=1))
-    write_text(out / TIMES, json.dumps({r["name"]: r["seconds"] for r in ctx.results}, indent=1))
-    write_report(out / "report.html", ctx.results, out, config_path)
-    log(f"wrote {out / 'report.html'} and {manifest_path}")
+    write_text(out / STAGE_SECONDS, json.dumps({r["name"]: r["seconds"] for r in ctx.results}, indent=1))
+    write_report(out / REPORT, ctx.results, out, config_path)
+    log(f"wrote {out / REPORT} and {manifest_path}")
     return ctx.results

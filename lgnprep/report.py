@@ -21,6 +21,8 @@ import json
 from pathlib import Path
 
 from lgnprep.io import manifest
+from lgnprep.names import (COMBINE_SUMMARY, EVAL, FIELDS_CHECKS, MANIFEST, METRICS, OUTFITS_DIR, PRED_DIR, PROJECTION,
+                           RUN_DIR, SHARDS_DIR, resolved_config)
 from lgnprep.io.atomic import write_text
 
 STYLE = """
@@ -132,11 +134,11 @@ def _grid(paths, root, caption=lambda p: Path(p).parent.name + "/" + Path(p).nam
 
 
 def _combine_rows(table, out, results):
-    summary = _read_json(out / "outfits" / "combine_summary.json")
+    summary = _read_json(out / OUTFITS_DIR / COMBINE_SUMMARY)
     stage = results.get("combine", {})
     table.group("Outfits (combine)", (stage.get("pictures") or [None])[0])
     if summary is None:
-        return table.missing("outfits", "outfits", "no combine_summary.json")
+        return table.missing("outfits", "outfits", f"no {COMBINE_SUMMARY}")
     table.row("outfits.planned", "planned", summary["outfits"], f"{summary['outfits']}")
     table.row("outfits.written", "written", summary["written"], f"{summary['written']}",
               summary["written"] > 0)
@@ -159,11 +161,11 @@ def _combine_rows(table, out, results):
 
 
 def _fields_rows(table, out, results):
-    checks = _read_json(out / "shards" / "fields_checks.json")
+    checks = _read_json(out / SHARDS_DIR / FIELDS_CHECKS)
     stage = results.get("sample-fields", {})
     table.group("Ground truth (sample-fields, inspect)", (stage.get("pictures") or [None])[0])
     if checks is None:
-        return table.missing("fields", "field shards", "no fields_checks.json")
+        return table.missing("fields", "field shards", f"no {FIELDS_CHECKS}")
     near = sum(c["near"] for c in checks)
     violations = sum(c["near_violations"] for c in checks)
     overlap = sum(c["overlap"] for c in checks)
@@ -193,11 +195,11 @@ def _span(pair):
 
 
 def _views_rows(table, out, results):
-    config = _read_json(out / "shards" / "views_config.json")
+    config = _read_json(out / SHARDS_DIR / resolved_config("views", "json"))
     stage = results.get("render-views", {})
     table.group("Views (render-views)", (stage.get("gallery") or stage.get("pictures") or [None])[0])
     if config is None:
-        return table.missing("views", "views", "no views_config.json")
+        return table.missing("views", "views", f"no {resolved_config('views', 'json')}")
     table.row("views.count", "views per outfit", config["config"]["views"], f"{config['config']['views']}")
     size = config["config"]["size"]
     table.row("views.size", "image size", size, f"{size} × {size} px")
@@ -218,9 +220,9 @@ def loss_by_phase(path):
 def _train_rows(table, out, results):
     stage = results.get("train", {})
     table.group("Training (lgn train)", (stage.get("pictures") or [None])[0])
-    path = out / "run" / "metrics.csv"
+    path = out / RUN_DIR / METRICS
     if not path.exists():
-        return table.missing("loss", "loss", "no metrics.csv")
+        return table.missing("loss", "loss", f"no {METRICS}")
     for phase, entry in loss_by_phase(path).items():
         table.row(f"loss.{phase}", f"loss, phase {phase}: first → last", [entry["first"], entry["last"]],
                   f"{entry['first']:.4g} → {entry['last']:.4g} ({entry['steps']} steps)",
@@ -230,9 +232,9 @@ def _train_rows(table, out, results):
 def _eval_rows(table, out, results):
     stage = results.get("infer", {})
     table.group("Evaluation (held-out view)", (stage.get("pictures") or [None])[0])
-    result = _read_json(out / "pred" / "eval.json")
+    result = _read_json(out / PRED_DIR / EVAL)
     if result is None:
-        return table.missing("eval", "evaluation", "no eval.json")
+        return table.missing("eval", "evaluation", f"no {EVAL}")
     table.row("eval.outfit", "outfit", result["outfit"], result["outfit"])
     for layer in result["layers"]:
         table.row(f"eval.{layer['layer']}", f"{layer['layer']}: P2S, Chamfer", [layer["p2s_cm"], layer["chamfer_cm"]],
@@ -253,7 +255,7 @@ def _cost_rows(table, out, results, outfits):
         table.row(f"seconds.{name}", f"{name}", stage["seconds"], f"{stage['seconds']:.1f} s{per}")
     table.row("seconds.total", "whole run", total,
               f"{total:.1f} s" + (f" ({total / outfits:.2f} s per outfit)" if outfits else ""))
-    projection = _read_json(out / "projection.json")
+    projection = _read_json(out / PROJECTION)
     if projection is None:
         return
     if "skipped" in projection:
@@ -268,9 +270,9 @@ def _cost_rows(table, out, results, outfits):
 
 def _manifest_rows(table, out):
     table.group("Provenance")
-    path = out / "data_manifest.yaml"
+    path = out / MANIFEST
     if not path.exists():
-        return table.missing("manifest", "manifest", "no data_manifest.yaml")
+        return table.missing("manifest", "manifest", f"no {MANIFEST}")
     hashed = manifest.entries(path)
     inputs = sum(stage.startswith("input ") for stage, _, _ in hashed)
     table.row("manifest.files", "files with a sha256 in data_manifest.yaml", len(hashed),
@@ -284,7 +286,7 @@ def write_report(path, results, root, config=None):
     names, seconds, pictures and summaries; every figure of the table is read from ``root``)."""
     root = Path(root)
     by_name = {r["name"]: r for r in results}
-    combine = _read_json(root / "outfits" / "combine_summary.json") or {}
+    combine = _read_json(root / OUTFITS_DIR / COMBINE_SUMMARY) or {}
     outfits = combine.get("written", 0)
     table = Summary(root)
     _combine_rows(table, root, by_name)

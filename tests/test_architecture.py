@@ -93,7 +93,7 @@ def test_sibling_stages_do_not_import_each_other():
 
 def test_the_core_knows_nothing_of_the_stages():
     graph = import_graph()
-    for core in ("geometry", "io", "run", "conventions", "errors", "categories", "config"):
+    for core in ("geometry", "io", "run", "conventions", "errors", "categories", "config", "names"):
         assert not graph[core] & {"garments", "outfits", "fields", "render", "net", "cli", "pipeline", "export"}, \
             (core, graph[core])
 
@@ -156,3 +156,21 @@ def test_stage_modules_take_their_config_once():
         assert not runner_fields & set(parameters), (function.__name__, parameters)
     with pytest.raises(TypeError, match="config must be a SampleFieldsConfig"):
         run_stage(FIELDS, [], "unused", {"surface_count": 8})
+
+
+def test_run_file_names_are_spelled_once():
+    """Every folder and file name of lgnprep/names.py is written there only: the stages, the
+    pipeline and report.html use the constants (a literal elsewhere goes stale on a rename)."""
+    from lgnprep import names
+
+    spelled = {value for key, value in vars(names).items() if key.isupper() and isinstance(value, str)
+               and "." in value}
+    assert {"combine_summary.json", "eval.json", "metrics.csv", "report.html"} <= spelled
+    for name, tree in _modules():
+        if name == "names.py":
+            continue
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                assert node.value not in spelled, f"{name} spells {node.value!r}: use lgnprep.names"
+                assert not node.value.endswith(("_config.yaml", "_config.json")), \
+                    f"{name} spells {node.value!r}: use lgnprep.names.resolved_config"

@@ -80,7 +80,7 @@ def test_report_lists_every_stage_with_outputs(demo):
         for picture in entry["pictures"] + entry.get("gallery", []):
             assert picture.exists() and f'src="{picture.relative_to(out)}"' in page
     assert "Chamfer cm" in report[-1]["summary"]
-    assert (out / "garments" / "garments_stage_config.yaml").exists()
+    assert (out / "garments" / "garments_config.yaml").exists()
     assert (out / "shards" / "fields_config.json").exists()
     assert "http" not in page.replace("http-equiv", "")  # nothing fetched: it renders offline
 

@@ -66,8 +66,8 @@ def test_each_line_says_what_it_read_wrote_and_which_config(dataset):
         assert "read: " in printed and "wrote: " in printed and "resolved config: " in printed, line
     assert "config: lgnprep.yaml" in outputs[LINES[0]]
     assert "presets/tiny.yaml (preset 'tiny'" in outputs[LINES[3]] and "lgnprep.yaml" in outputs[LINES[3]]
-    for resolved in ("outfits/combine_stage_config.yaml", "shards/fields_config.json", "shards/views_config.json",
-                     "runs/tiny/config.yaml"):
+    for resolved in ("outfits/combine_config.yaml", "shards/fields_config.json", "shards/views_config.json",
+                     "runs/tiny/train_config.yaml"):
         assert (root / resolved).exists(), resolved
 
 

@@ -3,7 +3,8 @@
 from pathlib import Path
 
 from lgnprep.cli.common import add_config_flag, add_threads_flag, config_line, log, report, resolve, threads
-from lgnprep.config import OUTFITS_DIR, CombineConfig, override
+from lgnprep.config import CombineConfig, override
+from lgnprep.names import OUTFITS_DIR
 
 
 def _poses(text):
@@ -42,6 +43,7 @@ def register(commands):
 
 
 def run(args):
+    from lgnprep.names import COMBINE_SUMMARY
     from lgnprep.outfits.combine import CONFIG_FILE, combine
 
     config, seed, workers = resolve(args)
@@ -53,6 +55,6 @@ def run(args):
                       log=log)
     written = sum(r["status"] == "ok" for r in records)
     report(f"{args.garments}/; {config_line(config)}",
-           f"{args.out}/ ({written} outfits, {len(records) - written} rejected; combine_summary.json)",
+           f"{args.out}/ ({written} outfits, {len(records) - written} rejected; {COMBINE_SUMMARY})",
            args.out / CONFIG_FILE)
     return 0

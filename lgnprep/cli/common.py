@@ -5,7 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from lgnprep.config import DATASET_CONFIG, OUTFITS_DIR, SHARDS_DIR, dataset_config
+from lgnprep.config import DATASET_CONFIG, dataset_config
+from lgnprep.names import OUTFITS_DIR, SHARDS_DIR
 from lgnprep.errors import ConfigError, LgnprepError
 from lgnprep.io.safety import no_space
 from lgnprep.run.stage import RunnerOptions, parse_shard

@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from lgnprep.cli.common import add_config_flag, config_line, log, report, resolve
-from lgnprep.config import OUTFITS_DIR
+from lgnprep.names import OUTFITS_DIR
 
 
 def register(commands):

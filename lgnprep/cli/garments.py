@@ -4,9 +4,10 @@ from pathlib import Path
 
 from lgnprep.categories import CATEGORIES, LENGTHS, SLEEVES, VARIANTS
 from lgnprep.cli.common import add_config_flag, add_threads_flag, config_line, log, report, resolve, threads
-from lgnprep.config import GARMENTS_DIR, GarmentsConfig, override
+from lgnprep.config import GarmentsConfig, override
 from lgnprep.errors import ConfigError
 from lgnprep.garments.build import CONFIG_FILE
+from lgnprep.names import GARMENTS_DIR
 
 
 def register(commands):

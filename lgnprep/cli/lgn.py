@@ -16,8 +16,9 @@ import numpy as np
 from lgnprep import __version__
 from lgnprep.categories import BODY, LABEL_RGB
 from lgnprep.cli.common import log, run_command
-from lgnprep.config import (DATASET_CONFIG, NET_SECTIONS, RUNS_DIR, Config, dataset_config, load_config,
-                            PRESETS, merged, preset_path)
+from lgnprep.config import (DATASET_CONFIG, NET_SECTIONS, Config, dataset_config, load_config, PRESETS, merged,
+                            preset_path)
+from lgnprep.names import EVAL, LOSS_PICTURE, METRICS, RUNS_DIR, resolved_config
 from lgnprep.errors import ConfigError, LgnprepError
 
 
@@ -66,15 +67,15 @@ def _train(args):
 
         config = replace(config, train=override(config.train, normal_weights=str(args.normal_weights)))
     out = args.out or Path(RUNS_DIR) / name
-    previous = out / "config.yaml"
+    previous = out / resolved_config("train")
     if previous.exists() and (out / "checkpoints" / "last.pt").exists():
         if read_yaml(previous, "run config") != json.loads(json.dumps(config.net_dict())):
             raise ConfigError(f"{out}: holds a run with another config ({previous}); pass --out for a new run")
     log(f"config: {description}")
     last = train(args.shards, config, out, device=args.device, max_steps=args.max_steps, log=log)
     log(f"read: {args.shards}/ (fields-*.h5, views-*.h5)")
-    log(f"wrote: {last}; metrics {out / 'metrics.csv'}; loss curve {out / 'loss.png'}")
-    log(f"resolved config: {out / 'config.yaml'}")
+    log(f"wrote: {last}; metrics {out / METRICS}; loss curve {out / LOSS_PICTURE}")
+    log(f"resolved config: {out / resolved_config('train')}")
     return 0
 
 
@@ -140,7 +141,7 @@ def _eval(args):
 
     result = evaluate(args.pred, args.gt)
     log(format_report(result))
-    out = Path(args.json) if args.json else Path(args.pred) / "eval.json"
+    out = Path(args.json) if args.json else Path(args.pred) / EVAL
     write_text(out, json.dumps(result, indent=1))
     log(f"wrote {out}")
     return 0

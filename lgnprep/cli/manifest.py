@@ -3,12 +3,13 @@
 from pathlib import Path
 
 from lgnprep.cli.common import log
+from lgnprep.names import MANIFEST
 
 
 def register(commands):
     parser = commands.add_parser("manifest", help="data_manifest.yaml: verify checksums")
     parser.add_argument("action", choices=["verify"])
-    parser.add_argument("path", type=Path, nargs="?", default=Path("data_manifest.yaml"))
+    parser.add_argument("path", type=Path, nargs="?", default=Path(MANIFEST))
     parser.set_defaults(run=run)
 
 

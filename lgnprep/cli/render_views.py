@@ -5,6 +5,7 @@ from pathlib import Path
 from lgnprep.cli.common import (add_outfits_to_shards, add_runner_flags, config_line, log, report, resolve,
                                 runner_options, shards_written, threads)
 from lgnprep.config import RenderViewsConfig, override
+from lgnprep.names import resolved_config
 
 
 def register(commands):
@@ -31,5 +32,5 @@ def run(args):
     report(f"{args.outfits}/; {config_line(config)}",
            f"{args.out}/{VIEWS.name}-*.h5 ({shards_written(reports)})"
            + (f", PNGs under {args.png}" if args.png else ""),
-           args.out / f"{VIEWS.name}_config.json")
+           args.out / resolved_config(VIEWS.name, "json"))
     return 1 if any(r["failed"] for r in reports) else 0

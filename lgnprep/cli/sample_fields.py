@@ -3,6 +3,7 @@
 from lgnprep.cli.common import (add_outfits_to_shards, add_runner_flags, config_line, log, report, resolve,
                                 runner_options, shards_written, threads)
 from lgnprep.config import SampleFieldsConfig, override
+from lgnprep.names import resolved_config
 
 #: Config keys with a flag of their own.
 FLAGS = (("surface_count", int), ("gif_count", int), ("boundary_count", int), ("remesh_resolution", int),
@@ -32,5 +33,5 @@ def run(args):
     reports = sample_fields(args.outfits, args.out, section, runner, seed, log=log)
     report(f"{args.outfits}/; {config_line(config)}",
            f"{args.out}/{FIELDS.name}-*.h5 ({shards_written(reports)})",
-           args.out / f"{FIELDS.name}_config.json")
+           args.out / resolved_config(FIELDS.name, "json"))
     return 1 if any(r["failed"] for r in reports) else 0

@@ -28,14 +28,15 @@ from lgnprep.export.layout import (COAT_READ, COMBOS, FRAME_CENTER, FRAME_HIGH, 
                                    label_paths, mask_paths, official_combo, safe_id, stem)
 from lgnprep.export.samples import Frame, LayerSamples
 from lgnprep.io.atomic import atomic_path, write_png, write_text
+from lgnprep.names import EXPORT_SUMMARY, resolved_config
 from lgnprep.outfits.folder import categories as outfit_categories
 from lgnprep.outfits.folder import list_outfits, load_outfit, read_meta
 from lgnprep.render.views import cameras, render_outfit
 from lgnprep.run.progress import Progress
 from lgnprep.run.seeds import derive_seed
 
-SUMMARY = "export_summary.json"
-CONFIG_FILE = "export_config.yaml"
+SUMMARY = EXPORT_SUMMARY
+CONFIG_FILE = resolved_config("export")
 #: pgn colours: the body white, garments in the official colours (RGB: their BGR reversed).
 PGN_RGB = np.zeros((256, 3), np.uint8)
 PGN_RGB[[LABELS[name] for name in BODY_LABELS]] = 255

@@ -23,10 +23,11 @@ from lgnprep.geometry.topology import face_components
 from lgnprep.io.atomic import remove_folder, write_text
 from lgnprep.io.mesh import load_mesh
 from lgnprep.io.safety import confined, read_yaml, remove_stale_temps, safe_component
+from lgnprep.names import resolved_config
 from lgnprep.run.seeds import derive_seed
 
 #: The resolved config of ``garments synth``, written beside the library.
-CONFIG_FILE = "garments_stage_config.yaml"
+CONFIG_FILE = resolved_config("garments")
 SYNTH_LICENCE = "CC0-1.0 (made by lgnprep on the anny body, whose MakeHuman assets are CC0)"
 
 

@@ -29,6 +29,7 @@ from lgnprep.categories import NET_SLOTS as SLOTS
 from lgnprep.config import Config, load_config
 from lgnprep.errors import LgnprepError
 from lgnprep.io.atomic import atomic_path, write_text
+from lgnprep.names import LOSS_PICTURE, METRICS, resolved_config
 from lgnprep.net import losses
 from lgnprep.net.data import LayeredDataset, collate, prepare, split_outfits
 from lgnprep.net.model import LayeredGarmentNet
@@ -234,7 +235,7 @@ class Run:
     def __init__(self, shards, config, out, device=None):
         self.config, self.out = config, Path(out)
         (self.out / "checkpoints").mkdir(parents=True, exist_ok=True)
-        write_text(self.out / "config.yaml", yaml.safe_dump(config.net_dict(), sort_keys=False))
+        write_text(self.out / resolved_config("train"), yaml.safe_dump(config.net_dict(), sort_keys=False))
         self.device = pick_device(device or config.train.device)
         self.seed = config.train.seed
         torch.manual_seed(self.seed)
@@ -258,7 +259,7 @@ class Run:
         self.total = sum(n for _, n in self.schedule)
         self.step = self.epoch = self.position = 0
         self.last = self.out / "checkpoints" / "last.pt"
-        self.metrics = self.out / "metrics.csv"
+        self.metrics = self.out / METRICS
 
     def resume(self, log):
         """Restore the last checkpoint, if any, and drop metrics rows written after it."""
@@ -351,5 +352,5 @@ def train(shards, config, out, device=None, log=print, max_steps=None):
                 run.checkpoint()
                 log(f"step {run.step}/{run.total} {phase}: loss {loss.item():.4g} "
                     + ", ".join(f"{k[2:]} {float(v):.4g}" for k, v in terms.items()))
-    loss_figure(run.metrics, run.out / "loss.png")
+    loss_figure(run.metrics, run.out / LOSS_PICTURE)
     return run.last

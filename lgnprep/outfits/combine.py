@@ -32,12 +32,14 @@ from lgnprep.errors import LgnprepError
 from lgnprep.garments import makehuman
 from lgnprep.garments.library import list_library, load_garment
 from lgnprep.garments.skinning import pose_garment
+from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration, shared_work
 from lgnprep.geometry.triangles import barycentric
 from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import inside_out
 from lgnprep.io.atomic import atomic_folder, write_text
 from lgnprep.io.safety import remove_stale_temps
-from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration, shared_work
+from lgnprep.names import (COMBINE_RECORD, COMBINE_SECONDS, COMBINE_SUMMARY, REJECTED_DIR,
+                           resolved_config)
 from lgnprep.outfits.correct import correct_layer
 from lgnprep.outfits.folder import HAIR, mesh_name, uv_name, write_outfit
 from lgnprep.outfits.rules import load_rules, sample_outfits
@@ -48,9 +50,9 @@ from lgnprep.run.seeds import derive_seed
 
 #: Default clearance between a layer and each layer it covers, metres.
 CLEARANCE = CombineConfig.clearance
-REJECTED = "rejected"
+REJECTED = REJECTED_DIR
 #: The resolved config, written beside the outfits.
-CONFIG_FILE = "combine_stage_config.yaml"
+CONFIG_FILE = resolved_config("combine")
 
 
 # ----------------------------------------------------------------------------------- planning
@@ -422,7 +424,7 @@ def _outfit_json(job, record, clearance):
 
 
 #: Seconds of work per outfit (a log: timings differ between runs, the outfits do not).
-SECONDS_FILE = "combine_seconds.json"
+SECONDS_FILE = COMBINE_SECONDS
 
 
 def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=True,
@@ -440,7 +442,7 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
                      uv=[layer.get("uv") for layer in job["layers"]], hair=job["hair"])
         if preview:
             write_preview(tmp / "preview.png", job, vertices)
-        (tmp / "combine_record.json").write_text(json.dumps(record, indent=1))
+        (tmp / COMBINE_RECORD).write_text(json.dumps(record, indent=1))
     return dict(record, seconds=time.perf_counter() - start)
 
 
@@ -490,7 +492,7 @@ def write_preview(path, job, vertices):
 def existing_record(out, outfit_id):
     """The record of an outfit already finished in ``out`` (written or rejected), else None."""
     out = Path(out)
-    for path in (out / outfit_id / "combine_record.json", out / REJECTED / f"{outfit_id}.json"):
+    for path in (out / outfit_id / COMBINE_RECORD, out / REJECTED / f"{outfit_id}.json"):
         if path.exists():
             try:
                 return json.loads(path.read_text())
@@ -504,7 +506,7 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
 
     ``config``: a :class:`~lgnprep.config.CombineConfig` (default: its defaults); ``options``
     override any of its keys (``rules_path`` is accepted for ``rules``). The resolved config is
-    written to ``OUT/combine_stage_config.yaml``.
+    written to ``OUT/combine_config.yaml``.
     """
     if "rules_path" in options:
         rules = options.pop("rules_path")
@@ -543,7 +545,7 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     progress.close()
     ordered = [records[job["id"]] for job in jobs]
     summary = summarise(ordered)
-    write_text(out / "combine_summary.json", json.dumps(summary, indent=1))
+    write_text(out / COMBINE_SUMMARY, json.dumps(summary, indent=1))
     log(format_table(summary))
     timed = {r["id"]: r["seconds"] for r in ordered if "seconds" in r}
     if timed:

@@ -21,6 +21,7 @@ from lgnprep.errors import ConfigError
 from lgnprep.io.atomic import write_text
 from lgnprep.io.safety import remove_stale_temps
 from lgnprep.io.shards import root_attributes, shard_is_complete, shard_name, write_shard
+from lgnprep.names import resolved_config
 from lgnprep.run.executors import make_executor
 from lgnprep.run.progress import Progress
 from lgnprep.run.seeds import derive_seed
@@ -156,7 +157,7 @@ def run_stage(stage, folders, out, config, runner=RunnerOptions(), seed=0, sourc
     remove_stale_temps(out, log)
     hash_ = config_hash(config, seed, runner.outfits_per_shard)
     todo, count, planned = plan_shards(stage, folders, out, hash_, runner)
-    write_text(out / f"{stage.name}_config.json", json.dumps(
+    write_text(out / resolved_config(stage.name, "json"), json.dumps(
         {"config": config, "seed": seed, "outfits_per_shard": runner.outfits_per_shard, "config_hash": hash_,
          "outfits": str(source), "shards": count}, indent=1))
     log(f"{len(folders)} outfits in {count} shards of {runner.outfits_per_shard}; "
