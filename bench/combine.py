@@ -21,7 +21,7 @@ def time_posing(library, pose):
     from lgnprep.body.anny_body import make_body
     from lgnprep.garments.library import list_library, load_garment
     from lgnprep.geometry.untangle import untangle
-    from lgnprep.outfits.combine import BodyCache, dress_garment
+    from lgnprep.outfits.posing import BodyCache, dress_garment
 
     bodies = BodyCache()
     bodies.get(None, pose), bodies.get(None, "t_pose")
@@ -58,7 +58,7 @@ def main():
             start = time.perf_counter()
             corrected, record = correct_outfit(job, timings=timings)
             seconds = time.perf_counter() - start
-            garments = [layer["name"] for layer in job["layers"][1:]]
+            garments = [layer["name"] for layer in job.layers[1:]]
             steps = {"skinning": sum(posing[g][0] for g in garments),
                      "untangle after posing": sum(posing[g][1] for g in garments), **timings}
             total = sum(steps.values())
@@ -68,23 +68,23 @@ def main():
             moved = [c["moved_vertices"] for c in record["correction"][1:]]
             before = max(p["before"]["penetration_m"] for p in record["pairs"])
             after = max(p["after"]["penetration_m"] for p in record["pairs"])
-            names = "+".join(layer["name"] for layer in job["layers"][1:])
+            names = "+".join(layer["name"] for layer in job.layers[1:])
             print(f"{names}: {seconds:.2f} s, penetration {before * 1000:.2f} -> {after * 1000:.3f} mm, "
                   f"iterations per layer {iterations}, vertices moved {moved} of "
-                  f"{[len(layer['vertices']) for layer in job['layers'][1:]]}, {record['status']}")
+                  f"{[len(layer['vertices']) for layer in job.layers[1:]]}, {record['status']}")
             # baseline: inflate each garment uniformly along its vertex normals until no pair penetrates
             start = time.perf_counter()
-            layers = [np.array(layer["vertices"]) for layer in job["layers"]]
+            layers = [np.array(layer["vertices"]) for layer in job.layers]
             inflation = [0.0]
             for j in range(1, len(layers)):
                 import trimesh
 
-                normals = trimesh.Trimesh(layers[j], job["layers"][j]["faces"], process=False).vertex_normals
+                normals = trimesh.Trimesh(layers[j], job.layers[j]["faces"], process=False).vertex_normals
                 for amount in (0.0, 0.002, 0.004, 0.008, 0.016, 0.032):
                     trial = layers[j] + amount * normals
-                    surf = Surface(trial, job["layers"][j]["faces"], closed=False)
-                    reports = [penetration(surf, Surface(layers[i], job["layers"][i]["faces"], closed=(i == 0)))
-                               for (o, i) in job["covers"] if o == j]
+                    surf = Surface(trial, job.layers[j]["faces"], closed=False)
+                    reports = [penetration(surf, Surface(layers[i], job.layers[i]["faces"], closed=(i == 0)))
+                               for (o, i) in job.covers if o == j]
                     if all(r.crossings == 0 and r.penetration_m < 1e-4 for r in reports):
                         break
                 else:
@@ -93,7 +93,7 @@ def main():
                 inflation.append(amount)
             base_seconds = time.perf_counter() - start
             ours = max(np.linalg.norm(c - np.array(l["vertices"]), axis=1).mean()
-                       for c, l in zip(corrected[1:], job["layers"][1:]))
+                       for c, l in zip(corrected[1:], job.layers[1:]))
             print(f"  baseline uniform inflation: {base_seconds:.2f} s, inflation per layer "
                   f"{[f'{a * 1000:.0f} mm' for a in inflation[1:]]} (inf: not separated by 32 mm); "
                   f"mean displacement {max(inflation) * 1000:.1f} mm vs ours {ours * 1000:.2f} mm "

@@ -20,7 +20,7 @@ def garment_rows(library):
     from lgnprep.body.anny_body import make_body
     from lgnprep.garments.library import list_library, load_garment
     from lgnprep.geometry import signed_distance
-    from lgnprep.outfits.combine import BodyCache, dress_garment
+    from lgnprep.outfits.posing import BodyCache, dress_garment
 
     bodies, body = BodyCache(), make_body(None, "rest")
     print("| garment | gap (rest pose, cm) | stretch median | p05 | p95 | penetration (m) | self-intersecting faces "

@@ -121,6 +121,15 @@ def _positive(where, **values):
             raise ConfigError(f"{where}: key {key!r}: must be positive, got {value!r}")
 
 
+def _origin(where, key, value):
+    """Where a value came from, for its message: ``--poses 9`` for a flag (``override``'s
+    ``flags of ...``), else ``FILE: section 'combine': key 'poses': 9``."""
+    if where.startswith("flags of "):
+        shown = ",".join(value) if isinstance(value, list) else value
+        return f"--{key.replace('_', '-')} {shown}"
+    return f"{where}: key {key!r}: {value!r}"
+
+
 def _within(where, **ranges):
     """Each ``key=(value, low, high)`` must satisfy ``low <= value <= high`` (the allowed range
     is in the message): counts and sizes that would ask for terabytes are refused at load."""
@@ -172,9 +181,31 @@ class CombineConfig(_Section):
         _positive(where, count=self.count, max_iterations=self.max_iterations)
         _within(where, count=(self.count, 1, 1_000_000), max_iterations=(self.max_iterations, 1, 10_000),
                 rings=(self.rings, 0, 100))
+        self._check_poses(where)
         if not 0 < self.clearance <= 0.05:
             raise ConfigError(f"{where}: key 'clearance': {self.clearance} m: expected a few millimetres "
                               "(0 < clearance <= 0.05)")
+
+
+    def _check_poses(self, where):
+        """A count of the library's first poses, or known pose names (the library is data:
+        ``lgnprep/body/poses.yaml``); the message names the flag or the key it came from."""
+        from lgnprep.body.poses import pose_names  # the pose library's data, read when checked
+
+        available = pose_names()
+        origin = _origin(where, "poses", self.poses)
+        known = f"the pose library has {len(available)} poses ({', '.join(available)})"
+        if isinstance(self.poses, bool) or not isinstance(self.poses, (int, list)):
+            raise ConfigError(f"{origin}: expected a count or a list of pose names; {known}")
+        if isinstance(self.poses, int):
+            if not 1 <= self.poses <= len(available):
+                raise ConfigError(f"{origin}: {known}")
+            return
+        unknown = [p for p in self.poses if p not in available]
+        if unknown or not self.poses or len(set(self.poses)) != len(self.poses):
+            problem = (f"unknown pose(s) {', '.join(map(str, unknown))}" if unknown
+                       else "no pose" if not self.poses else "a pose named twice")
+            raise ConfigError(f"{origin}: {problem}; {known}")
 
 
 @dataclass(frozen=True)

@@ -84,3 +84,17 @@ def test_net_sections_of_the_dataset_config_override_the_preset(tmp_path):
     merged = cfg.merged(tiny, cfg.dataset_config(folder=tmp_path), cfg.NET_SECTIONS)
     assert merged.data.batch_size == 1 and merged.train.lr == 0.01
     assert merged.model == tiny.model and merged.data.sdf_points == tiny.data.sdf_points
+
+
+def test_poses_are_checked_once_and_named_where_they_came_from(tmp_path):
+    """CombineConfig.check validates poses: a flag's message names the flag, a file's the file,
+    the section and the key."""
+    with pytest.raises(ConfigError, match=r"^--poses 9: the pose library has 7 poses \(rest, "):
+        cfg.override(cfg.CombineConfig(), poses=9)
+    with pytest.raises(ConfigError, match=r"^--poses rest,jump: unknown pose\(s\) jump; the pose library"):
+        cfg.override(cfg.CombineConfig(), poses=["rest", "jump"])
+    path = tmp_path / "run.yaml"
+    path.write_text("combine:\n  poses: 12\n")
+    with pytest.raises(ConfigError, match=r"run\.yaml: section 'combine': key 'poses': 12: the pose library has 7"):
+        cfg.load_config(path)
+    assert cfg.override(cfg.CombineConfig(), poses=["walk", "rest"]).poses == ["walk", "rest"]

@@ -11,6 +11,8 @@ import colorsys
 
 import numpy as np
 
+from lgnprep.appearance.colour import MIN_SKIN_DELTA_E, away_from_skin
+
 KINDS = ("solid", "stripes", "checks", "print", "denim", "knit")
 #: One texture tile covers this many metres of cloth.
 TILE_M = 0.25
@@ -97,7 +99,6 @@ def fabric_for_skin(fabric, skin_rgb, distance=None):
     within :data:`~lgnprep.appearance.colour.MIN_SKIN_DELTA_E` of the skin moved away from it
     (:func:`~lgnprep.appearance.colour.away_from_skin`; ``moved_from_skin`` lists them), the
     fabric itself where none does."""
-    from lgnprep.appearance.colour import MIN_SKIN_DELTA_E, away_from_skin
 
     if not fabric:
         return fabric

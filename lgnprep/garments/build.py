@@ -7,13 +7,17 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from lgnprep.appearance.fabric import sample_fabric
 from lgnprep.body.anny_body import check_phenotype, make_body
 from lgnprep.categories import EXPECTED_LOOPS, SLEEVED, VARIANTS, opening_counts
 from lgnprep.errors import LgnprepError
 from lgnprep.garments import makehuman
 from lgnprep.garments.library import check_variant, load_garment, save_garment
 from lgnprep.garments.skinning import dense_weights, top_bones, transfer_weights
-from lgnprep.garments.cloth import make_cloth
+from lgnprep.garments.cloth import ClothConfig, make_cloth
+from lgnprep.garments.drape import engine_version
+from lgnprep.garments.place import place_on_body, rough_offset, skeleton
+from lgnprep.garments.repair import boundary_loops, loop_parts, opening_name, orientation, repair_garment
 from lgnprep.garments.synth import (
     CLOTH_LOOSENESS, MAKING_POSE, BodyDistance, Landmarks, check_extremities, check_garment, sample_parameters,
     synthesize,
@@ -21,9 +25,11 @@ from lgnprep.garments.synth import (
 from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.topology import face_components
 from lgnprep.io.atomic import remove_folder, write_text
+from lgnprep.io.checksum import sha256_file
 from lgnprep.io.mesh import load_mesh
 from lgnprep.io.safety import confined, read_yaml, remove_stale_temps, safe_component
 from lgnprep.names import resolved_config
+from lgnprep.run.executors import make_executor
 from lgnprep.run.seeds import derive_seed
 
 #: The resolved config of ``garments synth``, written beside the library.
@@ -65,8 +71,6 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print, c
     the garment folders in order; the rejected draws and their reasons are logged and written
     to ``OUT/rejected.json``.
     """
-    from lgnprep.garments.cloth import ClothConfig
-    from lgnprep.run.executors import make_executor
 
     cloth = ClothConfig() if cloth is None else cloth
     out = Path(out)
@@ -130,7 +134,6 @@ def _cloth_meta(cloth):
     """What a library's cloth depends on (recorded, and compared on resume)."""
     if not cloth:
         return None
-    from lgnprep.garments.drape import engine_version
 
     return {"edge_m": float(cloth.edge), "drape": cloth.drape.as_dict(), "engine": engine_version()}
 
@@ -227,7 +230,6 @@ def garment_parameters(category, variant, item_seed, attempt, spacing, cloth=Fal
 
 def garment_fabric(item_seed):
     """The seeded fabric of a garment."""
-    from lgnprep.appearance.fabric import sample_fabric
 
     return sample_fabric(np.random.default_rng(derive_seed(item_seed, "fabric")))
 
@@ -276,7 +278,6 @@ def _already_made(folder, item_seed, spacing, cloth=False, stratum=None):
 
 def loaded_digest(path):
     """sha256 of a file (a garment's fabric is seeded by its file, so a re-import gives the same)."""
-    from lgnprep.io.checksum import sha256_file
 
     return sha256_file(path)[:16]
 
@@ -311,8 +312,6 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     * ``place``: ``"auto"`` (:func:`lgnprep.garments.place.place_on_body`; the default without
       ``offset`` or ``floor``) or ``"none"`` (where the file puts it, plus ``offset`` and ``floor``).
     """
-    from lgnprep.garments.place import place_on_body, rough_offset, skeleton
-    from lgnprep.garments.repair import orientation, repair_garment
 
     log = log or (lambda message: None)
     mesh_path = Path(mesh_path)
@@ -403,7 +402,6 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
 def _name_openings(openings, vertices, faces, lines):
     """Name the openings again by the body's lines now that the garment is on the body (the
     repair named them on the rough placement); a name is kept where no line passes now."""
-    from lgnprep.garments.repair import boundary_loops, loop_parts, opening_name
 
     loops = boundary_loops(vertices, faces)  # longest first, as the repair listed its openings
     for opening, (half_edges, _) in zip(openings, loops):

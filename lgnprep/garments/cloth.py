@@ -24,6 +24,7 @@ import numpy as np
 from lgnprep.errors import LgnprepError
 from lgnprep.garments.drape import DrapeSettings, drape
 from lgnprep.garments.pattern import flatten, panel_labels, stretch_summary
+from lgnprep.garments.repair import boundary_loops
 from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.triangles import self_intersecting_faces
 
@@ -64,7 +65,6 @@ def remesh(vertices, faces, edge):
 
 def waist_loop(vertices, faces):
     """Vertices of the highest boundary loop (a skirt's or a pant's waistband), ``(W,) int64``."""
-    from lgnprep.garments.repair import boundary_loops
 
     loops = [np.unique(half_edges) for half_edges, _ in boundary_loops(vertices, faces)]
     return max(loops, key=lambda loop: vertices[loop, 1].mean()).astype(np.int64)

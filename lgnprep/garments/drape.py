@@ -28,7 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
+from lgnprep.body.anny_body import cache_dir, quiet_warp
 from lgnprep.errors import LgnprepError
+from lgnprep.io.atomic import atomic_path
 
 #: Format of a cached drape (bump when what is stored changes).
 CACHE_VERSION = 2
@@ -86,14 +88,11 @@ def drape_key(vertices, faces, pattern, pinned, body_vertices, body_faces, setti
 
 
 def drape_cache_dir():
-    from lgnprep.body.anny_body import cache_dir
-
     return cache_dir() / "drape"
 
 
 def _import_engine():
     """newton and warp, quietly, on the CPU unless ``LGNPREP_DRAPE_DEVICE`` names a device."""
-    from lgnprep.body.anny_body import quiet_warp
 
     wp = quiet_warp()
     if wp is None:
@@ -235,7 +234,6 @@ def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settin
 
 def drape(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=DrapeSettings(), log=None):
     """:func:`simulate`, cached by content; the report says whether it came from the cache."""
-    from lgnprep.io.atomic import atomic_path
 
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)

@@ -20,9 +20,11 @@ import numpy as np
 import trimesh
 import yaml
 
+from lgnprep.appearance.fabric import fabric_texture
+from lgnprep.appearance.uv import box_uv
 from lgnprep.categories import CATEGORIES, LENGTHS, SLEEVED, SLEEVES
 from lgnprep.errors import LgnprepError
-from lgnprep.io.atomic import atomic_folder, list_folders
+from lgnprep.io.atomic import atomic_folder, list_folders, write_png
 from lgnprep.io.checksum import sha256_file
 from lgnprep.io.mesh import write_ply
 from lgnprep.io.safety import confined, quote, read_yaml, safe_component
@@ -85,9 +87,6 @@ def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhc
     coordinates are then the pattern's (the fabric follows the panels), else they are computed
     here (:func:`lgnprep.appearance.uv.box_uv`).
     """
-    from lgnprep.appearance.fabric import fabric_texture
-    from lgnprep.appearance.uv import box_uv
-    from lgnprep.io.atomic import write_png
 
     folder = Path(folder)
     with atomic_folder(folder) as tmp:
@@ -158,7 +157,6 @@ def load_garment(folder):
     if uv_path.exists():
         uv = _load_array(uv_path)
     else:  # a library made before textures
-        from lgnprep.appearance.uv import box_uv
 
         uv = box_uv(vertices, faces)
     if uv.shape != (len(faces), 3, 2):

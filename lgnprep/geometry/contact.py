@@ -21,8 +21,10 @@ import scipy.sparse
 import scipy.sparse.csgraph
 
 from lgnprep.geometry.rays import segment_hits
+from lgnprep.geometry.sdf import DistanceTree
 from lgnprep.geometry.topology import edge_incidence
 from lgnprep.geometry.triangles import barycentric
+from lgnprep.geometry.winding import Winding
 
 #: A crossing or penetration below this is "zero" (SPEC: generated outfits must reach 1e-4 m).
 PENETRATION_TOLERANCE = 1e-4
@@ -142,7 +144,6 @@ class Surface:
     def distance_tree(self):
         """:class:`~lgnprep.geometry.sdf.DistanceTree` of this surface, built on first use (an
         inner layer is queried a few times in every iteration of a garment's correction)."""
-        from lgnprep.geometry.sdf import DistanceTree
 
         return self._cached("_distance_tree", lambda: DistanceTree(self.vertices, self.faces))
 
@@ -155,7 +156,6 @@ class Surface:
     def winding(self, points):
         """Fast winding numbers at ``points``, the hierarchy built on first use
         (:class:`~lgnprep.geometry.winding.Winding`: the values of ``igl.fast_winding_number``)."""
-        from lgnprep.geometry.winding import Winding
 
         return self._cached("_winding", lambda: Winding(self.vertices, self.faces))(points)
 

@@ -4,6 +4,7 @@ import numpy as np
 
 from lgnprep.conventions import GIF_DELTA, W_H
 from lgnprep.errors import GeometryError
+from lgnprep.geometry.watertight import Grid, marching_cubes, refine_level_set
 
 
 def open_region(w, w_h=W_H):
@@ -80,7 +81,6 @@ def gif_level_set(winding, bounds, resolution, w_h=W_H, delta=GIF_DELTA, mesh=No
     step = (high - low).max() / (resolution - 1)
     shape = np.maximum(np.ceil((high - low) / step).astype(int) + 1, 2)
     if mesh is not None:
-        from lgnprep.geometry.watertight import Grid, marching_cubes, refine_level_set
 
         cells = shape - 1
         grid = Grid(origin=low, spacing=float(step), shape=tuple(int(n) + 1 for n in -(-cells // block) * block))

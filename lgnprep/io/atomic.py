@@ -9,6 +9,8 @@ import errno
 import os
 from pathlib import Path
 
+from lgnprep.errors import LgnprepError
+
 
 @contextlib.contextmanager
 def atomic_path(path):
@@ -94,7 +96,6 @@ def write_png(path, image):
 
 def list_folders(root, marker, what):
     """Sorted folders ``root/<name>/`` holding ``marker``; errors name ``root`` and ``what``."""
-    from lgnprep.errors import LgnprepError
 
     root = Path(root)
     if not root.is_dir():

@@ -23,6 +23,7 @@ from lgnprep.errors import LgnprepError, ShardError
 from lgnprep.io.checksum import sha256_file
 from lgnprep.io.atomic import atomic_path
 from lgnprep.io.safety import inside, is_regular_file, quote, read_yaml
+from lgnprep.io.shards import check_shard
 
 SCHEMA_VERSION = 1
 
@@ -89,7 +90,6 @@ def _damage(path):
     """For a changed shard, which dataset fails its checksum (empty if every one holds)."""
     if path.suffix != ".h5":
         return ""
-    from lgnprep.io.shards import check_shard
 
     try:
         check_shard(path)

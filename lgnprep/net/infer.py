@@ -16,6 +16,7 @@ from lgnprep.errors import LgnprepError
 from lgnprep.io.mesh import write_ply
 from lgnprep.net.data import PGN_COLOURS
 from lgnprep.net.model import LayeredGarmentNet
+from lgnprep.net.train import load_checkpoint
 
 EPSILON = 1e-3
 
@@ -114,7 +115,6 @@ def trim(vertices, faces, g):
 
 def load_model(checkpoint, device="cpu"):
     """``(model, config dict)`` of a checkpoint, read with ``weights_only=True``."""
-    from lgnprep.net.train import load_checkpoint
 
     state = load_checkpoint(checkpoint, device)
     model = LayeredGarmentNet(state["config"]["model"]).to(device)

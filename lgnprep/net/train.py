@@ -29,10 +29,12 @@ from lgnprep.categories import NET_SLOTS as SLOTS
 from lgnprep.config import Config, load_config
 from lgnprep.errors import LgnprepError
 from lgnprep.io.atomic import atomic_path, write_text
+from lgnprep.io.shards import index_shards
 from lgnprep.names import LOSS_PICTURE, METRICS, resolved_config
 from lgnprep.net import losses
 from lgnprep.net.data import LayeredDataset, collate, prepare, split_outfits
 from lgnprep.net.model import LayeredGarmentNet
+from lgnprep.net.weights import load_normal_weights
 
 COLUMNS = ("step", "phase", "loss", "l_mask", "l_normal", "l_sdf", "l_gif", "l_igr", "l_cov", "seconds")
 PHASES = ("masks", "fields", "cov")
@@ -223,7 +225,6 @@ def _phase_at(schedule, step):
 
 def training_outfits(shards, data_config):
     """Outfit ids the run trains on (all but the held-out combinations; ``data.outfits`` if set)."""
-    from lgnprep.io.shards import index_shards
 
     ids = data_config.outfits if data_config.outfits is not None else sorted(index_shards(shards))
     return split_outfits(ids, data_config.holdout_combinations)[0]
@@ -249,7 +250,6 @@ class Run:
         self.model = LayeredGarmentNet(config.model).to(self.device)
         self.frozen_normals = config.train.normal_weights is not None
         if self.frozen_normals:
-            from lgnprep.net.weights import load_normal_weights
 
             load_normal_weights(self.model, config.train.normal_weights)
             for network in (self.model.normal_front, self.model.normal_back):

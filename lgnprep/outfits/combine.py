@@ -1,52 +1,40 @@
 """``lgnprep combine``: layered outfits on the posed body, corrected and verified.
 
-Plan (main process): draw valid combinations from the library with the rules. Work (one job
-per outfit, serial or in a process pool): make the body in the pose, move every garment onto it
-(MakeHuman garments refitted from their ``.mhclo`` rows, others carried along the body's shape
-change, then posed by their skinning weights; bodies and posed garments cached per process),
-correct intersections inside out
+Plan (main process, :mod:`lgnprep.outfits.plan`): draw valid combinations from the library
+with the rules. Work (one job per outfit, serial or in a process pool): pose the outfit
+(:mod:`lgnprep.outfits.posing`), correct intersections inside out
 (:mod:`lgnprep.outfits.correct`), measure every covering pair before and after, and write the
-outfit folder, or a rejection record with its reason. See ``docs/outfits.md``.
+outfit folder, or a rejection record with its reason; then the summary
+(:mod:`lgnprep.outfits.summary`). See ``docs/outfits.md``.
 """
 
-import dataclasses
 import json
 import time
 from concurrent.futures import as_completed
 from pathlib import Path
 
-import igl
 import numpy as np
 import yaml
 
 from lgnprep import __version__, conventions
-from lgnprep.appearance.colour import skin_tone
-from lgnprep.appearance.fabric import fabric_for_skin
-from lgnprep.appearance.hair import hair_mesh, pose_hair, sample_hair
-from lgnprep.appearance.lighting import sample_lights
-from lgnprep.body.anny_body import PHENOTYPE_LABELS, check_phenotype, load_body_model, make_body, sample_phenotype
-from lgnprep.body.poses import pose_names
-from lgnprep.categories import BODY, preview_rgb, variant_of
+from lgnprep.appearance.fabric import face_colours
+from lgnprep.body.anny_body import load_body_model
+from lgnprep.categories import preview_rgb
 from lgnprep.config import CombineConfig
 from lgnprep.errors import LgnprepError
-from lgnprep.garments import makehuman
-from lgnprep.garments.library import list_library, load_garment
-from lgnprep.garments.skinning import pose_garment
 from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration, shared_work
-from lgnprep.geometry.triangles import barycentric
 from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import inside_out
 from lgnprep.io.atomic import atomic_folder, write_text
 from lgnprep.io.safety import remove_stale_temps
-from lgnprep.names import (COMBINE_RECORD, COMBINE_SECONDS, COMBINE_SUMMARY, REJECTED_DIR,
-                           resolved_config)
+from lgnprep.names import COMBINE_RECORD, COMBINE_SECONDS, COMBINE_SUMMARY, REJECTED_DIR, resolved_config
 from lgnprep.outfits.correct import correct_layer
 from lgnprep.outfits.folder import HAIR, mesh_name, uv_name, write_outfit
-from lgnprep.outfits.rules import load_rules, sample_outfits
-from lgnprep.run.bounded import Bounded
+from lgnprep.outfits.plan import parse_body_params, plan_specs
+from lgnprep.outfits.posing import Posing, pose_job
+from lgnprep.outfits.summary import format_table, summarise
 from lgnprep.run.executors import make_executor
 from lgnprep.run.progress import Progress
-from lgnprep.run.seeds import derive_seed
 
 #: Default clearance between a layer and each layer it covers, metres.
 CLEARANCE = CombineConfig.clearance
@@ -55,206 +43,12 @@ REJECTED = REJECTED_DIR
 CONFIG_FILE = resolved_config("combine")
 
 
-# ----------------------------------------------------------------------------------- planning
-
-def parse_body_params(text):
-    """``None``/``"default"`` (anny's defaults), ``"random"`` or ``"gender=0.3,weight=0.6"``."""
-    if text in (None, "", "default"):
-        return "default"
-    if text == "random":
-        return "random"
-    values = {}
-    for item in text.split(","):
-        key, _, value = item.partition("=")
-        key = key.strip()
-        if key not in PHENOTYPE_LABELS:
-            raise LgnprepError(f"--body-params {text!r}: unknown parameter {key!r} "
-                               f"(expected {', '.join(PHENOTYPE_LABELS)}, or 'random')")
-        try:
-            values[key] = float(value)
-        except ValueError:
-            raise LgnprepError(f"--body-params {text!r}: {key}={value!r} is not a number")
-    return check_phenotype(values)
-
-
-class BodyCache:
-    """``make_body`` results by (phenotype, pose): each is needed by many garments (the most
-    recent 32 kept)."""
-
-    def __init__(self, size=32):
-        self._bodies = Bounded(size)
-
-    def get(self, phenotype, pose):
-        phenotype = check_phenotype(phenotype)
-        key = (tuple(sorted(phenotype.items())), pose)
-        return self._bodies.get(key, lambda: make_body(phenotype, pose))
-
-
-def dress_garment(garment, phenotype, pose, bodies):
-    """The garment's vertices on the body of ``phenotype`` in ``pose`` (faces unchanged).
-
-    * MakeHuman garments (with ``mhclo`` rows) are refitted to the target body's rest shape
-      exactly as MakeHuman does, then posed by skinning from the rest pose.
-    * Other garments are bound to the body they were made or imported on. If the target
-      phenotype differs, each vertex follows the body's shape change at its closest body point
-      (barycentric blend of the per-vertex body displacement, same pose), then it is posed.
-    """
-    target = bodies.get(phenotype, pose)
-    if garment.mhclo:
-        rest = bodies.get(phenotype, "rest")
-        fitted = makehuman.fit(garment.mhclo, rest.full_rest_vertices)
-        return pose_garment(fitted, garment.bones, garment.weights, rest, target)
-    spec = garment.meta["body"]
-    bound = bodies.get(spec["phenotype"], spec["pose"])
-    target_bound = bodies.get(phenotype, spec["pose"])
-    vertices = garment.vertices
-    if not np.array_equal(bound.vertices, target_bound.vertices):
-        _, face, closest = igl.point_mesh_squared_distance(vertices, bound.vertices, bound.faces)
-        tri = bound.faces[face]
-        bary = barycentric(closest, bound.vertices[tri])
-        shift = target_bound.vertices - bound.vertices
-        vertices = vertices + np.einsum("nk,nkd->nd", bary, shift[tri])
-    return pose_garment(vertices, garment.bones, garment.weights, target_bound, target)
-
-
-class PosedGarments:
-    """Garments dressed on a body in a pose, untangled: ``(skinned, untangle report)`` by
-    (garment, phenotype, pose), computed once while kept (many outfits share a garment; the
-    most recent 64 kept)."""
-
-    def __init__(self, bodies, size=64):
-        self.bodies = bodies
-        self._posed = Bounded(size)
-
-    def get(self, garment, phenotype, pose, drape=False):
-        """``drape``: a cloth garment (one with a pattern) is draped again on the posed body,
-        from its skinned and untangled shape (:func:`drape_on_pose`)."""
-        drape = bool(drape) and garment.pattern is not None
-        key = (garment.id, tuple(sorted(check_phenotype(phenotype).items())), pose, drape)
-
-        def make():
-            skinned = dress_garment(garment, phenotype, pose, self.bodies)
-            tangle = untangle(skinned, garment.faces)
-            if drape:
-                tangle = dataclasses.replace(tangle, vertices=drape_on_pose(
-                    garment, tangle.vertices, self.bodies.get(phenotype, pose)))
-            return skinned, tangle
-
-        return self._posed.get(key, make)
-
-
-def drape_on_pose(garment, vertices, body):
-    """``garment`` (a cloth garment: its ``pattern`` the rest shape) draped on ``body`` from
-    ``vertices`` (its skinned shape there), as the library drapes it on the making pose (the
-    waist of skirts and pants held, the same settings, cached by content); ``combine
-    --drape-poses``. The cloth's vertices nearer the body than its clearance are set off it."""
-    from lgnprep.garments.cloth import clear_body, waist_loop
-    from lgnprep.garments.drape import DrapeSettings, drape
-
-    recorded = ((garment.meta.get("cloth") or {}).get("config") or {}).get("drape")
-    settings = DrapeSettings.from_dict(recorded) if recorded else DrapeSettings()
-    pinned = waist_loop(vertices, garment.faces) if garment.category in ("skirt", "pant") else np.zeros(0, np.int64)
-    draped, _ = drape(vertices, garment.faces, garment.pattern, pinned, body.vertices, body.faces, settings)
-    return clear_body(draped, body)[0]
-
-
-class Posing:
-    """What posing an outfit needs, cached: bodies, posed garments, hair meshes."""
-
-    def __init__(self):
-        self.bodies = BodyCache()
-        self.garments = PosedGarments(self.bodies)
-        self.hairs = Bounded(8)
-
-
-def outfit_appearance(seed):
-    """Skin tone, hair and light rig of one combination (the same in all its poses)."""
-    rng = np.random.default_rng(seed)
-    return {"skin_rgb": [float(c) for c in skin_tone(rng)], "hair": sample_hair(rng), "lights": sample_lights(rng)}
-
-
-def plan_specs(library, poses, count, seed, body_params="default", rules_path=None, log=print):
-    """Every outfit to make, not yet posed: combinations drawn from the library with the rules,
-    each in each of ``poses``, with its phenotype, appearance and garments (light: the posing is
-    done by the worker that makes the outfit, :func:`pose_job`)."""
-    rules = load_rules(rules_path)
-    available = pose_names()
-    if isinstance(poses, int):
-        if not 1 <= poses <= len(available):
-            raise LgnprepError(f"--poses {poses}: the pose library has {len(available)} poses ({', '.join(available)})")
-        poses = available[:poses]
-    unknown = [p for p in poses if p not in available]
-    if unknown:
-        raise LgnprepError(f"unknown pose(s) {', '.join(unknown)} (known: {', '.join(available)})")
-    garments = {}
-    for folder in list_library(library):
-        garment = load_garment(folder)
-        garments[garment.id] = garment
-    drawn = sample_outfits([g.meta for g in garments.values()], rules, count, np.random.default_rng(seed))
-    specs = []
-    for index, (combination, chosen) in enumerate(drawn):
-        outfit_seed = derive_seed(seed, f"outfit-{index}")
-        if body_params == "random":
-            phenotype = sample_phenotype(np.random.default_rng(outfit_seed))
-        elif body_params == "default":
-            phenotype = None
-        else:
-            phenotype = body_params
-        appearance = outfit_appearance(derive_seed(outfit_seed, "appearance"))
-        worn = [garments[meta["id"]] for meta in chosen]
-        for pose in poses:
-            specs.append({
-                "id": f"o{index:04d}_{pose}", "combination": combination.name, "pose": pose,
-                "covers": [list(pair) for pair in combination.covers], "seed": seed, "outfit_seed": outfit_seed,
-                "phenotype": phenotype, "appearance": appearance, "garments": worn,
-                "garment_faces": sum(len(g.faces) for g in worn),
-            })
-    log(f"planned {len(specs)} outfits: {len(drawn)} combinations x {len(poses)} poses ({', '.join(poses)})")
-    return specs
-
-
-def pose_job(spec, posing):
-    """The outfit of ``spec`` on its posed body: the body in the pose, every garment moved onto
-    it (MakeHuman garments refitted from their ``.mhclo`` rows, others carried along the body's
-    shape change, then posed by their skinning weights) and untangled. ``posing``: a
-    :class:`Posing` (its caches are shared by the outfits one process makes)."""
-    phenotype, pose, appearance = spec["phenotype"], spec["pose"], spec["appearance"]
-    bodies = posing.bodies
-    key = (tuple(sorted(check_phenotype(phenotype).items())), appearance["hair"]["style"])
-    hair = posing.hairs.get(key, lambda: hair_mesh(bodies.get(phenotype, "rest"), appearance["hair"]["style"]))
-    body = bodies.get(phenotype, pose)
-    layers = [{
-        "category": BODY, "name": BODY, "source": "anny", "sha256": None,
-        "vertices": body.vertices, "faces": body.faces,
-    }]
-    for garment in spec["garments"]:
-        skinned, tangle = posing.garments.get(garment, phenotype, pose, drape=spec.get("drape_poses", False))
-        layers.append({
-            "category": garment.category, "name": garment.id,
-            "variant": variant_of(garment.meta),
-            "source": f"{garment.id} ({garment.meta['source']})",
-            "licence": garment.meta.get("licence"),
-            "library_path": str(garment.path), "sha256": garment.meta["sha256"],
-            "vertices": tangle.vertices, "faces": garment.faces, "skinned": skinned,
-            "uv": garment.uv, "fabric": fabric_for_skin(garment.fabric, appearance["skin_rgb"]),
-            "posing": {"skinned_self_intersecting_faces": tangle.faces_before,
-                       "posed_self_intersecting_faces": tangle.faces_after,
-                       "posing_untangle_rounds": tangle.rounds,
-                       "posing_untangled_vertices": tangle.moved_vertices},
-        })
-    return {
-        "id": spec["id"], "combination": spec["combination"], "pose": pose, "covers": spec["covers"],
-        "seed": spec["seed"], "outfit_seed": spec["outfit_seed"],
-        "body": {"model": "anny", **body.metadata, "phenotype": body.phenotype},
-        "layers": layers, "appearance": appearance,
-        "hair": (pose_hair(hair[0], bodies.get(phenotype, "rest"), body), hair[1]),
-    }
-
-
 def plan(library, poses, count, seed, body_params="default", rules_path=None, log=print):
-    """Every outfit job, posed (:func:`plan_specs` then :func:`pose_job` in this process)."""
+    """Every outfit job, posed (:func:`~lgnprep.outfits.plan.plan_specs` then
+    :func:`~lgnprep.outfits.posing.pose_job` in this process)."""
     posing = Posing()
-    return [pose_job(spec, posing) for spec in plan_specs(library, poses, count, seed, body_params, rules_path, log)]
+    return [pose_job(spec, posing) for spec in plan_specs(library, poses, count, seed, body_params, rules_path,
+                                                          log=log)]
 
 
 # ------------------------------------------------------------------------------------- work
@@ -333,13 +127,13 @@ def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_
 
 
 def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, timings):
-    layers = job["layers"]
+    layers = job.layers
     for layer in layers[1:]:
         problem = _orientation_problem(layer, layers[0])
         if problem:
             raise LgnprepError(problem)
     surfaces = [Surface(layer["vertices"], layer["faces"], closed=(k == 0)) for k, layer in enumerate(layers)]
-    pairs = [tuple(p) for p in job["covers"]]
+    pairs = [tuple(p) for p in job.covers]
     start = time.perf_counter()
     before = {pair: penetration(surfaces[pair[0]], surfaces[pair[1]]) for pair in pairs}
     _tick(timings, "verification", start)
@@ -365,10 +159,10 @@ def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersect
             reasons.append(f"layer {k} ({layers[k]['name']}) folds through itself: {folds_after[k]} "
                            "self-intersecting faces after correction")
     record = {
-        "id": job["id"],
+        "id": job.id,
         "status": "rejected" if reasons else "ok",
         "reason": "; ".join(reasons) or None,
-        "combination": job["combination"],
+        "combination": job.combination,
         "categories": [layer["category"] for layer in layers],
         "pairs": [
             {"pair": list(pair), "categories": [layers[pair[0]]["category"], layers[pair[1]]["category"]],
@@ -392,7 +186,7 @@ def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersect
 
 def _outfit_json(job, record, clearance):
     layers = []
-    for k, layer in enumerate(job["layers"]):
+    for k, layer in enumerate(job.layers):
         entry = {"index": k, "category": layer["category"], "name": layer["name"],
                  "mesh": mesh_name(k, layer["category"]),
                  "source": layer["source"], "sha256": layer["sha256"]}
@@ -403,19 +197,19 @@ def _outfit_json(job, record, clearance):
             entry["uv"] = uv_name(k, layer["category"])
         entry["correction"] = record["correction"][k]
         layers.append(entry)
-    appearance = dict(job["appearance"], hair=dict(job["appearance"]["hair"], mesh=HAIR))
+    appearance = dict(job.appearance, hair=dict(job.appearance["hair"], mesh=HAIR))
     return {
-        "id": job["id"],
+        "id": job.id,
         "lgnprep_version": __version__,
         "conventions": conventions.as_attributes(),
-        "combination": job["combination"],
+        "combination": job.combination,
         "layers": layers,
-        "covers": job["covers"],
-        "pose": job["pose"],
-        "body": job["body"],
+        "covers": [list(pair) for pair in job.covers],
+        "pose": job.pose,
+        "body": job.body,
         "appearance": appearance,
-        "seed": job["seed"],
-        "outfit_seed": job["outfit_seed"],
+        "seed": job.seed,
+        "outfit_seed": job.outfit_seed,
         "clearance_m": clearance,
         "penetration_m": [{"pair": p["pair"], "value": p["after"]["penetration_m"],
                            "before": p["before"]["penetration_m"], "crossings": p["after"]["crossings"],
@@ -434,12 +228,12 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
     out = Path(out)
     vertices, record = correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections)
     if record["status"] != "ok":
-        write_text(out / REJECTED / f"{job['id']}.json", json.dumps(record, indent=1))
+        write_text(out / REJECTED / f"{job.id}.json", json.dumps(record, indent=1))
         return dict(record, seconds=time.perf_counter() - start)
-    with atomic_folder(out / job["id"]) as tmp:
+    with atomic_folder(out / job.id) as tmp:
         meta = _outfit_json(job, record, clearance)
-        write_outfit(tmp, meta, vertices, [layer["faces"] for layer in job["layers"]],
-                     uv=[layer.get("uv") for layer in job["layers"]], hair=job["hair"])
+        write_outfit(tmp, meta, vertices, [layer["faces"] for layer in job.layers],
+                     uv=[layer.get("uv") for layer in job.layers], hair=job.hair)
         if preview:
             write_preview(tmp / "preview.png", job, vertices)
         (tmp / COMBINE_RECORD).write_text(json.dumps(record, indent=1))
@@ -472,20 +266,19 @@ def run_spec(spec, out, **options):
 def write_preview(path, job, vertices):
     """Front and side view of the outfit: the body in its skin tone with its hair, garments in
     their fabrics (or their category colours)."""
-    from lgnprep.appearance.fabric import face_colours
     from lgnprep.viz.meshes import contact_sheet
 
     meshes = []
-    for k, (v, layer) in enumerate(zip(vertices, job["layers"])):
+    for k, (v, layer) in enumerate(zip(vertices, job.layers)):
         if k == 0:
-            colour = job["appearance"]["skin_rgb"]
+            colour = job.appearance["skin_rgb"]
         elif layer.get("fabric") and layer.get("uv") is not None:
             colour = face_colours(layer["fabric"], layer["uv"])
         else:
             colour = preview_rgb(layer["category"])
         meshes.append((v, layer["faces"], colour))
-    meshes.append((*job["hair"], job["appearance"]["hair"]["rgb"]))
-    title = f"{job['id']}: {' < '.join(layer['category'] for layer in job['layers'])}"
+    meshes.append((*job.hair, job.appearance["hair"]["rgb"]))
+    title = f"{job.id}: {' < '.join(layer['category'] for layer in job.layers)}"
     contact_sheet(path, [(title, meshes)], views=("front", "side"), panel=3.0)
 
 
@@ -517,17 +310,15 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     out.mkdir(parents=True, exist_ok=True)
     remove_stale_temps(out, log)
     jobs = plan_specs(library, config.poses, config.count, seed, parse_body_params(config.body_params),
-                      config.rules, log)
-    for job in jobs:
-        job["drape_poses"] = config.drape_poses
+                      config.rules, config.drape_poses, log)
     write_text(out / CONFIG_FILE, yaml.safe_dump({"combine": config.as_dict(), "seed": seed,
                                                  "garments": str(library)}, sort_keys=False))
     records = {}
     for job in jobs:
-        done = existing_record(out, job["id"])
+        done = existing_record(out, job.id)
         if done is not None:
-            records[job["id"]] = done
-    todo = [job for job in jobs if job["id"] not in records]
+            records[job.id] = done
+    todo = [job for job in jobs if job.id not in records]
     if records:
         log(f"{len(records)} outfits already finished in {out}: skipped")
     options = dict(clearance=config.clearance, max_iterations=config.max_iterations, rings=config.rings,
@@ -536,14 +327,14 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     with make_executor(workers, threads=threads) as executor:
         # the largest outfits first (garment faces), so that no worker is left with a big one at the end
         futures = [executor.submit(run_spec, job, out, **options)
-                   for job in sorted(todo, key=lambda j: -j["garment_faces"])]
+                   for job in sorted(todo, key=lambda j: -j.garment_faces)]
         for future in as_completed(futures):
             record = future.result()
             records[record["id"]] = record
             log(_record_line(record, progress.done + 1, len(todo)))
             progress.advance()
     progress.close()
-    ordered = [records[job["id"]] for job in jobs]
+    ordered = [records[job.id] for job in jobs]
     summary = summarise(ordered)
     write_text(out / COMBINE_SUMMARY, json.dumps(summary, indent=1))
     log(format_table(summary))
@@ -577,74 +368,3 @@ def _record_line(record, number, total):
             + (f" ({record['reason']})" if record["reason"] else ""))
 
 
-#: Self-intersecting faces of a garment layer at each step: skinned, posed (after untangling),
-#: made by the correction (before its untangling), and in the written outfit.
-FOLD_STAGES = ("skinned_self_intersecting_faces", "posed_self_intersecting_faces", "folded_by_correction",
-               "self_intersecting_faces")
-SHAPE_KEYS = ("displacement_mean_m", "displacement_max_m", "stretch_mean", "stretch_max")
-
-
-def summarise(records):
-    """Counts, rejection reasons and penetration before/after per category pair."""
-    pairs = {}
-    for record in records:
-        for p in record["pairs"]:
-            key = f"{p['categories'][0]} over {p['categories'][1]}"
-            row = pairs.setdefault(key, {"pairs": 0, "before_max_m": 0.0, "after_max_m": 0.0,
-                                         "crossings_before": 0, "crossings_after": 0})
-            row["pairs"] += 1
-            row["before_max_m"] = max(row["before_max_m"], p["before"]["penetration_m"])
-            row["after_max_m"] = max(row["after_max_m"], p["after"]["penetration_m"])
-            row["crossings_before"] += p["before"]["crossings"]
-            row["crossings_after"] += p["after"]["crossings"]
-    reasons = {}
-    for record in records:
-        if record["status"] != "ok":
-            for reason in record["reason"].split("; "):
-                kind = "fold through themselves" if "folds through itself" in reason else "penetration remains"
-                reasons[kind] = reasons.get(kind, 0) + 1
-    folds = {stage: [0, 0] for stage in FOLD_STAGES}  # [layers, faces]
-    shape = {key: [] for key in SHAPE_KEYS}
-    for record in records:
-        for c in record["correction"][1:]:
-            for stage in FOLD_STAGES:
-                folds[stage][0] += c[stage] > 0
-                folds[stage][1] += c[stage]
-            for key in SHAPE_KEYS:
-                shape[key].append(c["shape_change"][key])
-    written = [c for r in records if r["status"] == "ok" for c in r["correction"][1:]]
-    return {
-        "outfits": len(records),
-        "self_intersections": {stage: {"layers": n, "faces": f} for stage, (n, f) in folds.items()},
-        # in the outfits written (the stages above count rejected outfits too)
-        "self_intersections_written": {"layers": sum(c["self_intersecting_faces"] > 0 for c in written),
-                                       "faces": sum(c["self_intersecting_faces"] for c in written)},
-        "shape_change": {key: (float(max(v)) if "max" in key else float(np.mean(v))) if v else None
-                         for key, v in shape.items()},
-        "written": sum(r["status"] == "ok" for r in records),
-        "rejected": sum(r["status"] != "ok" for r in records),
-        "rejected_by_reason": reasons,
-        "pairs": pairs,
-    }
-
-
-def format_table(summary):
-    f = summary["self_intersections"]
-    shape = summary["shape_change"]
-    lines = [
-        f"outfits: {summary['outfits']}, written {summary['written']}, rejected {summary['rejected']}"
-        + "".join(f"; {n} {why}" for why, n in summary["rejected_by_reason"].items()),
-        "garment layers intersecting themselves (layers/faces): "
-        + ", ".join(f"{name} {f[stage]['layers']}/{f[stage]['faces']}" for name, stage in zip(
-            ("skinned", "posed (untangled)", "pushed by the correction", "written"), FOLD_STAGES)),
-    ]
-    if shape["displacement_max_m"] is not None:
-        lines.append(f"shape change from the plain skinned copy: displacement mean {shape['displacement_mean_m'] * 1000:.1f} "
-                     f"mm, max {shape['displacement_max_m'] * 100:.1f} cm; edge stretch mean "
-                     f"{shape['stretch_mean'] * 100:.2f}%, max {shape['stretch_max'] * 100:.0f}%")
-    lines.append(f"{'covering pair':<18} {'pairs':>5} {'max before mm':>14} {'max after mm':>13} "
-                 f"{'crossings before':>17} {'after':>6}")
-    for key, row in sorted(summary["pairs"].items()):
-        lines.append(f"{key:<18} {row['pairs']:>5} {row['before_max_m'] * 1000:>14.2f} "
-                     f"{row['after_max_m'] * 1000:>13.3f} {row['crossings_before']:>17} {row['crossings_after']:>6}")
-    return "\n".join(lines)

@@ -39,6 +39,9 @@ import time
 import numba
 import numpy as np
 
+from lgnprep.appearance.colour import skin_tone
+from lgnprep.appearance.fabric import TILE_M, fabric_texture
+from lgnprep.appearance.lighting import sample_lights
 from lgnprep.categories import LABEL_RGB, LABELS, preview_rgb
 from lgnprep.config import RenderViewsConfig
 from lgnprep.geometry.garment import GarmentField
@@ -121,7 +124,6 @@ def _vertex_normals(vertices, faces):
 def _lit_primitive(pyrender, vertices, faces, normals, rgb=None, fabric=None, uv=None, roughness=0.8):
     """A lit, double-sided surface: its fabric texture (per face corner, tiles of ``TILE_M``
     metres) or one colour; smooth vertex ``normals (V, 3)``."""
-    from lgnprep.appearance.fabric import TILE_M, fabric_texture
 
     if fabric is None or uv is None:
         material = pyrender.MetallicRoughnessMaterial(baseColorFactor=[*rgb, 1.0], metallicFactor=0.0,
@@ -210,8 +212,6 @@ class OutfitScene:
     """
 
     def __init__(self, layers, config, rng, frame=None, appearance=None):
-        from lgnprep.appearance.colour import skin_tone
-        from lgnprep.appearance.lighting import sample_lights
         from lgnprep.render.gl import offscreen_renderer, pyrender_module
 
         pyrender = pyrender_module()

@@ -10,6 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lgnprep.io.atomic import atomic_path  # noqa: E402
+from lgnprep.viz.raster import rasterize  # noqa: E402
 
 #: View name -> (horizontal axis, sign), (vertical axis, sign), (depth axis towards viewer, sign)
 VIEWS = {
@@ -24,7 +25,6 @@ def draw_meshes(ax, meshes, view="front", pixels=480):
     """Draw ``[(vertices (V, 3), faces (F, 3), rgb), ...]`` on ``ax`` from a named view; ``rgb``
     is one colour ``(3,)`` or one per face ``(F, 3)``. Flat-shaded (two-sided: open garments),
     rasterised with a z-buffer (:mod:`lgnprep.viz.raster`) at ``pixels`` along the longer side."""
-    from lgnprep.viz.raster import rasterize
 
     (h, hs), (v, vs), (d, ds) = VIEWS[view]
     corners, depths, colours = [], [], []

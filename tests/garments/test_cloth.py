@@ -212,7 +212,7 @@ def test_drape_poses_drapes_the_skinned_garment_on_the_posed_body(cloth_library)
     from lgnprep.garments.pattern import stretch_summary
     from lgnprep.geometry import signed_distance
     from lgnprep.geometry.triangles import self_intersecting_faces
-    from lgnprep.outfits.combine import Posing
+    from lgnprep.outfits.posing import Posing
 
     _, folders, _, _ = cloth_library
     skirt = load_garment(folders[0])

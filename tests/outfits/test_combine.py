@@ -130,6 +130,7 @@ def test_the_body_model_load_is_timed_apart_from_the_outfit(library, rules, tmp_
     import time
 
     from lgnprep.outfits import combine as module
+    from lgnprep.outfits.plan import plan_specs
 
     loads = []
 
@@ -139,7 +140,7 @@ def test_the_body_model_load_is_timed_apart_from_the_outfit(library, rules, tmp_
 
     monkeypatch.setattr(module, "_POSING", None)
     monkeypatch.setattr(module, "load_body_model", slow_load)
-    specs = module.plan_specs(library, ["rest", "walk"], 1, 5, rules_path=rules, log=lambda message: None)
+    specs = plan_specs(library, ["rest", "walk"], 1, 5, rules_path=rules, log=lambda message: None)
     first, second = (module.run_spec(spec, tmp_path) for spec in specs)
     assert loads == [1]  # once per process
     assert first["setup_seconds"] >= 0.5 and second["setup_seconds"] == 0.0
@@ -177,7 +178,7 @@ def test_shrunk_shirt_is_pushed_out_only_near_the_conflict(library, anny_availab
     rules_path = Path(library).parent / "shirt_only.yaml"
     rules_path.write_text("combinations:\n  - name: shirt\n    layers: [shirt]\n")
     job = plan(library, ["t_pose"], 1, 0, rules_path=rules_path, log=lambda m: None)[0]
-    body, shirt = job["layers"]
+    body, shirt = job.layers
     v = shirt["vertices"].copy()
     sdf, closest = signed_distance(body["vertices"], body["faces"], v, return_closest=True)
     centre = v[np.argmin(np.linalg.norm(v - [0.0, 0.25, 0.2], axis=1))]  # the chest
@@ -203,7 +204,7 @@ def test_bad_inputs_get_clear_errors(library, tmp_path):
     bad.write_text("combinations:\n  - name: x\n    layers: [shirt, hat]\n")
     with pytest.raises(LgnprepError, match="unknown category 'hat'"):
         combine(library, tmp_path / "o", poses=1, count=1, rules_path=bad, log=lambda m: None)
-    with pytest.raises(LgnprepError, match="--poses 9"):
+    with pytest.raises(LgnprepError, match=r"key 'poses': 9: the pose library has 7 poses \(rest, "):
         combine(library, tmp_path / "o", poses=9, count=1, log=lambda m: None)
     with pytest.raises(LgnprepError, match="unknown parameter 'height2'"):
         combine(library, tmp_path / "o", poses=1, count=1, body_params="height2=1", log=lambda m: None)

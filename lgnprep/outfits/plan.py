@@ -1,0 +1,102 @@
+"""What ``lgnprep combine`` makes, planned in the main process: garment combinations drawn from
+the library by the combination rules, each in each pose, as frozen :class:`OutfitSpec` records (light:
+the garments by reference; the posing is done by the worker that makes the outfit,
+:func:`lgnprep.outfits.posing.pose_job`)."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lgnprep.appearance.colour import skin_tone
+from lgnprep.appearance.hair import sample_hair
+from lgnprep.appearance.lighting import sample_lights
+from lgnprep.body.anny_body import PHENOTYPE_LABELS, check_phenotype, sample_phenotype
+from lgnprep.body.poses import pose_names
+from lgnprep.errors import LgnprepError
+from lgnprep.garments.library import list_library, load_garment
+from lgnprep.outfits.rules import load_rules, sample_outfits
+from lgnprep.run.seeds import derive_seed
+
+
+@dataclass(frozen=True)
+class OutfitSpec:
+    """One outfit to make: a combination in one pose, not yet posed."""
+
+    id: str  # o<combination index>_<pose>
+    combination: str  # the rule's name
+    pose: str
+    covers: tuple  # ((outer layer, inner layer), ...): layer 0 is the body
+    seed: int  # the run's
+    outfit_seed: int  # the combination's (the same in all its poses)
+    phenotype: dict  # anny's parameters, or None for its defaults
+    appearance: dict  # skin_rgb, hair, lights (:func:`outfit_appearance`)
+    garments: tuple  # the Garments worn, inside out
+    drape_poses: bool = False  # drape cloth garments again on the posed body
+
+    @property
+    def garment_faces(self):
+        """The outfit's size (its garments' faces): the largest are handed out first."""
+        return sum(len(g.faces) for g in self.garments)
+
+
+def parse_body_params(text):
+    """``None``/``"default"`` (anny's defaults), ``"random"`` or ``"gender=0.3,weight=0.6"``."""
+    if text in (None, "", "default"):
+        return "default"
+    if text == "random":
+        return "random"
+    values = {}
+    for item in text.split(","):
+        key, _, value = item.partition("=")
+        key = key.strip()
+        if key not in PHENOTYPE_LABELS:
+            raise LgnprepError(f"--body-params {text!r}: unknown parameter {key!r} "
+                               f"(expected {', '.join(PHENOTYPE_LABELS)}, or 'random')")
+        try:
+            values[key] = float(value)
+        except ValueError:
+            raise LgnprepError(f"--body-params {text!r}: {key}={value!r} is not a number")
+    return check_phenotype(values)
+
+
+def outfit_appearance(seed):
+    """Skin tone, hair and light rig of one combination (the same in all its poses)."""
+    rng = np.random.default_rng(seed)
+    return {"skin_rgb": [float(c) for c in skin_tone(rng)], "hair": sample_hair(rng), "lights": sample_lights(rng)}
+
+
+def plan_specs(library, poses, count, seed, body_params="default", rules_path=None, drape_poses=False, log=print):
+    """Every outfit to make (:class:`OutfitSpec`): combinations drawn from the library with the
+    rules, each in each of ``poses`` (a count of the library's first poses or their names, as
+    :meth:`lgnprep.config.CombineConfig.check` has validated them), with its phenotype,
+    appearance and garments."""
+    rules = load_rules(rules_path)
+    poses = resolve_poses(poses)
+    garments = {}
+    for folder in list_library(library):
+        garment = load_garment(folder)
+        garments[garment.id] = garment
+    drawn = sample_outfits([g.meta for g in garments.values()], rules, count, np.random.default_rng(seed))
+    specs = []
+    for index, (combination, chosen) in enumerate(drawn):
+        outfit_seed = derive_seed(seed, f"outfit-{index}")
+        if body_params == "random":
+            phenotype = sample_phenotype(np.random.default_rng(outfit_seed))
+        elif body_params == "default":
+            phenotype = None
+        else:
+            phenotype = body_params
+        appearance = outfit_appearance(derive_seed(outfit_seed, "appearance"))
+        worn = [garments[meta["id"]] for meta in chosen]
+        for pose in poses:
+            specs.append(OutfitSpec(
+                id=f"o{index:04d}_{pose}", combination=combination.name, pose=pose,
+                covers=tuple(tuple(pair) for pair in combination.covers), seed=seed, outfit_seed=outfit_seed,
+                phenotype=phenotype, appearance=appearance, garments=tuple(worn), drape_poses=bool(drape_poses)))
+    log(f"planned {len(specs)} outfits: {len(drawn)} combinations x {len(poses)} poses ({', '.join(poses)})")
+    return specs
+
+
+def resolve_poses(poses):
+    """``7`` -> the library's first 7 pose names; a list of names as it is."""
+    return pose_names()[:poses] if isinstance(poses, int) else list(poses)

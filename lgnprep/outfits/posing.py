@@ -1,0 +1,167 @@
+"""Posing an outfit (in the worker that makes it): the body in the pose, every garment moved
+onto it (MakeHuman garments refitted from their ``.mhclo`` rows, others carried along the body's
+shape change, then posed by their skinning weights, untangled, optionally draped again), the
+hair, as a frozen :class:`OutfitJob`. Bodies, posed garments and hair are cached per process."""
+
+import dataclasses
+from dataclasses import dataclass
+
+import igl
+import numpy as np
+
+from lgnprep.appearance.fabric import fabric_for_skin
+from lgnprep.appearance.hair import hair_mesh, pose_hair
+from lgnprep.body.anny_body import check_phenotype, make_body
+from lgnprep.categories import BODY, variant_of
+from lgnprep.garments import makehuman
+from lgnprep.garments.skinning import pose_garment
+from lgnprep.geometry.triangles import barycentric
+from lgnprep.geometry.untangle import untangle
+from lgnprep.run.bounded import Bounded
+
+
+@dataclass(frozen=True)
+class OutfitJob:
+    """One outfit on its posed body, ready for the correction. ``layers``: a dict per layer,
+    the body first (``category``, ``name``, ``source``, ``sha256``, ``vertices``, ``faces``; a
+    garment also ``variant``, ``licence``, ``library_path``, ``skinned``, ``uv``, ``fabric``,
+    ``posing``)."""
+
+    id: str
+    combination: str
+    pose: str
+    covers: tuple  # ((outer, inner), ...)
+    seed: int
+    outfit_seed: int
+    body: dict  # the body's metadata (model, phenotype, pose)
+    layers: list
+    appearance: dict
+    hair: tuple  # (vertices, faces)
+
+
+class BodyCache:
+    """``make_body`` results by (phenotype, pose): each is needed by many garments (the most
+    recent 32 kept)."""
+
+    def __init__(self, size=32):
+        self._bodies = Bounded(size)
+
+    def get(self, phenotype, pose):
+        phenotype = check_phenotype(phenotype)
+        key = (tuple(sorted(phenotype.items())), pose)
+        return self._bodies.get(key, lambda: make_body(phenotype, pose))
+
+
+def dress_garment(garment, phenotype, pose, bodies):
+    """The garment's vertices on the body of ``phenotype`` in ``pose`` (faces unchanged).
+
+    * MakeHuman garments (with ``mhclo`` rows) are refitted to the target body's rest shape
+      exactly as MakeHuman does, then posed by skinning from the rest pose.
+    * Other garments are bound to the body they were made or imported on. If the target
+      phenotype differs, each vertex follows the body's shape change at its closest body point
+      (barycentric blend of the per-vertex body displacement, same pose), then it is posed.
+    """
+    target = bodies.get(phenotype, pose)
+    if garment.mhclo:
+        rest = bodies.get(phenotype, "rest")
+        fitted = makehuman.fit(garment.mhclo, rest.full_rest_vertices)
+        return pose_garment(fitted, garment.bones, garment.weights, rest, target)
+    spec = garment.meta["body"]
+    bound = bodies.get(spec["phenotype"], spec["pose"])
+    target_bound = bodies.get(phenotype, spec["pose"])
+    vertices = garment.vertices
+    if not np.array_equal(bound.vertices, target_bound.vertices):
+        _, face, closest = igl.point_mesh_squared_distance(vertices, bound.vertices, bound.faces)
+        tri = bound.faces[face]
+        bary = barycentric(closest, bound.vertices[tri])
+        shift = target_bound.vertices - bound.vertices
+        vertices = vertices + np.einsum("nk,nkd->nd", bary, shift[tri])
+    return pose_garment(vertices, garment.bones, garment.weights, target_bound, target)
+
+
+class PosedGarments:
+    """Garments dressed on a body in a pose, untangled: ``(skinned, untangle report)`` by
+    (garment, phenotype, pose), computed once while kept (many outfits share a garment; the
+    most recent 64 kept)."""
+
+    def __init__(self, bodies, size=64):
+        self.bodies = bodies
+        self._posed = Bounded(size)
+
+    def get(self, garment, phenotype, pose, drape=False):
+        """``drape``: a cloth garment (one with a pattern) is draped again on the posed body,
+        from its skinned and untangled shape (:func:`drape_on_pose`)."""
+        drape = bool(drape) and garment.pattern is not None
+        key = (garment.id, tuple(sorted(check_phenotype(phenotype).items())), pose, drape)
+
+        def make():
+            skinned = dress_garment(garment, phenotype, pose, self.bodies)
+            tangle = untangle(skinned, garment.faces)
+            if drape:
+                tangle = dataclasses.replace(tangle, vertices=drape_on_pose(
+                    garment, tangle.vertices, self.bodies.get(phenotype, pose)))
+            return skinned, tangle
+
+        return self._posed.get(key, make)
+
+
+def drape_on_pose(garment, vertices, body):
+    """``garment`` (a cloth garment: its ``pattern`` the rest shape) draped on ``body`` from
+    ``vertices`` (its skinned shape there), as the library drapes it on the making pose (the
+    waist of skirts and pants held, the same settings, cached by content); ``combine
+    --drape-poses``. The cloth's vertices nearer the body than its clearance are set off it."""
+    from lgnprep.garments.cloth import clear_body, waist_loop
+    from lgnprep.garments.drape import DrapeSettings, drape
+
+    recorded = ((garment.meta.get("cloth") or {}).get("config") or {}).get("drape")
+    settings = DrapeSettings.from_dict(recorded) if recorded else DrapeSettings()
+    pinned = waist_loop(vertices, garment.faces) if garment.category in ("skirt", "pant") else np.zeros(0, np.int64)
+    draped, _ = drape(vertices, garment.faces, garment.pattern, pinned, body.vertices, body.faces, settings)
+    return clear_body(draped, body)[0]
+
+
+class Posing:
+    """What posing an outfit needs, cached: bodies, posed garments, hair meshes."""
+
+    def __init__(self):
+        self.bodies = BodyCache()
+        self.garments = PosedGarments(self.bodies)
+        self.hairs = Bounded(8)
+
+
+def pose_job(spec, posing):
+    """The :class:`OutfitJob` of ``spec`` (an :class:`~lgnprep.outfits.plan.OutfitSpec`): the body
+    in the pose, every garment moved onto it (MakeHuman garments refitted from their ``.mhclo``
+    rows, others carried along the body's shape change, then posed by their skinning weights)
+    and untangled. ``posing``: a :class:`Posing` (its caches are shared by the outfits one
+    process makes)."""
+    phenotype, pose, appearance = spec.phenotype, spec.pose, spec.appearance
+    bodies = posing.bodies
+    key = (tuple(sorted(check_phenotype(phenotype).items())), appearance["hair"]["style"])
+    hair = posing.hairs.get(key, lambda: hair_mesh(bodies.get(phenotype, "rest"), appearance["hair"]["style"]))
+    body = bodies.get(phenotype, pose)
+    layers = [{
+        "category": BODY, "name": BODY, "source": "anny", "sha256": None,
+        "vertices": body.vertices, "faces": body.faces,
+    }]
+    for garment in spec.garments:
+        skinned, tangle = posing.garments.get(garment, phenotype, pose, drape=spec.drape_poses)
+        layers.append({
+            "category": garment.category, "name": garment.id,
+            "variant": variant_of(garment.meta),
+            "source": f"{garment.id} ({garment.meta['source']})",
+            "licence": garment.meta.get("licence"),
+            "library_path": str(garment.path), "sha256": garment.meta["sha256"],
+            "vertices": tangle.vertices, "faces": garment.faces, "skinned": skinned,
+            "uv": garment.uv, "fabric": fabric_for_skin(garment.fabric, appearance["skin_rgb"]),
+            "posing": {"skinned_self_intersecting_faces": tangle.faces_before,
+                       "posed_self_intersecting_faces": tangle.faces_after,
+                       "posing_untangle_rounds": tangle.rounds,
+                       "posing_untangled_vertices": tangle.moved_vertices},
+        })
+    return OutfitJob(
+        id=spec.id, combination=spec.combination, pose=pose, covers=spec.covers, seed=spec.seed,
+        outfit_seed=spec.outfit_seed, body={"model": "anny", **body.metadata, "phenotype": body.phenotype},
+        layers=layers, appearance=appearance, hair=(pose_hair(hair[0], bodies.get(phenotype, "rest"), body), hair[1]))
+
+
