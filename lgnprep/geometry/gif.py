@@ -81,7 +81,6 @@ def gif_level_set(winding, bounds, resolution, w_h=W_H, delta=GIF_DELTA, mesh=No
     step = (high - low).max() / (resolution - 1)
     shape = np.maximum(np.ceil((high - low) / step).astype(int) + 1, 2)
     if mesh is not None:
-
         cells = shape - 1
         grid = Grid(origin=low, spacing=float(step), shape=tuple(int(n) + 1 for n in -(-cells // block) * block))
         found, values, _ = refine_level_set(winding, lambda w: open_region(w, w_h) - delta, *mesh, grid, block)

@@ -250,7 +250,6 @@ class Run:
         self.model = LayeredGarmentNet(config.model).to(self.device)
         self.frozen_normals = config.train.normal_weights is not None
         if self.frozen_normals:
-
             load_normal_weights(self.model, config.train.normal_weights)
             for network in (self.model.normal_front, self.model.normal_back):
                 network.requires_grad_(False)
