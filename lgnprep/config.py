@@ -35,6 +35,8 @@ from lgnprep.io import safety
 DATASET_CONFIG = "lgnprep.yaml"
 #: Packaged network presets (``lgnprep/presets/<name>.yaml``).
 PRESETS = ("tiny", "paper")
+#: The training schemes of ``train.optimiser`` (lgnprep/net/train.py).
+OPTIMISERS = ("joint", "authors")
 #: How pixel-aligned features are read where a point projects off the image (``model.feature_padding``).
 FEATURE_PADDINGS = ("border", "zeros")
 
@@ -337,6 +339,9 @@ class TrainConfig(_Section):
     cov_weight: float = 1.0  # L_cov beside L_sdf in the cov phase (the paper's addition)
     cov_lambda: float = 0.2  # lambda of L_cov (the paper)
     gif_loss: str = "bce"  # "bce" (the authors' code) or "l1" (SPEC.md's |h - h^|)
+    # joint: one Adam, one summed step per batch; authors: an Adam per layer holding the shared
+    # encoder, L1 then IGR (then GIF) steps per item and layer, as their sdf_trainer.py (docs/net.md)
+    optimiser: str = "joint"
     device: typing.Optional[str] = None  # cpu or cuda (default: cuda when available)
     # PIFuHD's pretrained normal networks (their pifuhd.pt, CC BY-NC 4.0; lgnprep/net/weights.py):
     # loaded and frozen, as the authors start; None: trained from scratch in the masks phase
@@ -348,6 +353,8 @@ class TrainConfig(_Section):
         _positive(where, lr=self.lr, checkpoint_every=self.checkpoint_every)
         if self.gif_loss not in ("bce", "l1"):
             raise ConfigError(f"{where}: key 'gif_loss': {self.gif_loss!r} (expected bce or l1)")
+        if self.optimiser not in OPTIMISERS:
+            raise ConfigError(f"{where}: key 'optimiser': {self.optimiser!r} (expected {' or '.join(OPTIMISERS)})")
         names = ("masks", "fields", "cov")
         for k, phase in enumerate(self.phases):
             if phase.name not in names:

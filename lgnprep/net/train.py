@@ -100,8 +100,9 @@ def _per_row(values, items, index):
     return values[items, :, index]
 
 
-def field_losses(model, batch, train_config, with_cov=False):
-    """``(l_sdf, l_gif, l_igr, l_cov)`` on the predicted inputs of the frozen generators."""
+def field_losses(model, batch, train_config, with_cov=False, with_igr=True, with_gif=True):
+    """``(l_sdf, l_gif, l_igr, l_cov)`` on the predicted inputs of the frozen generators; a term
+    not asked for (``with_igr``, ``with_gif``, ``with_cov``) is 0 and costs nothing."""
     items, slots, masks, indicator, front, back = predicted_inputs(model, batch)
     index = torch.as_tensor(slots, device=items.device)
     calib = batch["calib"][items]
@@ -109,21 +110,28 @@ def field_losses(model, batch, train_config, with_cov=False):
     def sdf(points):
         return model.query_sdf(features, calib, points, slots)
 
-    s, grad_points = losses.layer_sdf_and_gradient(sdf, batch["sdf_points"][items])
+    if with_igr:
+        s, grad_points = losses.layer_sdf_and_gradient(sdf, batch["sdf_points"][items])
+    else:
+        s = sdf(batch["sdf_points"][items])
     l_sdf = losses.sdf_loss(s, _per_row(batch["sdf_values"], items, index))
-    s_surface, grad_surface = losses.layer_sdf_and_gradient(sdf, batch["surface_points"][items])
-    own = batch["surface_slot"][items] == index[:, None]  # (N, S): a row's own surface samples
-    weights = (train_config.igr_surface, train_config.igr_normal, train_config.igr_eikonal, train_config.igr_zero)
-    l_igr = losses.igr_loss(s_surface[own], grad_surface[own], batch["surface_normals"][items][own],
-                            s.reshape(-1), grad_points.reshape(-1, 3), weights)
+    l_gif = l_cov = l_igr = s.new_zeros(())
+    if with_igr:
+        s_surface, grad_surface = losses.layer_sdf_and_gradient(sdf, batch["surface_points"][items])
+        own = batch["surface_slot"][items] == index[:, None]  # (N, S): a row's own surface samples
+        weights = (train_config.igr_surface, train_config.igr_normal, train_config.igr_eikonal,
+                   train_config.igr_zero)
+        l_igr = losses.igr_loss(s_surface[own], grad_surface[own], batch["surface_normals"][items][own],
+                                s.reshape(-1), grad_points.reshape(-1, 3), weights)
     garment = index > 0
     g_items, g_slots = items[garment], [k for k in slots if k > 0]
-    l_gif = l_cov = s.new_zeros(())
-    if g_slots:
+    if g_slots and (with_gif or with_cov):
         visible = batch["visible"][g_items, index[garment]][:, None]
         gif_features = model.encode_gif(visible, indicator[garment])
-        h = model.query_gif(gif_features, calib[garment], batch["gif_points"][g_items], g_slots)
-        l_gif = losses.gif_loss(h, _per_row(batch["gif_values"], g_items, index[garment]), train_config.gif_loss)
+        if with_gif:
+            h = model.query_gif(gif_features, calib[garment], batch["gif_points"][g_items], g_slots)
+            l_gif = losses.gif_loss(h, _per_row(batch["gif_values"], g_items, index[garment]),
+                                    train_config.gif_loss)
         if with_cov:
             with torch.no_grad():
                 h_sdf = model.query_gif(gif_features, calib[garment], batch["sdf_points"][g_items], g_slots)
@@ -132,6 +140,17 @@ def field_losses(model, batch, train_config, with_cov=False):
             h_all = _scatter(h_sdf, g_items, index[garment], (b, p, k), fill=1.0)
             l_cov = losses.covering_loss(s_all, h_all, batch["covers"], train_config.cov_lambda)
     return l_sdf, l_gif, l_igr, l_cov
+
+
+def one_layer(batch, item, slot):
+    """The batch narrowed to one item with one layer present (the authors' batch of 1, layer by
+    layer): every tensor's row ``item``, ``present`` kept for ``slot`` only, its covers kept."""
+    narrowed = {key: (value[item:item + 1] if torch.is_tensor(value) else [value[item]])
+                for key, value in batch.items()}
+    present = torch.zeros_like(narrowed["present"])
+    present[0, slot] = narrowed["present"][0, slot]
+    narrowed["present"] = present
+    return narrowed
 
 
 def _scatter(rows, items, index, shape, fill=0.0):
@@ -253,7 +272,23 @@ class Run:
             load_normal_weights(self.model, config.train.normal_weights)
             for network in (self.model.normal_front, self.model.normal_back):
                 network.requires_grad_(False)
-        self.optimiser = torch.optim.Adam([p for p in self.model.parameters() if p.requires_grad], lr=config.train.lr)
+        lr = config.train.lr
+        # joint: one Adam over every trainable weight, one summed step per batch. authors: the masks
+        # phase as joint; the field phases give each layer its own Adam, each holding the shared
+        # encoder (theirs: sdf_trainer.py), stepped per item and layer: L1, then IGR, then (a
+        # garment) the GIF with the GIF encoder and that garment's GIF decoder; the covering loss
+        # (the paper's addition, not in their trainer) one more step per item over every decoder
+        self.optimiser = torch.optim.Adam([p for p in self.model.parameters() if p.requires_grad], lr=lr)
+        self.layer_optimisers = self.gif_optimisers = ()
+        self.cov_optimiser = None
+        if config.train.optimiser == "authors":
+            encoder = list(self.model.sdf_encoder.parameters())
+            gif_encoder = list(self.model.gif_encoder.parameters())
+            self.layer_optimisers = [torch.optim.Adam(encoder + list(decoder.parameters()), lr=lr)
+                                     for decoder in self.model.sdf_decoders]
+            self.gif_optimisers = [torch.optim.Adam(gif_encoder + list(decoder.parameters()), lr=lr)
+                                   for decoder in self.model.gif_decoders]
+            self.cov_optimiser = torch.optim.Adam(encoder + list(self.model.sdf_decoders.parameters()), lr=lr)
         self.schedule = _schedule(config.train)
         self.total = sum(n for _, n in self.schedule)
         self.step = self.epoch = self.position = 0
@@ -266,6 +301,8 @@ class Run:
             state = load_checkpoint(self.last, self.device)
             self.model.load_state_dict(state["model"])
             self.optimiser.load_state_dict(state["optimizer"])
+            for optimiser, saved in zip(self._authors_optimisers(), state.get("authors_optimizers", [])):
+                optimiser.load_state_dict(saved)
             self.step, self.epoch, self.position = state["step"], state["epoch"], state["position"]
             torch.set_rng_state(state["torch_rng"])
             log(f"resumed from {self.last} at step {self.step}")
@@ -296,9 +333,55 @@ class Run:
                 yield _to(batch, self.device)
             self.epoch, self.position = self.epoch + 1, 0
 
+    def _authors_optimisers(self):
+        return [*self.layer_optimisers, *self.gif_optimisers, *([self.cov_optimiser] if self.cov_optimiser else [])]
+
+    def _update(self, optimiser, loss):
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+
+    def authors_step(self, batch, phase):
+        """The authors' scheme for one batch of the field phases (``train.optimiser: authors``):
+        per item, per present layer, an L1 step, an IGR step and (a garment) a GIF step, each
+        with that layer's own optimiser after encoding again; in the cov phase one covering step
+        per item. Returns ``(loss, terms)``: the terms summed over the steps, the loss their
+        weighted sum (as the joint step's)."""
+        weights = self.config.train
+        sums = dict.fromkeys(COLUMNS[3:-1], 0.0)
+        for item in range(len(batch["present"])):
+            for slot in torch.nonzero(batch["present"][item] > 0).flatten().tolist():
+                layer = one_layer(batch, item, slot)
+                l_sdf = field_losses(self.model, layer, weights, with_igr=False, with_gif=False)[0]
+                self._update(self.layer_optimisers[slot], l_sdf)
+                l_igr = field_losses(self.model, layer, weights, with_gif=False)[2]
+                self._update(self.layer_optimisers[slot], weights.igr_weight * l_igr)
+                sums["l_sdf"] += float(l_sdf)
+                sums["l_igr"] += float(l_igr)
+                if slot > 0:
+                    l_gif = field_losses(self.model, layer, weights, with_igr=False)[1]
+                    self._update(self.gif_optimisers[slot - 1], l_gif)
+                    sums["l_gif"] += float(l_gif)
+            if phase == "cov":
+                whole = {key: (value[item:item + 1] if torch.is_tensor(value) else [value[item]])
+                         for key, value in batch.items()}
+                l_cov = field_losses(self.model, whole, weights, with_cov=True, with_igr=False, with_gif=False)[3]
+                if l_cov.requires_grad:
+                    self._update(self.cov_optimiser, weights.cov_weight * l_cov)
+                sums["l_cov"] += float(l_cov)
+        terms = {k: torch.tensor(v) for k, v in sums.items()}
+        loss = (terms["l_sdf"] + terms["l_gif"] + weights.igr_weight * terms["l_igr"]
+                + weights.cov_weight * terms["l_cov"])
+        return loss, terms
+
     def train_step(self, batch, phase):
-        """One optimiser step of ``phase``; returns ``(loss, terms, seconds)``."""
+        """One step of ``phase`` (a batch); returns ``(loss, terms, seconds)``."""
         start = time.perf_counter()
+        if phase != "masks" and self.config.train.optimiser == "authors":
+            self.model.train()
+            loss, terms = self.authors_step(batch, phase)
+            self.step += 1
+            return loss, terms, time.perf_counter() - start
         self.model.train()
         zero = torch.zeros((), device=self.device)
         terms = dict.fromkeys(COLUMNS[3:-1], zero)
@@ -320,7 +403,8 @@ class Run:
     def checkpoint(self):
         state = {"step": self.step, "epoch": self.epoch, "position": self.position,
                  "model": self.model.state_dict(), "optimizer": self.optimiser.state_dict(),
-                 "config": self.config.net_dict(), "torch_rng": torch.get_rng_state(), "slots": list(SLOTS)}
+                 "config": self.config.net_dict(), "torch_rng": torch.get_rng_state(), "slots": list(SLOTS),
+                 "authors_optimizers": [o.state_dict() for o in self._authors_optimisers()]}
         _save(self.out / "checkpoints" / f"step-{self.step:06d}.pt", state)
         _save(self.last, state)
 

@@ -181,3 +181,62 @@ def test_pretrained_normal_networks_stay_frozen_while_the_rest_trains(shards, tm
 def _write(path, config):
     path.write_text(yaml.safe_dump(config))
     return path
+
+
+def test_the_authors_optimiser_steps_each_layer_with_its_own_adam(shards, tmp_path):
+    """``train.optimiser: authors``: per item and layer an L1 and an IGR step with that layer's
+    Adam (holding the shared encoder) and a GIF step for a garment; the other layers' decoders do
+    not move. Checked on one field step of one item (the body, a shirt and a coat)."""
+    import torch
+
+    from lgnprep.config import load_config
+    from lgnprep.net.train import Run
+
+    config = yaml.safe_load(open("pipelines/tiny.yaml"))
+    config["train"].update(optimiser="authors", phases=[{"name": "fields", "steps": 1}])
+    config["data"].update(sdf_points=128, gif_points=64, surface_points=64, batch_size=1)
+    run = Run(shards / "shards", load_config(_write(tmp_path / "c.yaml", config)), tmp_path / "run")
+    before = {k: v.clone() for k, v in run.model.state_dict().items()}
+    batch = next(run.batches())
+    present = torch.nonzero(batch["present"][0] > 0).flatten().tolist()
+    assert present == [0, 1, 3]  # the body, the shirt and the coat slots
+    run.train_step(batch, "fields")
+    after = run.model.state_dict()
+
+    def steps(optimiser, parameter):
+        return int(optimiser.state[parameter]["step"]) if parameter in optimiser.state else 0
+
+    encoder = next(run.model.sdf_encoder.parameters())
+    for slot in present:
+        decoder = next(run.model.sdf_decoders[slot].parameters())
+        assert steps(run.layer_optimisers[slot], decoder) == 2 and steps(run.layer_optimisers[slot], encoder) == 2
+    for slot in present[1:]:
+        assert steps(run.gif_optimisers[slot - 1], next(run.model.gif_decoders[slot - 1].parameters())) == 1
+    for slot in set(range(len(run.model.sdf_decoders))) - set(present):
+        for key in before:
+            if key.startswith(f"sdf_decoders.{slot}."):
+                assert torch.equal(before[key], after[key]), key
+    assert not torch.equal(before["sdf_decoders.1.layers.0.weight"], after["sdf_decoders.1.layers.0.weight"])
+    assert not run.optimiser.state  # the joint Adam is the masks phase's only
+
+
+def test_the_authors_optimiser_resumes_exactly(shards, tmp_path):
+    """Its per-layer optimisers go into the checkpoint: a resumed run equals the straight one."""
+    import torch
+
+    from lgnprep.net.train import train
+
+    config = yaml.safe_load(open("pipelines/tiny.yaml"))
+    config["train"].update(optimiser="authors", checkpoint_every=3,
+                           phases=[{"name": "masks", "steps": 2}, {"name": "fields", "steps": 3},
+                                   {"name": "cov", "steps": 2}])
+    config["data"].update(sdf_points=128, gif_points=64, surface_points=64, batch_size=1)
+    path = _write(tmp_path / "c.yaml", config)
+    train(shards / "shards", path, tmp_path / "straight", log=lambda m: None)
+    train(shards / "shards", path, tmp_path / "resumed", max_steps=4, log=lambda m: None)
+    train(shards / "shards", path, tmp_path / "resumed", log=lambda m: None)
+    a = torch.load(tmp_path / "straight" / "checkpoints" / "last.pt", weights_only=True)
+    b = torch.load(tmp_path / "resumed" / "checkpoints" / "last.pt", weights_only=True)
+    assert a["step"] == b["step"] == 7 and len(a["authors_optimizers"]) > 0
+    for key, value in a["model"].items():
+        assert torch.equal(value, b["model"][key]), key
