@@ -57,6 +57,18 @@ class Context:
     config: Config
     out: Path
     results: list = field(default_factory=list)
+    seeds: tuple = ()  # training seeds (``--seeds``); empty: the config's train.seed alone
+
+    @property
+    def train_seeds(self):
+        return tuple(self.seeds) or (self.config.train.seed,)
+
+    def run_of(self, seed):
+        """The training folder of one seed: ``run/`` for the first, ``run-seed<N>/`` for others."""
+        return self.run if seed == self.train_seeds[0] else self.out / f"{RUN_DIR}-seed{seed}"
+
+    def pred_of(self, seed):
+        return self.pred if seed == self.train_seeds[0] else self.out / f"{PRED_DIR}-seed{seed}"
 
     @property
     def library(self):
@@ -161,11 +173,18 @@ def stage_views(ctx):
 
 
 def stage_train(ctx):
+    from dataclasses import replace
+
     from lgnprep.net.train import train
 
-    last = train(ctx.shards, ctx.config, ctx.run, log=_quiet)
-    return {"files": [last, ctx.run / METRICS], "pictures": [ctx.run / LOSS_PICTURE],
-            "summary": f"checkpoint {last.relative_to(ctx.out)}"}
+    files = []
+    for seed in ctx.train_seeds:
+        config = ctx.config.replace(train=replace(ctx.config.train, seed=seed))
+        files += [train(ctx.shards, config, ctx.run_of(seed), log=_quiet), ctx.run_of(seed) / METRICS]
+    seeds = ctx.train_seeds
+    seeds = f" ({len(seeds)} seeds: {', '.join(map(str, seeds))})" if len(seeds) > 1 else ""
+    return {"files": files, "pictures": [ctx.run / LOSS_PICTURE],
+            "summary": f"checkpoint {files[0].relative_to(ctx.out)}{seeds}"}
 
 
 def stage_infer(ctx):
@@ -183,11 +202,13 @@ def stage_infer(ctx):
     data = read_views(index[outfit_id][1], outfit_id)
     meta = read_meta(ctx.outfits / outfit_id)
     layers = categories(meta)
-    model, _ = load_model(ctx.run / "checkpoints" / "last.pt")
-    meshes, _ = infer(model, data["rgb"][holdout], data["segmentation"][holdout],
-                      data["calib"][holdout].astype(np.float64), layers, covers(meta),
-                      ctx.config.infer.resolution, ctx.config.infer.epsilon)
-    files = write_meshes(ctx.pred, meshes, layers)
+    files = []
+    for seed in reversed(ctx.train_seeds):  # the first seed's meshes last: they are the ones shown
+        model, _ = load_model(ctx.run_of(seed) / "checkpoints" / "last.pt")
+        meshes, _ = infer(model, data["rgb"][holdout], data["segmentation"][holdout],
+                          data["calib"][holdout].astype(np.float64), layers, covers(meta),
+                          ctx.config.infer.resolution, ctx.config.infer.epsilon)
+        files = write_meshes(ctx.pred_of(seed), meshes, layers) + files
     shown = [(v, f, preview_rgb(layers[k])) for k, (v, f) in meshes.items() if len(f)]
     seen = "held-out outfit" if held else "an outfit trained on"
     contact_sheet(ctx.pred / "reconstruction.png", [(f"{outfit_id} view {holdout} ({seen})", shown)])
@@ -196,10 +217,15 @@ def stage_infer(ctx):
 
 
 def stage_eval(ctx):
-    from lgnprep.net.evaluate import evaluate, format_report
+    from lgnprep.net.evaluate import evaluate, format_report, over_seeds
 
     outfit_id = ctx.results[-1]["outfit"]
-    result = evaluate(ctx.pred, ctx.outfits / outfit_id)
+    runs = {}
+    for seed in ctx.train_seeds:
+        runs[seed] = evaluate(ctx.pred_of(seed), ctx.outfits / outfit_id)
+        if seed != ctx.train_seeds[0]:
+            write_text(ctx.pred_of(seed) / EVAL, json.dumps(runs[seed], indent=1))
+    result = over_seeds(runs)  # pred/eval.json: the mean and spread over the seeds (one: its own figures)
     write_text(ctx.pred / EVAL, json.dumps(result, indent=1))
     return {"files": [ctx.pred / EVAL], "pictures": [], "summary": format_report(result), "metrics": result}
 
@@ -236,15 +262,17 @@ STAGES = (("garments", stage_garments), ("combine", stage_combine), ("sample-fie
           ("render-views", stage_views), ("train", stage_train), ("infer", stage_infer), ("eval", stage_eval))
 
 
-def run_pipeline(config_path, out, log=print):
-    """Run every stage of the pipeline config into ``out``; returns the stage results."""
+def run_pipeline(config_path, out, log=print, seeds=()):
+    """Run every stage of the pipeline config into ``out``; returns the stage results.
+    ``seeds``: training seeds; the network is trained, inferred and evaluated once per seed, and
+    ``pred/eval.json`` holds the mean and spread (default: the config's ``train.seed``)."""
     from lgnprep.report import write_report
 
     config = load_config(config_path)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_text(out / resolved_config("pipeline"), yaml.safe_dump(config.as_dict(), sort_keys=False))
-    ctx = Context(config, out)
+    ctx = Context(config, out, seeds=tuple(seeds))
     manifest_path = out / MANIFEST
     with contextlib.ExitStack() as workers:
         workers.enter_context(keep_workers())  # one process pool for the data stages

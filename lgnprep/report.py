@@ -236,9 +236,19 @@ def _eval_rows(table, out, results):
     if result is None:
         return table.missing("eval", "evaluation", f"no {EVAL}")
     table.row("eval.outfit", "outfit", result["outfit"], result["outfit"])
+    seeds = result.get("seeds", [])
+    if len(seeds) > 1:
+        table.row("eval.seeds", "training seeds (figures: mean, spread = max - min)", seeds,
+                  ", ".join(map(str, seeds)))
     for layer in result["layers"]:
+        shown = f"{layer['p2s_cm']:.2f} cm, {layer['chamfer_cm']:.2f} cm"
+        if len(seeds) > 1:
+            shown = (f"{layer['p2s_cm']:.2f} cm (spread {layer['p2s_cm_spread']:.2f}), {layer['chamfer_cm']:.2f} cm "
+                     f"(spread {layer['chamfer_cm_spread']:.2f})")
+            if layer.get("missing_seeds"):
+                shown += f"; no surface from seed {', '.join(map(str, layer['missing_seeds']))}"
         table.row(f"eval.{layer['layer']}", f"{layer['layer']}: P2S, Chamfer", [layer["p2s_cm"], layer["chamfer_cm"]],
-                  f"{layer['p2s_cm']:.2f} cm, {layer['chamfer_cm']:.2f} cm")
+                  shown)
     for pair in result["penetration"]:
         outer, inner = pair["pair"]
         table.row(f"penetration.{outer}-{inner}", f"{outer} into {inner}: penetration (crossings)",

@@ -34,7 +34,7 @@ def demo(tmp_path_factory, anny_available):
     root = tmp_path_factory.mktemp("demo")
     path = root / "smallest.yaml"
     path.write_text(yaml.safe_dump(config))
-    report = run_pipeline(path, root / "out", log=lambda m: None)
+    report = run_pipeline(path, root / "out", log=lambda m: None, seeds=(0, 3))  # two training seeds
     return root / "out", report
 
 
@@ -282,3 +282,24 @@ def test_export_of_the_anny_outfit_reads_as_the_official_loader_reads(demo, tmp_
         garments = [g for g in item["labels"] if g != "body"]
         coat = item["stem"].split("_")[3]
         assert pgn_mask(item["pgn"], "coat" if coat else garments[-1]).any()
+
+
+def test_the_held_out_figures_come_with_their_spread_over_seeds(demo):
+    """``lgnprep run --seeds 0,3``: a training, an inference and an evaluation per seed; the
+    report's and pred/eval.json's figures are the mean over them, with the spread."""
+    import numpy as np
+
+    out, _ = demo
+    pooled = json.loads((out / "pred" / "eval.json").read_text())
+    second = json.loads((out / "pred-seed3" / "eval.json").read_text())
+    assert pooled["seeds"] == [0, 3] and (out / "run-seed3" / "checkpoints" / "last.pt").exists()
+    for layer in pooled["layers"]:
+        other = next((row for row in second["layers"] if row["layer"] == layer["layer"]), None)
+        assert (other is None) == (3 in layer["missing_seeds"])  # a layer seed 3 gave no surface for
+        if other is not None:
+            assert layer["chamfer_cm_per_seed"][-1] == other["chamfer_cm"]
+        values = layer["chamfer_cm_per_seed"]
+        assert layer["chamfer_cm"] == pytest.approx(np.mean(values))
+        assert layer["chamfer_cm_spread"] == pytest.approx(np.ptp(values))
+    rows = summary_rows((out / "report.html").read_text()).rows
+    assert rows["eval.seeds"][0] == [0, 3] and "spread" in rows[f"eval.{pooled['layers'][0]['layer']}"][1]

@@ -137,11 +137,14 @@ def _infer(args):
 
 def _eval(args):
     from lgnprep.io.atomic import write_text
-    from lgnprep.net.evaluate import evaluate, format_report
+    from lgnprep.net.evaluate import evaluate, format_report, over_seeds
 
-    result = evaluate(args.pred, args.gt)
+    if len(args.pred) == 1:
+        result = evaluate(args.pred[0], args.gt)
+    else:  # runs of several training seeds: their mean and spread
+        result = over_seeds({str(pred): evaluate(pred, args.gt) for pred in args.pred})
     log(format_report(result))
-    out = Path(args.json) if args.json else Path(args.pred) / EVAL
+    out = Path(args.json) if args.json else Path(args.pred[0]) / EVAL
     write_text(out, json.dumps(result, indent=1))
     log(f"wrote {out}")
     return 0
@@ -179,9 +182,11 @@ def build_parser():
     infer.add_argument("--device")
     infer.set_defaults(run=_infer)
     evaluation = commands.add_parser("eval", help="P2S, Chamfer and penetration of predicted layers")
-    evaluation.add_argument("pred", type=Path)
+    evaluation.add_argument("pred", type=Path, nargs="+",
+                            help="predicted layers; several folders (runs of different training seeds): "
+                                 "their mean and spread")
     evaluation.add_argument("gt", type=Path, help="the ground-truth outfit folder")
-    evaluation.add_argument("--json", type=Path)
+    evaluation.add_argument("--json", type=Path, help=f"default: the first folder's {EVAL}")
     evaluation.set_defaults(run=_eval)
     return parser
 

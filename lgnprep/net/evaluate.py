@@ -58,9 +58,52 @@ def evaluate(pred_dir, gt_outfit, samples=10000, seed=0):
     return {"outfit": meta["id"], "layers": rows, "penetration": pairs}
 
 
+def over_seeds(results):
+    """The evaluations of one outfit by runs trained with different seeds (``{seed: evaluate()
+    result}``) as one: per layer the mean P2S and Chamfer, their spread (max - min) and each
+    run's value (in the order of ``seeds``; a run that predicted no surface for a layer is listed
+    in ``missing_seeds`` and left out of its figures); per covering pair the mean and the largest
+    penetration and the most crossings. One seed gives its own figures and spreads of 0."""
+    seeds = list(results)
+    outfits = {r["outfit"] for r in results.values()}
+    if len(outfits) != 1:
+        raise LgnprepError(f"evaluations of different outfits cannot be pooled: {', '.join(sorted(outfits))}")
+    layers = []
+    names = list(dict.fromkeys(row["layer"] for s in seeds for row in results[s]["layers"]))
+    for name in names:
+        found = {s: next((r for r in results[s]["layers"] if r["layer"] == name), None) for s in seeds}
+        rows = [row for row in found.values() if row is not None]
+        # a run that predicted no surface for the layer has no figure for it: named, not averaged in
+        entry = {"layer": name, "missing_seeds": [s for s, row in found.items() if row is None]}
+        for key in ("p2s_cm", "chamfer_cm"):
+            values = [row[key] for row in rows]
+            entry.update({key: float(np.mean(values)), f"{key}_spread": float(np.ptp(values)),
+                          f"{key}_per_seed": [float(v) for v in values]})
+        layers.append(entry)
+    pairs = []
+    for pair in list({tuple(p["pair"]): p for s in seeds for p in results[s]["penetration"]}.values()):
+        rows = [next((p for p in results[s]["penetration"] if p["pair"] == pair["pair"]), None) for s in seeds]
+        rows = [row for row in rows if row is not None]
+        pairs.append({"pair": pair["pair"], "penetration_cm": float(np.mean([r["penetration_cm"] for r in rows])),
+                      "penetration_cm_max": float(max(r["penetration_cm"] for r in rows)),
+                      "crossings": int(max(r["crossings"] for r in rows))})
+    return {"outfit": outfits.pop(), "seeds": seeds, "layers": layers, "penetration": pairs}
+
+
 def format_report(report):
-    lines = [f"{'layer':<8} {'P2S cm':>8} {'Chamfer cm':>11}"]
-    lines += [f"{r['layer']:<8} {r['p2s_cm']:>8.3f} {r['chamfer_cm']:>11.3f}" for r in report["layers"]]
+    """The evaluation as a table; pooled over several seeds (:func:`over_seeds`), each figure is
+    the mean with its spread (max - min) beside it."""
+    seeds = report.get("seeds", [None])
+    if len(seeds) < 2:
+        lines = [f"{'layer':<8} {'P2S cm':>8} {'Chamfer cm':>11}"]
+        lines += [f"{r['layer']:<8} {r['p2s_cm']:>8.3f} {r['chamfer_cm']:>11.3f}" for r in report["layers"]]
+    else:
+        lines = [f"mean over {len(seeds)} training seeds ({', '.join(map(str, seeds))}), spread = max - min",
+                 f"{'layer':<8} {'P2S cm':>8} {'spread':>7} {'Chamfer cm':>11} {'spread':>7}"]
+        lines += [f"{r['layer']:<8} {r['p2s_cm']:>8.3f} {r['p2s_cm_spread']:>7.3f} {r['chamfer_cm']:>11.3f} "
+                  f"{r['chamfer_cm_spread']:>7.3f}"
+                  + (f"  (no surface from seed {', '.join(map(str, r['missing_seeds']))})" if r["missing_seeds"] else "")
+                  for r in report["layers"]]
     lines += [f"max penetration {p['pair'][0]} over {p['pair'][1]}: {p['penetration_cm']:.3f} cm "
               f"({p['crossings']} crossing edges)" for p in report["penetration"]]
     return "\n".join(lines)

@@ -356,19 +356,19 @@ class Run:
                 self._update(self.layer_optimisers[slot], l_sdf)
                 l_igr = field_losses(self.model, layer, weights, with_gif=False)[2]
                 self._update(self.layer_optimisers[slot], weights.igr_weight * l_igr)
-                sums["l_sdf"] += float(l_sdf)
-                sums["l_igr"] += float(l_igr)
+                sums["l_sdf"] += l_sdf.item()
+                sums["l_igr"] += l_igr.item()
                 if slot > 0:
                     l_gif = field_losses(self.model, layer, weights, with_igr=False)[1]
                     self._update(self.gif_optimisers[slot - 1], l_gif)
-                    sums["l_gif"] += float(l_gif)
+                    sums["l_gif"] += l_gif.item()
             if phase == "cov":
                 whole = {key: (value[item:item + 1] if torch.is_tensor(value) else [value[item]])
                          for key, value in batch.items()}
                 l_cov = field_losses(self.model, whole, weights, with_cov=True, with_igr=False, with_gif=False)[3]
                 if l_cov.requires_grad:
                     self._update(self.cov_optimiser, weights.cov_weight * l_cov)
-                sums["l_cov"] += float(l_cov)
+                sums["l_cov"] += l_cov.item()
         terms = {k: torch.tensor(v) for k, v in sums.items()}
         loss = (terms["l_sdf"] + terms["l_gif"] + weights.igr_weight * terms["l_igr"]
                 + weights.cov_weight * terms["l_cov"])

@@ -1,6 +1,7 @@
 """Overfitting one analytic outfit with a tiny config on the CPU; resume; inference; eval."""
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -94,6 +95,17 @@ def test_cli_infer_and_eval(trained, shards, tmp_path, capsys):
     assert main(["eval", str(tmp_path / "pred"), str(shards / "outfits" / "o0000_rest")]) == 0
     printed = capsys.readouterr().out
     assert "Chamfer cm" in printed and "max penetration coat over shirt" in printed
+    # several prediction folders (runs of other seeds; here another resolution): mean and spread
+    assert main(["infer", "--view", view, "--layers", "shirt,coat", "--covers", "coat>shirt",
+                 "--checkpoint", str(run / "checkpoints" / "last.pt"), "--out", str(tmp_path / "pred2"),
+                 "--resolution", "24"]) == 0
+    assert main(["eval", str(tmp_path / "pred"), str(tmp_path / "pred2"), str(shards / "outfits" / "o0000_rest"),
+                 "--json", str(tmp_path / "pooled.json")]) == 0
+    assert "mean over 2 training seeds" in capsys.readouterr().out
+    pooled = json.loads((tmp_path / "pooled.json").read_text())
+    one = json.loads((tmp_path / "pred" / "eval.json").read_text())
+    for layer, alone in zip(pooled["layers"], one["layers"]):
+        assert layer["chamfer_cm_per_seed"][0] == alone["chamfer_cm"] and layer["chamfer_cm_spread"] >= 0
     assert main(["infer", "--layers", "shirt", "--checkpoint", str(tmp_path / "none.pt"),
                  "--out", str(tmp_path / "x")]) == 2
 
