@@ -36,10 +36,10 @@ inputs:
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247
     licence: same as lgnprep
   - path: pipelines/demo.yaml
-    sha256: ec8fecf2f31e68c7ca0ba2f724da4dbba83da2691ce6e502a9573d008b18d0c6
+    sha256: ef20979e543c8b17b998ed6d7cbbcb54d6ff58ad0611121e2e63a235365d2583
     licence: same as lgnprep
   - path: lgnprep/presets/tiny.yaml
-    sha256: eaca46681435ee1a81146f75740ace2c2dcc46a894bb22ff7910c97bfc58bd86
+    sha256: ddaedefc10d524a3ef04a48d6dbbecd1f295be57e214297ae1ec954c83e69156
     licence: same as lgnprep
   - path: lgnprep/presets/pipeline_paper.yaml
     sha256: cee96ee43a2c915676634f550aa9bdf9b1e2d71cd36f2c2a2d4a9f510816395e

@@ -339,9 +339,10 @@ class TrainConfig(_Section):
     cov_weight: float = 1.0  # L_cov beside L_sdf in the cov phase (the paper's addition)
     cov_lambda: float = 0.2  # lambda of L_cov (the paper)
     gif_loss: str = "bce"  # "bce" (the authors' code) or "l1" (SPEC.md's |h - h^|)
-    # joint: one Adam, one summed step per batch; authors: an Adam per layer holding the shared
-    # encoder, L1 then IGR (then GIF) steps per item and layer, as their sdf_trainer.py (docs/net.md)
-    optimiser: str = "joint"
+    # authors (the paper preset): an Adam per layer holding the shared encoder, L1 then IGR (then
+    # GIF) steps per item and layer, as their sdf_trainer.py; joint: one Adam, one summed step per
+    # batch, about 3x cheaper per step (the tiny preset's and the demo's; docs/net.md)
+    optimiser: str = "authors"
     device: typing.Optional[str] = None  # cpu or cuda (default: cuda when available)
     # PIFuHD's pretrained normal networks (their pifuhd.pt, CC BY-NC 4.0; lgnprep/net/weights.py):
     # loaded and frozen, as the authors start; None: trained from scratch in the masks phase

@@ -52,6 +52,7 @@ data:
   azimuth_band: 180         # all 8 views (the paper preset: the near-front 0, 45 and 315)
 train:
   lr: 0.001
+  optimiser: joint   # one summed Adam step per batch: the authors' per-layer steps cost ~3x per step (docs/net.md)
   seed: 0
   checkpoint_every: 100
   igr_weight: 1.0   # the authors' weight: held-out Chamfer better in 10 of 12 paired measures against 0.1, 2 seeds (docs/speed.md)

@@ -22,6 +22,7 @@ data:
   azimuth_band: 180   # all 8 views: a few minutes of CPU training needs every view it can get (the paper preset: 45)
 train:
   lr: 0.001
+  optimiser: joint   # one summed Adam step per batch: the authors' per-layer steps cost ~3x per step (docs/net.md)
   seed: 0
   checkpoint_every: 50
   igr_weight: 0.1   # the authors' 1.0 beside L1 slows a few-hundred-step CPU run down (docs/net.md)
