@@ -402,7 +402,6 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
 def _name_openings(openings, vertices, faces, lines):
     """Name the openings again by the body's lines now that the garment is on the body (the
     repair named them on the rough placement); a name is kept where no line passes now."""
-
     loops = boundary_loops(vertices, faces)  # longest first, as the repair listed its openings
     for opening, (half_edges, _) in zip(openings, loops):
         opening["part"] = opening_name(loop_parts(vertices, half_edges, lines)) or opening["part"]

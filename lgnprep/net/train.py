@@ -142,11 +142,15 @@ def field_losses(model, batch, train_config, with_cov=False, with_igr=True, with
     return l_sdf, l_gif, l_igr, l_cov
 
 
+def one_item(batch, item):
+    """The batch narrowed to its item ``item`` (every tensor's row, every list's entry)."""
+    return {key: (value[item:item + 1] if torch.is_tensor(value) else [value[item]]) for key, value in batch.items()}
+
+
 def one_layer(batch, item, slot):
     """The batch narrowed to one item with one layer present (the authors' batch of 1, layer by
-    layer): every tensor's row ``item``, ``present`` kept for ``slot`` only, its covers kept."""
-    narrowed = {key: (value[item:item + 1] if torch.is_tensor(value) else [value[item]])
-                for key, value in batch.items()}
+    layer): :func:`one_item`, ``present`` kept for ``slot`` only, its covers kept."""
+    narrowed = one_item(batch, item)
     present = torch.zeros_like(narrowed["present"])
     present[0, slot] = narrowed["present"][0, slot]
     narrowed["present"] = present
@@ -363,9 +367,8 @@ class Run:
                     self._update(self.gif_optimisers[slot - 1], l_gif)
                     sums["l_gif"] += l_gif.item()
             if phase == "cov":
-                whole = {key: (value[item:item + 1] if torch.is_tensor(value) else [value[item]])
-                         for key, value in batch.items()}
-                l_cov = field_losses(self.model, whole, weights, with_cov=True, with_igr=False, with_gif=False)[3]
+                l_cov = field_losses(self.model, one_item(batch, item), weights, with_cov=True, with_igr=False,
+                                     with_gif=False)[3]
                 if l_cov.requires_grad:
                     self._update(self.cov_optimiser, weights.cov_weight * l_cov)
                 sums["l_cov"] += l_cov.item()
