@@ -43,35 +43,45 @@ def body_parts(outfit):
     return layers[0].vertices, layers[0].faces, part
 
 
-def main():
+def part_errors(pred, outfit, samples=20000):
+    """Per part of the ground-truth body of ``outfit``: its area share, the mean distance (cm) from
+    the ground truth to the predicted body of ``pred`` and its share of the sum, the mean
+    distance from the prediction to the ground truth and the share of predicted points there;
+    ``"all"``: the means over the whole body."""
     from lgnprep.geometry.sampling import area_sample
 
+    gv, gf, part = body_parts(outfit)
+    mesh = trimesh.load(Path(pred) / "layer_00_body.ply", process=False, force="mesh")
+    pv, pf = np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int64)
+    rng = np.random.default_rng(0)
+    g, _ = area_sample(gv, gf, samples, rng)
+    p, _ = area_sample(pv, pf, samples, rng)
+    g_part = part[gf[igl.point_mesh_squared_distance(g, gv, gf)[1], 0]]
+    to_pred = np.sqrt(igl.point_mesh_squared_distance(g, pv, pf)[0]) * 100
+    squared, face, _ = igl.point_mesh_squared_distance(p, gv, gf)
+    to_gt, p_part = np.sqrt(squared) * 100, part[gf[face, 0]]
+    result = {"all": {"gt_to_pred_cm": float(to_pred.mean()), "pred_to_gt_cm": float(to_gt.mean())}}
+    for name in ("head", "torso", "arms", "legs"):
+        here, there = g_part == name, p_part == name
+        result[name] = {"area_share": float(here.mean()), "gt_to_pred_cm": float(to_pred[here].mean()),
+                        "share_of_gt_to_pred": float(to_pred[here].sum() / to_pred.sum()),
+                        "pred_to_gt_cm": float(to_gt[there].mean()) if there.any() else None,
+                        "pred_points_share": float(there.mean())}
+    return result
+
+
+def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("pred", type=Path)
     parser.add_argument("outfit", type=Path)
     parser.add_argument("--samples", type=int, default=20000)
     args = parser.parse_args()
-    gv, gf, part = body_parts(args.outfit)
-    mesh = trimesh.load(args.pred / "layer_00_body.ply", process=False, force="mesh")
-    pv, pf = np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int64)
-    rng = np.random.default_rng(0)
-    g, _ = area_sample(gv, gf, args.samples, rng)
-    p, _ = area_sample(pv, pf, args.samples, rng)
-    g_part = part[gf[igl.point_mesh_squared_distance(g, gv, gf)[1], 0]]
-    to_pred = np.sqrt(igl.point_mesh_squared_distance(g, pv, pf)[0]) * 100
-    squared, face, _ = igl.point_mesh_squared_distance(p, gv, gf)
-    to_gt, p_part = np.sqrt(squared) * 100, part[gf[face, 0]]
-    print(f"{args.pred} against {args.outfit}: ground truth -> prediction {to_pred.mean():.2f} cm, "
-          f"prediction -> ground truth {to_gt.mean():.2f} cm (means)")
+    result = part_errors(args.pred, args.outfit, args.samples)
+    print(f"{args.pred} against {args.outfit}: ground truth -> prediction {result['all']['gt_to_pred_cm']:.2f} cm, "
+          f"prediction -> ground truth {result['all']['pred_to_gt_cm']:.2f} cm (means)")
     print(f"{'part':>6} {'area':>6} {'gt->pred cm':>12} {'share':>6} {'pred->gt cm':>12} {'pred pts':>9}")
-    result = {}
     for name in ("head", "torso", "arms", "legs"):
-        here, there = g_part == name, p_part == name
-        row = {"area_share": float(here.mean()), "gt_to_pred_cm": float(to_pred[here].mean()),
-               "share_of_gt_to_pred": float(to_pred[here].sum() / to_pred.sum()),
-               "pred_to_gt_cm": float(to_gt[there].mean()) if there.any() else None,
-               "pred_points_share": float(there.mean())}
-        result[name] = row
+        row = result[name]
         shown = f"{row['pred_to_gt_cm']:12.2f}" if row["pred_to_gt_cm"] is not None else f"{'-':>12}"
         print(f"{name:>6} {row['area_share']:6.2f} {row['gt_to_pred_cm']:12.2f} {row['share_of_gt_to_pred']:6.2f} "
               f"{shown} {row['pred_points_share']:9.2f}")

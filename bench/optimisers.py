@@ -38,8 +38,9 @@ def _config(run, seed, masks, fields, cov, optimiser):
     return config.replace(train=train)
 
 
-def _evaluate(run, config, folder):
-    """Infer the held-out outfit's front view with ``folder``'s last checkpoint; its evaluation."""
+def _evaluate(run, config, folder, pred="pred"):
+    """Infer the held-out outfit's front view with ``folder``'s last checkpoint into
+    ``folder/pred``; its evaluation."""
     from lgnprep.io.shards import index_shards
     from lgnprep.net.data import split_outfits
     from lgnprep.net.evaluate import evaluate
@@ -56,8 +57,8 @@ def _evaluate(run, config, folder):
     model, _ = load_model(folder / "checkpoints" / "last.pt")
     meshes, _ = infer(model, data["rgb"][0], data["segmentation"][0], data["calib"][0].astype(np.float64), layers,
                       covers(meta), config.infer.resolution, config.infer.epsilon)
-    write_meshes(folder / "pred", meshes, layers)
-    return evaluate(folder / "pred", outfits / outfit_id)
+    write_meshes(folder / pred, meshes, layers)
+    return evaluate(folder / pred, outfits / outfit_id)
 
 
 def main():
