@@ -36,7 +36,7 @@ inputs:
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247
     licence: same as lgnprep
   - path: pipelines/demo.yaml
-    sha256: ef20979e543c8b17b998ed6d7cbbcb54d6ff58ad0611121e2e63a235365d2583
+    sha256: 7318b63c96cd9c327854431933cc14824d6185eb9d07384c8250b9f11a80c7ce
     licence: same as lgnprep
   - path: lgnprep/presets/tiny.yaml
     sha256: ddaedefc10d524a3ef04a48d6dbbecd1f295be57e214297ae1ec954c83e69156

@@ -8,13 +8,14 @@ outfit's front view (as ``lgnprep run`` does) and is evaluated against its groun
 is also split by part (``body_parts.py``). Printed per variant and seed: the Chamfer distance (cm)
 of each layer, the body's arms (ground truth to prediction, cm) and the field phases' seconds;
 then the mean over the seeds with the spread (max - min) and each variant's ratio to ``demo``.
-``--resolutions 64,128`` infers every trained run on each of those grids too (``NAME@128``).
+``--resolutions 64,128`` infers every trained run on each of those grids too (``NAME@128``);
+``--keep DIR`` keeps each prediction (``DIR/NAME-SEED/``, its meshes and ``reconstruction.png``).
 
     .venv/bin/python bench/variants.py RUN --variant NAME:SECTION.KEY=VALUE[,SECTION.KEY=VALUE] ...
-        [--seeds 0,1,2] [--resolutions 64,128]
+        [--seeds 0,1,2] [--resolutions 64,128] [--keep DIR]
 
 ``RUN``: the folder of ``lgnprep run pipelines/demo.yaml --out RUN`` (its shards, outfits and
-``pipeline_config.yaml``). A value is read as YAML: ``--variant fine:model.feature_stride=2,infer.resolution=128``.
+``pipeline_config.yaml``). A value is read as YAML: ``--variant fine:data.sdf_points=2048,infer.resolution=128``.
 """
 
 import argparse
@@ -26,6 +27,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import trimesh
 import yaml
 from body_parts import part_errors
 from optimisers import _evaluate
@@ -55,6 +57,19 @@ def variant_config(base, seed, phases, overrides):
     return config.replace(train=train)
 
 
+def _keep(pred, to, outfit_id):
+    from lgnprep.categories import preview_rgb
+    from lgnprep.viz.meshes import contact_sheet
+
+    shutil.copytree(pred, to, dirs_exist_ok=True)
+    shown = []
+    for path in sorted(to.glob("layer_*.ply")):
+        mesh = trimesh.load(path, process=False, force="mesh")
+        if len(mesh.faces):
+            shown.append((np.asarray(mesh.vertices), np.asarray(mesh.faces), preview_rgb(path.stem.split("_", 2)[2])))
+    contact_sheet(to / "reconstruction.png", [(f"{outfit_id} view 0 (held-out outfit)", shown)])
+
+
 def main():
     from lgnprep.net.train import train
 
@@ -63,12 +78,14 @@ def main():
     parser.add_argument("--variant", action="append", default=[], help="NAME:SECTION.KEY=VALUE,...")
     parser.add_argument("--seeds", default="0", help="comma list of training seeds")
     parser.add_argument("--resolutions", default="", help="comma list of inference grids (default: each config's)")
+    parser.add_argument("--keep", type=Path, help="keep the predictions here")
+    parser.add_argument("--no-demo", action="store_true", help="skip the run's own config (measured before)")
     args = parser.parse_args()
     resolutions = [int(r) for r in args.resolutions.split(",") if r]
     base = load_config(args.run / resolved_config("pipeline"))
     steps = [PhaseConfig(p.name, p.steps) for p in base.train.phases]
     masks = [p for p in steps if p.name == "masks"]
-    variants = [("demo", {})] + [parse_variant(v) for v in args.variant]
+    variants = ([] if args.no_demo else [("demo", {})]) + [parse_variant(v) for v in args.variant]
     seeds = [int(s) for s in args.seeds.split(",") if s]
     print(f"{args.run}: phases " + ", ".join(f"{p.name} {p.steps}" for p in steps)
           + f" (masks shared); seeds {seeds}; variants " + "; ".join(
@@ -96,11 +113,13 @@ def main():
                         "arms"]["gt_to_pred_cm"]
                     row["seconds"] = seconds
                     results[label, seed] = row
+                    if args.keep:
+                        _keep(folder / f"pred-{label}", args.keep / f"{label}-{seed}", result["outfit"])
                     print(f"  seed {seed} {label:>10}: {seconds:6.1f} s; Chamfer (cm) "
                           + ", ".join(f"{k} {v:.2f}" for k, v in row.items() if k != "seconds"), flush=True)
     labels = [n if not resolutions else f"{n}@{g}" for n, _ in variants for g in resolutions or [None]]
     reference = labels[0]
-    columns = [k for k in results[reference, seeds[0]] if k != "seconds"] + ["seconds"]
+    columns = [k for k in results[reference, seeds[0]] if k != "seconds"] + ["seconds"]  # reference: the first
     print(f"\nmean over {len(seeds)} seed(s) (spread max - min); ratio to {reference}:")
     summary = {}
     for name in labels:

@@ -39,7 +39,6 @@ PRESETS = ("tiny", "paper")
 OPTIMISERS = ("joint", "authors")
 #: How pixel-aligned features are read where a point projects off the image (``model.feature_padding``).
 FEATURE_PADDINGS = ("border", "zeros")
-FEATURE_STRIDES = (4, 2)  # the encoders' output: 1/4 of the image (theirs) or 1/2
 
 
 class _Section:
@@ -282,15 +281,11 @@ class ModelConfig(_Section):
     generator_blocks: int = 9  # n_blocks_global 9
     init_std: float = 0.02  # encoders and generators: weights N(0, init_std) as theirs (0: PyTorch's defaults)
     feature_padding: str = "border"  # pixel-aligned features off the image: the border's (theirs clamps), or "zeros"
-    feature_stride: int = 4  # image pixels per feature cell: 4 (theirs) or 2 (no average pool: small views)
 
     def check(self, where):
         if self.feature_padding not in FEATURE_PADDINGS:
             raise ConfigError(f"{where}: key 'feature_padding': {safety.quote(self.feature_padding)} is not one of "
                               f"{', '.join(FEATURE_PADDINGS)}")
-        if self.feature_stride not in FEATURE_STRIDES:
-            raise ConfigError(f"{where}: key 'feature_stride': {self.feature_stride} is not one of "
-                              f"{', '.join(map(str, FEATURE_STRIDES))}")
         _within(where, init_std=(self.init_std, 0.0, 1.0))
 
 

@@ -19,7 +19,7 @@ garments:
   drape_seconds: 2.5   # every demo garment that settles does so by 2.25 s: a draw still moving is given up sooner
 combine:
   poses: [rest, t_pose]
-  count: 6
+  count: 12       # 12 combinations drawn (some rejected), the last held out: 6 trained on over-fitted (docs/speed.md)
   clearance: 0.003
   body_params: random   # an anny phenotype drawn per combination (recorded in outfit.json)
 sample_fields:
@@ -56,10 +56,13 @@ train:
   seed: 0
   checkpoint_every: 100
   igr_weight: 1.0   # the authors' weight: held-out Chamfer better in 10 of 12 paired measures against 0.1, 2 seeds (docs/speed.md)
+  # no exp(-100 |s|) term at the SDF samples (theirs 0.1): near a thin arm every sample is within
+  # 3 cm of the surface, and the term pushed the tiny network's arms away (docs/speed.md)
+  igr_zero: 0.0
   phases:
     - {name: masks, steps: 450}
     - {name: fields, steps: 800}
     - {name: cov, steps: 100}
 infer:
-  resolution: 64
+  resolution: 128   # 1.6 cm cells: the arms are a few cm across (64^3: body 4.15 cm mean over 3 seeds, 128^3: 3.93)
   epsilon: 0.001

@@ -27,7 +27,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from lgnprep.categories import NET_SLOTS as SLOTS
-from lgnprep.config import FEATURE_STRIDES, ModelConfig
+from lgnprep.config import ModelConfig
 
 GARMENT_SLOTS = SLOTS[1:]
 
@@ -84,14 +84,10 @@ class HourGlass(nn.Module):
 class HGFilter(nn.Module):
     """The stacked-hourglass image encoder: a 7x7 stride-2 convolution, ConvBlocks with an
     average pool (features at 1/4 of the input size), then ``stacks`` hourglasses with
-    intermediate merges. Returns the last stack's ``(B, out, H/s, W/s)`` features, ``s`` the
-    ``stride``: 4 (theirs), or 2 without the average pool (finer features for small images)."""
+    intermediate merges. Returns the last stack's ``(B, out, H/4, W/4)`` features."""
 
-    def __init__(self, cin, width, stacks, depth, out, groups, stride=4):
+    def __init__(self, cin, width, stacks, depth, out, groups):
         super().__init__()
-        if stride not in FEATURE_STRIDES:
-            raise ValueError(f"feature stride {stride} is not one of {FEATURE_STRIDES}")
-        self.pool = stride == 4
         quarter, half = width // 4, width // 2
         self.conv1 = nn.Conv2d(cin, quarter, 7, stride=2, padding=3)
         self.norm1 = nn.GroupNorm(_groups(quarter, groups), quarter)
@@ -108,9 +104,7 @@ class HGFilter(nn.Module):
 
     def forward(self, x):
         x = F.relu(self.norm1(self.conv1(x)))
-        x = self.conv2(x)
-        if self.pool:
-            x = F.avg_pool2d(x, 2, stride=2)
+        x = F.avg_pool2d(self.conv2(x), 2, stride=2)
         previous = self.conv4(self.conv3(x))
         for k, hourglass in enumerate(self.hourglasses):
             y = F.relu(self.norms[k](self.lasts[k](self.tops[k](hourglass(previous)))))
@@ -220,10 +214,8 @@ class LayeredGarmentNet(nn.Module):
         self.indicator_generators = nn.ModuleDict({g: generator(4, 1) for g in GARMENT_SLOTS})
         self.normal_front = generator(3, 3)
         self.normal_back = generator(3, 3)
-        self.sdf_encoder = HGFilter(9, c.width, c.stacks, c.hourglass_depth, c.feature_dim, c.norm_groups,
-                                   c.feature_stride)
-        self.gif_encoder = HGFilter(2, c.width, c.gif_stacks, c.hourglass_depth, c.feature_dim, c.norm_groups,
-                                    c.feature_stride)
+        self.sdf_encoder = HGFilter(9, c.width, c.stacks, c.hourglass_depth, c.feature_dim, c.norm_groups)
+        self.gif_encoder = HGFilter(2, c.width, c.gif_stacks, c.hourglass_depth, c.feature_dim, c.norm_groups)
         hidden = tuple(c.decoder_hidden)
         self.sdf_decoders = nn.ModuleList([SurfaceDecoder(c.feature_dim + 1, hidden) for _ in SLOTS])
         self.gif_decoders = nn.ModuleList([SurfaceDecoder(c.feature_dim + 1 + 3, hidden) for _ in GARMENT_SLOTS])

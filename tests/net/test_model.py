@@ -205,22 +205,3 @@ def test_a_weights_file_that_would_run_code_is_refused(tmp_path):
     assert not marker.exists()
     with pytest.raises(LgnprepError, match="no such weights file"):
         load_normal_weights(model, tmp_path / "absent.pt")
-
-
-def test_feature_stride_two_keeps_the_weights_and_doubles_the_feature_resolution():
-    from lgnprep.errors import ConfigError
-    from lgnprep.net.model import HGFilter
-
-    torch.manual_seed(0)
-    theirs, fine = HGFilter(9, 16, 1, 1, 8, 4), HGFilter(9, 16, 1, 1, 8, 4, stride=2)
-    fine.load_state_dict(theirs.state_dict())  # the same weights: no module is added or dropped
-    image = torch.randn(1, 9, 32, 32)
-    assert theirs(image).shape == (1, 8, 8, 8) and fine(image).shape == (1, 8, 16, 16)
-    with pytest.raises(ValueError, match="feature stride 3"):
-        HGFilter(9, 16, 1, 1, 8, 4, stride=3)
-    with pytest.raises(ConfigError, match="key 'feature_stride': 8 is not one of 4, 2"):
-        ModelConfig(feature_stride=8).check("run.yaml: section 'model'")
-    model = LayeredGarmentNet(ModelConfig(width=8, stacks=1, gif_stacks=1, hourglass_depth=1, feature_dim=4,
-                                          norm_groups=2, decoder_hidden=[4], generator_base=4, generator_down=1,
-                                          generator_blocks=1, feature_stride=2))
-    assert not model.sdf_encoder.pool and not model.gif_encoder.pool
