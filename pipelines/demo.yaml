@@ -1,14 +1,14 @@
 # The README demo: the whole chain on 2 CPU cores in minutes (lgnprep run pipelines/demo.yaml).
-# Measured on the project's 2-core machine with cloth garments and an empty drape cache: 16 min 6 s
-# end to end in a slow hour (draping the library 8 min 12 s, training 6 min 27 s; the same training
-# steps took 1.48x as long as an hour before, when the chain came to an estimated 12 minutes);
-# held-out combination (body, dress) reconstructed from its front view with Chamfer 5.3 / 5.4 cm
-# (1,350 training steps). Earlier versions: cloth garments before this version's cut and drape
-# fixes, 12 min 4 s, (body, dress, coat) 7.2 / 4.3 / 3.6 cm at
-# 1,620 steps; offset shells, 4 min 50 s, 4.4 / 2.4 / 2.6 cm (training seed 1: 6.7 / 5.1 / 3.6 cm).
-# Views of 128 px: at 96 px (5 min 26 s) the same run gave 6.2 / 3.6 / 3.4 cm, at 160 px (8 min 40 s)
+# Measured on the project's 2-core machine with cloth garments and an empty drape cache, run with
+# --seeds 0,1,2: draping the library 7 min 25 s, combine 17 s, fields 30 s, views 36 s, training
+# 17 min (5 min 40 s per seed), so about 15 minutes with the one seed the README runs; held-out
+# combination (body, sleeveless shirt, skirt) reconstructed from its front view with Chamfer
+# 3.50 / 6.63 / 4.38 cm (seed 0; mean over seeds 0-2: 3.93 / 4.63 / 3.47 cm; 1,350 training steps).
+# Earlier versions (6 combinations, IGR's exp term, 64^3): 16 min 6 s, (body, dress) 5.3 / 5.4 cm;
+# offset shells, 4 min 50 s, (body, dress, coat) 4.4 / 2.4 / 2.6 cm (training seed 1: 6.7 / 5.1 / 3.6 cm).
+# Views of 128 px: at 96 px (5 min 26 s) that run gave 6.2 / 3.6 / 3.4 cm, at 160 px (8 min 40 s)
 # 4.9 / 3.4 / 3.0 cm; 1,500 fields steps instead of 900 at 128 px gave 6.1 / 3.8 / 3.8 cm (the five
-# trained combinations are overfitted), docs/speed.md.
+# trained combinations were overfitted), docs/speed.md.
 # Each section is what the stage command reads with --config.
 seed: 0
 workers: 2
