@@ -38,7 +38,7 @@ def _config(run, seed, masks, fields, cov, optimiser):
     return config.replace(train=train)
 
 
-def _evaluate(run, config, folder, pred="pred"):
+def evaluate_heldout(run, config, folder, pred="pred"):
     """Infer the held-out outfit's front view with ``folder``'s last checkpoint into
     ``folder/pred``; its evaluation."""
     from lgnprep.io.shards import index_shards
@@ -89,7 +89,7 @@ def main():
                 start = time.perf_counter()
                 train(args.run / "shards", config, folder, log=lambda m: None)
                 seconds = time.perf_counter() - start
-                result = _evaluate(args.run, config, folder)
+                result = evaluate_heldout(args.run, config, folder)
                 chamfer = {row["layer"]: row["chamfer_cm"] for row in result["layers"]}
                 results[optimiser, seed] = (chamfer, seconds)
                 print(f"  seed {seed} {optimiser:>7}: {seconds:6.1f} s; Chamfer (cm) "

@@ -30,7 +30,7 @@ import numpy as np
 import trimesh
 import yaml
 from body_parts import part_errors
-from optimisers import _evaluate
+from optimisers import evaluate_heldout
 
 from lgnprep.config import PhaseConfig, load_config
 from lgnprep.names import resolved_config
@@ -107,7 +107,7 @@ def main():
                     label = name if grid is None else f"{name}@{grid}"
                     inferred = config if grid is None else config.replace(
                         infer=replace(config.infer, resolution=grid))
-                    result = _evaluate(args.run, inferred, folder, pred=f"pred-{label}")
+                    result = evaluate_heldout(args.run, inferred, folder, pred=f"pred-{label}")
                     row = {r["layer"]: r["chamfer_cm"] for r in result["layers"]}
                     row["arms"] = part_errors(folder / f"pred-{label}", args.run / "outfits" / result["outfit"])[
                         "arms"]["gt_to_pred_cm"]
