@@ -2,10 +2,12 @@
 
 Two runs writing into one ``--out`` at once overwrite each other's files, and the first run's
 "wrote" line is stale. A stage command therefore holds ``OUT/.lgnprep.lock`` while it runs
-(:func:`out_lock`): a second run is refused with one line naming the holder (its pid, host,
-command and start time). The lock is an advisory ``flock`` on that file, so the kernel releases
-it when the holder dies, however it dies: the lock of a killed run is stale, and the next run
-takes it over with a line saying so. The file is hidden, so no stage lists it as an item.
+(:func:`out_lock`; a stage whose files never meet another's, like ``sample-fields`` and
+``render-views`` in one shards folder, holds a lock of its own name): a second run is refused
+with one line naming the holder (its pid, host, command and start time). The lock is an
+advisory ``flock`` on that file, so the kernel releases it when the holder dies, however it
+dies: the lock of a killed run is stale, and the next run takes it over with a line saying so.
+The file is hidden, so no stage lists it as an item.
 """
 
 import contextlib
@@ -26,7 +28,7 @@ _HOLDER_BYTES = 4096
 
 
 @contextlib.contextmanager
-def out_lock(folder, command, log=None):
+def out_lock(folder, command, log=None, name=None):
     """Hold the lock of output folder ``folder`` (created if absent) for the ``with`` block.
 
     Parameters
@@ -37,6 +39,9 @@ def out_lock(folder, command, log=None):
         What holds it, as a second run's refusal names it (``"lgnprep sample-fields"``).
     log : callable, optional
         Gets one line when the lock of a run that is gone is taken over.
+    name : str, optional
+        The lock's own name (``OUT/.lgnprep-<name>.lock``) for a stage that may share its
+        folder with another one running at once; by default the folder's one lock.
 
     Raises
     ------
@@ -45,7 +50,7 @@ def out_lock(folder, command, log=None):
         cannot be created.
     """
     folder = Path(folder)
-    path = folder / LOCK_NAME
+    path = folder / (LOCK_NAME if name is None else f".lgnprep-{name}.lock")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
