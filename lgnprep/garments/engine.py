@@ -1,0 +1,288 @@
+"""newton's ``SolverStyle3D`` run on one or more scenes: cloth pieces on a static body.
+
+A scene is a body (a static triangle mesh) with the cloth that hangs on it: one garment (the
+library's drape, :mod:`lgnprep.garments.drape`) or every garment of an outfit
+(:mod:`lgnprep.outfits.layered`). All the cloth of one newton model collides with itself
+(Style3D's vertex-face and edge-edge contacts), so the garments of one scene rest on one another
+as cloth; each piece keeps its own flat panels as its rest shape. Scenes after the first are
+moved apart along x before they are simulated and moved back after, so that they share one
+model's kernel launches (Style3D's cost on the CPU is about constant per substep, whatever the
+cloth's size: docs/garments.md) without touching each other.
+
+The simulation stops once, in every scene, :attr:`DrapeSettings.settle_fraction` of the free
+vertices move slower than :attr:`DrapeSettings.settle_speed` (after at least ``min_seconds``),
+or at ``max_seconds``. :func:`at_rest` is the check of a result that does not trust the
+simulation's own report: it starts the cloth again from the returned shape, at rest, and
+measures how fast it moves off it.
+"""
+
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from lgnprep.errors import LgnprepError
+
+
+@dataclass(frozen=True)
+class Cloth:
+    """One piece of cloth: its start shape, faces, flat panels (the rest shape) and the
+    vertices held in place."""
+
+    vertices: np.ndarray  # (V, 3) float64, metres
+    faces: np.ndarray  # (F, 3) int64
+    pattern: np.ndarray  # (F, 3, 2) float64: flat panel coordinates of each face corner
+    pinned: np.ndarray  # (P,) int64: vertices held where they are (a skirt's waist), possibly none
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Cloth on one static body."""
+
+    cloths: tuple  # of Cloth
+    body_vertices: np.ndarray  # (B, 3) float64
+    body_faces: np.ndarray  # (G, 3) int64
+
+
+def import_engine():
+    """newton and warp, quietly, with warp's timers off."""
+    from lgnprep.body.anny_body import quiet_warp
+
+    wp = quiet_warp()
+    if wp is None:
+        raise LgnprepError("draping needs newton and warp-lang (pip install 'lgnprep[cloth]')")
+    wp.ScopedTimer.enabled = False  # Style3D times its set-up and prints the line on stdout
+    try:
+        import newton
+        from newton.solvers import style3d
+    except ImportError:
+        raise LgnprepError("draping needs newton (pip install 'lgnprep[cloth]')") from None
+    return wp, newton, style3d
+
+
+def engine_version():
+    """``"newton X / warp Y"``, or an error naming what to install."""
+    try:
+        from importlib.metadata import version
+
+        return f"newton {version('newton')} / warp {version('warp-lang')}"
+    except Exception as error:  # noqa: BLE001 - any metadata failure means: not installed
+        raise LgnprepError(f"draping needs newton (pip install 'lgnprep[cloth]'): {error}") from None
+
+
+def panel_points(pattern):
+    """``(points (P, 2), indices (F * 3,))``: the pattern's distinct corners per panel."""
+    corners = pattern.reshape(-1, 2)
+    points, indices = np.unique(corners, axis=0, return_inverse=True)
+    return points, indices.reshape(-1)
+
+
+def seam_edges(edge_indices, faces, panel_indices):
+    """``(E,) bool``: the bending stencils (newton's ``edge_indices`` rows: the two opposite
+    vertices, then the edge's two) whose triangles lie on different panels: the seams."""
+    corners = {}
+    for face, (a, b, c) in enumerate(faces):
+        for k, vertex in enumerate((a, b, c)):
+            corners[face, int(vertex)] = int(panel_indices[3 * face + k])
+    by_vertices = {tuple(sorted(map(int, f))): i for i, f in enumerate(faces)}
+    seams = np.zeros(len(edge_indices), bool)
+    for e, (o0, o1, v0, v1) in enumerate(np.asarray(edge_indices, np.int64)):
+        if o0 < 0 or o1 < 0:
+            continue
+        f0, f1 = by_vertices[tuple(sorted((o0, v0, v1)))], by_vertices[tuple(sorted((o1, v0, v1)))]
+        seams[e] = corners[f0, v0] != corners[f1, v0] or corners[f0, v1] != corners[f1, v1]
+    return seams
+
+
+def _pitch(scenes):
+    """How far apart (m, along x) the scenes are laid: the widest scene and a metre."""
+    widths = [np.ptp(np.concatenate([s.body_vertices] + [c.vertices for c in s.cloths])[:, 0]) for s in scenes]
+    return float(np.ceil(max(widths) + 1.0))
+
+
+class _Model:
+    """The newton model of some scenes, laid apart, with what the stepping loop needs."""
+
+    def __init__(self, scenes, settings, device):
+        wp, newton, style3d = import_engine()
+        self.wp, self.newton = wp, newton
+        self.scenes = scenes
+        pitch = _pitch(scenes) if len(scenes) > 1 else 0.0
+        self.offsets = [np.array([k * pitch, 0.0, 0.0]) for k in range(len(scenes))]
+        vertices, faces, points, indices, pinned, owner = [], [], [], [], [], []
+        start_vertex = start_point = 0
+        for k, (scene, offset) in enumerate(zip(scenes, self.offsets)):
+            for cloth in scene.cloths:
+                cloth_points, cloth_indices = panel_points(cloth.pattern)
+                vertices.append(np.asarray(cloth.vertices, np.float64) + offset)
+                faces.append(np.asarray(cloth.faces, np.int64) + start_vertex)
+                points.append(cloth_points)
+                indices.append(cloth_indices + start_point)
+                pinned.append(np.asarray(cloth.pinned, np.int64) + start_vertex)
+                owner.append(np.full(len(cloth.vertices), k))
+                start_vertex += len(cloth.vertices)
+                start_point += len(cloth_points)
+        self.vertices = np.concatenate(vertices)
+        self.faces = np.concatenate(faces)
+        self.pinned = np.concatenate(pinned)
+        self.owner = np.concatenate(owner)  # (V,) the scene of each vertex
+        panel_indices = np.concatenate(indices)
+        builder = newton.ModelBuilder(up_axis=newton.Axis.Y)
+        newton.solvers.SolverStyle3D.register_custom_attributes(builder)
+        style3d.add_cloth_mesh(
+            builder, pos=wp.vec3(0.0, 0.0, 0.0), rot=wp.quat_identity(), vel=wp.vec3(0.0, 0.0, 0.0),
+            vertices=self.vertices.tolist(), indices=self.faces.reshape(-1).tolist(),
+            panel_verts=np.concatenate(points).tolist(), panel_indices=panel_indices.tolist(),
+            density=settings.density, scale=1.0, particle_radius=settings.particle_radius,
+            tri_aniso_ke=wp.vec3(*settings.stretch_ke), edge_aniso_ke=wp.vec3(*settings.bend_ke))
+        for scene, offset in zip(scenes, self.offsets):
+            builder.add_shape_mesh(body=-1, mesh=newton.Mesh(np.asarray(scene.body_vertices + offset, np.float32),
+                                                             np.asarray(scene.body_faces, np.int32).reshape(-1)))
+        model = builder.finalize(device=device)
+        # A seam is a hinge: Style3D's bending stencil takes its rest shape from the panels, and
+        # across a seam the two triangles lie on different panels (their stencil mixes two flat
+        # layouts), so seams bend freely. With them stiff, side seams stood out as fins.
+        self.seams = seam_edges(model.edge_indices.numpy(), self.faces, panel_indices)
+        bending = model.edge_bending_properties.numpy()
+        bending[self.seams] = 0.0
+        model.edge_bending_properties = wp.array(bending, dtype=model.edge_bending_properties.dtype, device=device)
+        if len(self.pinned):
+            flags = model.particle_flags.numpy()
+            flags[self.pinned] &= ~newton.ParticleFlags.ACTIVE
+            model.particle_flags = wp.array(flags, device=device)
+        model.soft_contact_ke = settings.contact_ke
+        model.soft_contact_kd = settings.contact_kd
+        model.soft_contact_mu = settings.friction
+        model.set_gravity((0.0, -9.81, 0.0))
+        self.model = model
+        self.solver = newton.solvers.SolverStyle3D(
+            model=model, config=newton.solvers.SolverStyle3D.Config(iterations=settings.iterations))
+        self.state, self.scratch = model.state(), model.state()
+        self.control = model.control()
+        self.pipeline = newton.CollisionPipeline(model)
+        self.contacts = self.pipeline.contacts()
+        self.free = np.ones(len(self.vertices), dtype=bool)
+        self.free[self.pinned] = False
+        self.settings = settings
+
+    def frame(self):
+        """One frame: collision detection once, then the substeps, then the air's damping."""
+        settings = self.settings
+        dt = 1.0 / settings.fps / settings.substeps
+        self.pipeline.collide(self.state, self.contacts)
+        for _ in range(settings.substeps):
+            self.state.clear_forces()
+            self.solver.step(self.state, self.scratch, self.control, self.contacts, dt)
+            self.state, self.scratch = self.scratch, self.state
+        if settings.air_damping:
+            velocities = self.state.particle_qd.numpy() * np.exp(-settings.air_damping / settings.fps)
+            self.state.particle_qd.assign(velocities.astype(np.float32))
+
+    def speeds(self):
+        """``(V,)`` speed of every vertex (m/s); an error if the simulation diverged."""
+        speed = np.linalg.norm(self.state.particle_qd.numpy(), axis=1)
+        if not np.isfinite(speed).all():
+            raise LgnprepError("the cloth simulation diverged (non-finite velocities)")
+        return speed
+
+    def slow_fractions(self, speed):
+        """Per scene, the share of its free vertices slower than the settle speed."""
+        slow = speed < self.settings.settle_speed
+        return [float(np.mean(slow[self.free & (self.owner == k)])) if (self.free & (self.owner == k)).any() else 1.0
+                for k in range(len(self.scenes))]
+
+    def positions(self):
+        """Per scene, per cloth, its vertices (moved back to where the scene was given)."""
+        q = self.state.particle_q.numpy().astype(np.float64)
+        if not np.isfinite(q).all():
+            raise LgnprepError("the cloth simulation diverged (non-finite positions)")
+        result, start = [], 0
+        for scene, offset in zip(self.scenes, self.offsets):
+            pieces = []
+            for cloth in scene.cloths:
+                pieces.append(q[start:start + len(cloth.vertices)] - offset)
+                start += len(cloth.vertices)
+            result.append(pieces)
+        return result
+
+
+def simulate_scenes(scenes, settings, log=None):
+    """Drape every scene; returns ``(vertices per scene per cloth, report per scene)``.
+
+    Parameters
+    ----------
+    scenes : list of Scene
+    settings : lgnprep.garments.drape.DrapeSettings
+    log : callable, optional
+        Told of the progress every half simulated second.
+    """
+    device = os.environ.get("LGNPREP_DRAPE_DEVICE", "cpu")
+    start = time.perf_counter()
+    model = _Model(scenes, settings, device)
+    setup = time.perf_counter() - start
+    frames, slow = 0, [0.0] * len(scenes)
+    max_frames = int(round(settings.max_seconds * settings.fps))
+    min_frames = int(round(settings.min_seconds * settings.fps))
+    settled = False
+    while frames < max_frames:
+        model.frame()
+        frames += 1
+        if frames >= min_frames and frames % 5 == 0:
+            slow = model.slow_fractions(model.speeds())
+            if log and frames % 30 == 0:
+                log(f"    drape {frames / settings.fps:.2f} s simulated: {min(slow) * 100:.1f}% settled")
+            if min(slow) >= settings.settle_fraction:
+                settled = True
+                break
+    draped = model.positions()
+    speed = model.speeds()
+    seconds = time.perf_counter() - start
+    simulated = frames / settings.fps
+    reports = []
+    for k in range(len(scenes)):
+        mine = speed[model.free & (model.owner == k)]
+        if not len(mine):
+            mine = np.zeros(1)
+        reports.append({
+            "engine": engine_version() + " SolverStyle3D",
+            "device": device,
+            "settled": bool(settled or float(np.mean(mine < settings.settle_speed)) >= settings.settle_fraction),
+            "simulated_seconds": simulated,
+            "settled_fraction": float(np.mean(mine < settings.settle_speed)),
+            "speed_at_stop_m_s": {"median": float(np.median(mine)), "p95": float(np.percentile(mine, 95)),
+                                  "max": float(mine.max())},
+            "wall_seconds": seconds,
+            "setup_seconds": setup,
+            "seconds_per_simulated_second": (seconds - setup) / max(simulated, 1e-9),
+            "scenes_in_model": len(scenes),
+            "pinned_vertices": int(sum(len(c.pinned) for c in scenes[k].cloths)),
+            "seam_edges": int(model.seams[np.isin(model.model.edge_indices.numpy()[:, 2],
+                                                  np.flatnonzero(model.owner == k))].sum()),
+            "settings": settings.as_dict(),
+        })
+    return draped, reports
+
+
+#: Frames :func:`at_rest` lets the cloth move from the shape it checks.
+REST_FRAMES = 6
+
+
+def at_rest(scene, settings, frames=REST_FRAMES):
+    """How far the cloth of ``scene`` is from rest: started at its given shape with no velocity,
+    on its body, with its rest shape and pins, for ``frames`` frames.
+
+    Returns a dict: ``rest_fraction`` (free vertices slower than the settle speed at the end),
+    ``rest_speed_p95_m_s`` and ``rest_drift_max_m`` (the farthest a vertex moved). A settled drape
+    stays where it is; a shape that is not one (a cut that never fell, a skinned garment on
+    another pose) starts to fall or spring back (under gravity alone, 0.1 s falls at 1 m/s).
+    """
+    model = _Model([scene], settings, os.environ.get("LGNPREP_DRAPE_DEVICE", "cpu"))
+    for _ in range(frames):
+        model.frame()
+    speed = model.speeds()[model.free]
+    moved = np.concatenate(model.positions()[0]) - np.concatenate([c.vertices for c in scene.cloths])
+    return {"rest_frames": int(frames),
+            "rest_fraction": float(np.mean(speed < settings.settle_speed)) if len(speed) else 1.0,
+            "rest_speed_p95_m_s": float(np.percentile(speed, 95)) if len(speed) else 0.0,
+            "rest_drift_max_m": float(np.linalg.norm(moved, axis=1).max())}

@@ -1,0 +1,177 @@
+"""Outfits draped as outfits: every garment of an outfit simulated together on that outfit's
+body, in its pose, each resting on the ones it covers (``combine.posing: drape``; see
+``docs/outfits.md``).
+
+The start is the outfit as the paper's path makes it: each library drape carried to the
+outfit's phenotype, skinned to the pose, untangled, and pushed outside the layers it covers by
+the geometric correction (:mod:`lgnprep.outfits.correct`), so that no layer starts through
+another (cloth contact keeps layers apart; it cannot undo a start that is already tangled). The
+rest shape of each garment is its pattern, *graded* for the outfit's body
+(:func:`grade_pattern`), not the skinned shape: the simulation lets the cloth hang from the
+body and from the layers under it as cloth does, removing the stretch that skinning to another
+pose and the correction's bumps put in. Skirts and pants are held at their waist, where the
+start put them (outside any tucked garment). Then every layer is checked with the library's
+cloth limits (:func:`check_layers`), penetration into the body counted on the simulator's result
+before any vertex is set off it, and whether the result is at rest is measured by starting it
+again (:func:`lgnprep.garments.engine.at_rest`).
+"""
+
+import numpy as np
+import scipy.sparse
+import scipy.sparse.csgraph
+
+from lgnprep.garments.cloth import BODY_CLEARANCE, clear_body, waist_loop
+from lgnprep.garments.engine import Cloth, Scene, at_rest, panel_points, simulate_scenes
+from lgnprep.garments.pattern import edge_stretch
+from lgnprep.geometry import signed_distance
+from lgnprep.geometry.triangles import self_intersecting_faces
+
+#: What every layer of a draped outfit must satisfy. The library's stretch limits
+#: (:data:`lgnprep.garments.cloth.LIMITS`), a worst face, and limits on the body contact measured
+#: before any vertex is set off the body: depth of the deepest vertex, the share of vertices
+#: inside, the share set off. The rest check: the share of free vertices still slower than the
+#: settle speed after :data:`lgnprep.garments.engine.REST_FRAMES` frames started from the result.
+OUTFIT_LIMITS = {"stretch_median": (0.97, 1.04), "stretch_p95": 1.10, "stretch_max": 2.0,
+                 "penetration_before_set_off_m": 0.004, "inside_before_set_off": 0.01,
+                 "set_off_fraction": 0.05, "rest_fraction": 0.95}
+
+
+def pattern_panels(pattern):
+    """``(F,) int64``: the panel of each face (faces that share a flat corner are one panel)."""
+    _, indices = panel_points(pattern)
+    faces = len(pattern)
+    incidence = scipy.sparse.coo_matrix((np.ones(3 * faces), (np.repeat(np.arange(faces), 3), indices)),
+                                        shape=(faces, indices.max() + 1)).tocsr()
+    _, labels = scipy.sparse.csgraph.connected_components(incidence @ incidence.T, directed=False)
+    return labels.astype(np.int64)
+
+
+def _metrics(points, pattern):
+    """Per face, the metric ``F^T F`` ``(F, 2, 2)`` of the map from its flat triangle to
+    ``points (F, 3, 3)``, and the flat area ``(F,)``."""
+    flat = np.stack([pattern[:, 1] - pattern[:, 0], pattern[:, 2] - pattern[:, 0]], axis=2)  # (F, 2, 2)
+    solid = np.stack([points[:, 1] - points[:, 0], points[:, 2] - points[:, 0]], axis=2)  # (F, 3, 2)
+    area = 0.5 * np.abs(np.linalg.det(flat))
+    gradient = solid @ np.linalg.inv(flat)  # (F, 3, 2)
+    return np.einsum("fki,fkj->fij", gradient, gradient), area
+
+
+def _root(matrix):
+    """The symmetric square root of a symmetric positive definite ``(2, 2)`` matrix."""
+    values, vectors = np.linalg.eigh(matrix)
+    return (vectors * np.sqrt(np.maximum(values, 1e-12))) @ vectors.T
+
+
+def grade_pattern(pattern, faces, made_on, moved_to):
+    """The pattern graded for another body: ``(F, 3, 2) float64``.
+
+    ``made_on (V, 3)`` is the garment as draped on the body it was made for (at rest on its
+    pattern), ``moved_to (V, 3)`` the same garment carried to the other body in the same pose
+    (each vertex following the body's shape change under it). Each panel is scaled in its own
+    plane by one symmetric 2x2 map ``G`` about its centre, chosen so that the carried garment
+    stands to the graded panel as the draped one stood to the original: with ``M`` the panel's
+    area-weighted metrics of the two shapes against the panel,
+    ``G = M_made^(-1/2) M_moved^(1/2)`` (symmetrised). A wider body widens each panel across
+    its grain, a taller one lengthens it along it, as proportional grading does; folds and
+    sag are not in ``G`` (one linear map per panel), so they are the simulation's to make
+    again.
+    """
+    faces = np.asarray(faces, np.int64)
+    panels = pattern_panels(pattern)
+    made, area = _metrics(np.asarray(made_on, np.float64)[faces], pattern)
+    moved, _ = _metrics(np.asarray(moved_to, np.float64)[faces], pattern)
+    graded = np.array(pattern, dtype=np.float64)
+    for panel in range(panels.max() + 1):
+        chosen = panels == panel
+        weight = area[chosen][:, None, None] / area[chosen].sum()
+        grade = np.linalg.inv(_root((made[chosen] * weight).sum(axis=0))) @ _root((moved[chosen] * weight).sum(axis=0))
+        grade = 0.5 * (grade + grade.T)
+        centre = pattern[chosen].reshape(-1, 2).mean(axis=0)
+        graded[chosen] = (pattern[chosen] - centre) @ grade.T + centre
+    return graded
+
+
+def stretch_figures(vertices, faces, pattern):
+    """``{"median", "p05", "p95", "max"}`` of each face edge's length over its pattern length."""
+    ratio = edge_stretch(vertices, faces, pattern)
+    p05, median, p95 = np.percentile(ratio, [5, 50, 95])
+    return {"median": float(median), "p05": float(p05), "p95": float(p95), "max": float(ratio.max())}
+
+
+def outfit_scene(layers, patterns, body):
+    """The :class:`~lgnprep.garments.engine.Scene` of an outfit: ``layers`` ``[(vertices, faces,
+    category), ...]`` of its garments (inside out, from their start), ``patterns`` their rest
+    shapes, on ``body`` (vertices, faces). Skirts and pants are held at their waist."""
+    cloths = []
+    for (vertices, faces, category), pattern in zip(layers, patterns):
+        pinned = waist_loop(vertices, faces) if category in ("skirt", "pant") else np.zeros(0, np.int64)
+        cloths.append(Cloth(np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
+                            np.asarray(pattern, np.float64), pinned))
+    return Scene(tuple(cloths), np.asarray(body[0], np.float64), np.asarray(body[1], np.int64))
+
+
+class _BodyProxy:
+    def __init__(self, vertices, faces):
+        self.vertices, self.faces = vertices, faces
+
+
+def check_layers(scene, draped, settings, names, limits=OUTFIT_LIMITS, rest=True):
+    """Measure every draped layer of ``scene`` (before any set-off) and set it off the body.
+
+    Returns ``(vertices per layer, reports per layer, problems)``: the vertices after
+    :func:`~lgnprep.garments.cloth.clear_body`, a report per layer (``stretch``,
+    ``penetration_before_set_off_m``, ``inside_before_set_off``, ``vertices_set_off_the_body``,
+    ``self_intersecting_faces``, and the outfit's rest check on the first layer's report), and
+    the list of limits missed, each naming its layer.
+    """
+    body = _BodyProxy(scene.body_vertices, scene.body_faces)
+    problems, reports, result = [], [], []
+    for cloth, vertices, name in zip(scene.cloths, draped, names):
+        depth = signed_distance(body.vertices, body.faces, vertices)
+        inside = depth < 0
+        cleared, nudged = clear_body(vertices, body)
+        report = {
+            "stretch": stretch_figures(cleared, cloth.faces, cloth.pattern),
+            "penetration_before_set_off_m": float(max(0.0, -depth.min())),
+            "inside_before_set_off": int(inside.sum()),
+            "vertices_set_off_the_body": int(nudged),
+            "self_intersecting_faces": int(self_intersecting_faces(cleared, cloth.faces)),
+            "set_off_m": BODY_CLEARANCE,
+        }
+        low, high = limits["stretch_median"]
+        stretch = report["stretch"]
+        count = len(vertices)
+        if not low <= stretch["median"] <= high:
+            problems.append(f"{name}: stretch median {stretch['median']:.3f} outside [{low}, {high}]")
+        if stretch["p95"] > limits["stretch_p95"]:
+            problems.append(f"{name}: stretch p95 {stretch['p95']:.3f} above {limits['stretch_p95']}")
+        if stretch["max"] > limits["stretch_max"]:
+            problems.append(f"{name}: a face stretched {stretch['max']:.2f} times (limit {limits['stretch_max']})")
+        if report["penetration_before_set_off_m"] > limits["penetration_before_set_off_m"]:
+            problems.append(f"{name}: {report['penetration_before_set_off_m'] * 1000:.1f} mm inside the body "
+                            f"(limit {limits['penetration_before_set_off_m'] * 1000:.0f} mm)")
+        if inside.sum() > limits["inside_before_set_off"] * count:
+            problems.append(f"{name}: {inside.sum()} of {count} vertices inside the body "
+                            f"(limit {limits['inside_before_set_off']:.0%})")
+        if nudged > limits["set_off_fraction"] * count:
+            problems.append(f"{name}: {nudged} of {count} vertices set off the body "
+                            f"(limit {limits['set_off_fraction']:.0%})")
+        if report["self_intersecting_faces"]:
+            problems.append(f"{name}: {report['self_intersecting_faces']} self-intersecting faces")
+        reports.append(report)
+        result.append(cleared)
+    if rest:
+        resting = at_rest(Scene(tuple(Cloth(v, c.faces, c.pattern, c.pinned) for v, c in zip(draped, scene.cloths)),
+                                scene.body_vertices, scene.body_faces), settings)
+        reports[0]["rest_check"] = resting
+        if resting["rest_fraction"] < limits["rest_fraction"]:
+            problems.append(f"not at rest: started again from the result, {resting['rest_fraction']:.1%} of the "
+                            f"vertices stayed slower than {settings.settle_speed * 100:.0f} cm/s "
+                            f"(limit {limits['rest_fraction']:.0%}; moved up to {resting['rest_drift_max_m'] * 100:.1f} cm)")
+    return result, reports, problems
+
+
+def drape_layers(scene, settings, log=None):
+    """Simulate the outfit's layers together: ``(vertices per layer, the simulation's report)``."""
+    (draped,), (report,) = simulate_scenes([scene], settings, log)
+    return draped, report
