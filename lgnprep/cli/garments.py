@@ -7,6 +7,7 @@ from lgnprep.cli.common import add_config_flag, add_threads_flag, config_line, l
 from lgnprep.config import GarmentsConfig, override
 from lgnprep.errors import ConfigError
 from lgnprep.garments.build import CONFIG_FILE
+from lgnprep.io.mesh import MAX_FACES, MAX_FACES_CEILING
 from lgnprep.names import GARMENTS_DIR
 
 
@@ -45,6 +46,9 @@ def register(commands):
                      help="refuse a mesh that needs repair instead of repairing it")
     imp.add_argument("--expect-loops", type=int, help="boundary loops if not the category's usual count")
     imp.add_argument("--licence", default="unknown")
+    imp.add_argument("--max-faces", type=int, default=MAX_FACES,
+                     help=f"most faces (and vertices) the mesh may have (default {MAX_FACES:,}, "
+                          f"at most {MAX_FACES_CEILING:,})")
     imp.add_argument("--out", type=Path, default=Path(GARMENTS_DIR), help=f"library folder (default {GARMENTS_DIR}/)")
     imp.set_defaults(run=_import)
 
@@ -90,11 +94,13 @@ def parse_offset(text):
 def _import(args):
     from lgnprep.garments.build import import_garment
 
+    if not 1 <= args.max_faces <= MAX_FACES_CEILING:
+        raise ConfigError(f"--max-faces {args.max_faces}: outside the allowed range [1, {MAX_FACES_CEILING:,}]")
     folder = import_garment(
         args.mesh, args.category, args.out, sleeve=args.sleeve, length=args.length,
         units=args.units, body=args.body, offset=parse_offset(args.offset) if args.offset else None,
         floor=args.floor, expect_loops=args.expect_loops, licence=args.licence, repair=args.repair,
-        place=args.place, log=log,
+        place=args.place, max_faces=args.max_faces, log=log,
     )
     log(f"wrote {folder}")
     return 0

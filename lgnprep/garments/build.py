@@ -26,7 +26,7 @@ from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.topology import face_components
 from lgnprep.io.atomic import remove_folder, write_text
 from lgnprep.io.checksum import sha256_file
-from lgnprep.io.mesh import load_mesh
+from lgnprep.io.mesh import MAX_FACES, load_mesh
 from lgnprep.io.safety import confined, read_yaml, remove_stale_temps, safe_component
 from lgnprep.names import resolved_config
 from lgnprep.run.executors import make_executor
@@ -302,7 +302,7 @@ def parse_body_spec(spec):
 
 def import_garment(mesh_path, category, out, sleeve=None, length=None, units=None,
                    body="anny", offset=None, floor=False, expect_loops=None,
-                   licence="unknown", source=None, repair=True, place=None, log=None):
+                   licence="unknown", source=None, repair=True, place=None, max_faces=MAX_FACES, log=None):
     """Clean a real garment mesh, repair it, orient it, place it on the body, bind it to the
     body and write its folder.
 
@@ -310,13 +310,15 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
       edges and vertices, small pieces, holes; what it changed goes into ``garment.yaml``;
     * orientation: an inside-out garment (winding number about -1 inside) gets its faces flipped;
     * ``place``: ``"auto"`` (:func:`lgnprep.garments.place.place_on_body`; the default without
-      ``offset`` or ``floor``) or ``"none"`` (where the file puts it, plus ``offset`` and ``floor``).
+      ``offset`` or ``floor``) or ``"none"`` (where the file puts it, plus ``offset`` and ``floor``);
+    * ``max_faces``: most faces (and vertices) the file may declare, checked on its header
+      (:func:`lgnprep.io.mesh.check_mesh_size`).
     """
 
     log = log or (lambda message: None)
     mesh_path = Path(mesh_path)
     sleeve, length = check_variant(category, sleeve, length, str(mesh_path))
-    loaded = load_mesh(mesh_path, units=units)
+    loaded = load_mesh(mesh_path, units=units, max_faces=max_faces)
     topology = loaded.topology
     if topology.boundary_loops == 0:
         raise LgnprepError(f"{mesh_path}: a closed mesh has no openings: not a garment (expected an open surface)")

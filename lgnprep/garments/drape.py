@@ -16,24 +16,37 @@ within a few per cent of its pattern lengths; newton's VBD needed many substeps 
 through its convex hull.
 
 Results are cached by content (:func:`drape_key`: the cloth, its pattern, the pins, the body,
-the settings and the engine's version) under ``<cache>/drape/``; a rerun reads them back.
+the settings and the engine's version) under ``<cache>/drape/``; a rerun reads them back. An
+entry is checked before it is used (:func:`check_entry`: its arrays' headers, the cloth's vertex
+and face counts, finite positions, a sha256 of its own content stored in it, the report's
+types, edges within :data:`ENTRY_STRETCH` of the pattern's); a bad one is simulated again and
+replaced, with a line. A cache that cannot be written warns once and the drape is kept.
+
+Every number of :class:`DrapeSettings` that a file can set (a garment.yaml's
+``cloth.config.drape``) is range-checked by :meth:`DrapeSettings.from_dict`
+(:data:`SETTINGS_RANGES`, and at most :data:`MAX_SOLVER_STEPS` solver steps per drape).
 """
 
 import hashlib
 import json
+import math
 import os
+import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
 from lgnprep.body.anny_body import cache_dir, quiet_warp
-from lgnprep.errors import LgnprepError
+from lgnprep.errors import ConfigError, LgnprepError
+from lgnprep.garments.pattern import edge_stretch
+from lgnprep.io.arrays import read_npz
 from lgnprep.io.atomic import atomic_path
+from lgnprep.io.safety import quote
 
 #: Format of a cached drape (bump when what is stored changes).
-CACHE_VERSION = 2
+CACHE_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -60,9 +73,56 @@ class DrapeSettings:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     @classmethod
-    def from_dict(cls, data):
-        """The settings :meth:`as_dict` wrote (a garment.yaml's ``cloth.config.drape``)."""
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+    def from_dict(cls, data, where="drape settings"):
+        """The settings :meth:`as_dict` wrote (a garment.yaml's ``cloth.config.drape``), every
+        key known, of its type and within :data:`SETTINGS_RANGES`; ``where`` (the file and key)
+        prefixes errors."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"{where}: expected a mapping of keys, got {quote(data)}")
+        known = [f.name for f in fields(cls)]
+        unknown = [str(k) for k in data if k not in known]
+        if unknown:
+            raise ConfigError(f"{where}: unknown keys {quote(', '.join(unknown))[1:-1]} (known: {', '.join(known)})")
+        values = {key: _setting(key, value, f"{where}: key {key!r}") for key, value in data.items()}
+        settings = cls(**values)
+        steps = settings.max_seconds * settings.fps * settings.substeps
+        if steps > MAX_SOLVER_STEPS:
+            raise ConfigError(f"{where}: max_seconds {settings.max_seconds:g} x fps {settings.fps} x substeps "
+                              f"{settings.substeps} is {steps:,.0f} solver steps, more than a drape may take "
+                              f"({MAX_SOLVER_STEPS:,})")
+        return settings
+
+
+#: ``(low, high)`` of every setting (each about 10-100x its default either way; a triple's
+#: range applies to each of its numbers). fps, substeps and iterations are integers.
+SETTINGS_RANGES = {
+    "fps": (10, 1000), "substeps": (1, 100), "iterations": (1, 100), "density": (0.01, 10.0),
+    "stretch_ke": (0.0, 1e6), "bend_ke": (0.0, 1.0), "particle_radius": (1e-4, 0.05), "contact_ke": (0.0, 1e7),
+    "contact_kd": (0.0, 1e3), "friction": (0.0, 10.0), "air_damping": (0.0, 100.0), "settle_speed": (0.0, 10.0),
+    "settle_fraction": (0.0, 1.0), "min_seconds": (0.0, 60.0), "max_seconds": (0.1, 60.0),
+}
+#: Most solver steps (``max_seconds * fps * substeps``) of one drape: the default takes 1,800.
+MAX_SOLVER_STEPS = 100_000
+_INTEGER_SETTINGS = ("fps", "substeps", "iterations")
+_TRIPLE_SETTINGS = ("stretch_ke", "bend_ke")
+
+
+def _setting(key, value, where):
+    """One setting of :meth:`DrapeSettings.from_dict`, type- and range-checked."""
+    low, high = SETTINGS_RANGES[key]
+    if key in _TRIPLE_SETTINGS:
+        if not isinstance(value, (list, tuple)) or len(value) != 3:
+            raise ConfigError(f"{where}: expected a list of three numbers, got {quote(value)}")
+        return tuple(_setting_number(v, low, high, f"{where}[{k}]", float) for k, v in enumerate(value))
+    return _setting_number(value, low, high, where, int if key in _INTEGER_SETTINGS else float)
+
+
+def _setting_number(value, low, high, where, kind):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or (kind is int and not isinstance(value, int)):
+        raise ConfigError(f"{where}: expected {'an integer' if kind is int else 'a number'}, got {quote(value)}")
+    if not low <= value <= high:  # NaN fails too
+        raise ConfigError(f"{where}: {value!r} is outside the allowed range [{low:g}, {high:g}]")
+    return kind(value)
 
 
 def engine_version():
@@ -233,27 +293,126 @@ def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settin
 
 
 def drape(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=DrapeSettings(), log=None):
-    """:func:`simulate`, cached by content; the report says whether it came from the cache."""
+    """:func:`simulate`, cached by content; the report says whether it came from the cache
+    (``cache``: ``hit``, ``miss``, or ``not written`` when the cache folder cannot be written).
+    A cache entry that fails :func:`check_entry` is simulated again and replaced, with a line."""
 
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64)
     pattern = np.asarray(pattern, dtype=np.float64)
     pinned = np.asarray(pinned, dtype=np.int64)
+    say = log or _stderr
     key = drape_key(vertices, faces, pattern, pinned, body_vertices, body_faces, settings)
     path = drape_cache_dir() / f"{key}.npz"
     if path.exists():
         try:
-            with np.load(path, allow_pickle=False) as cached:
-                draped, report = cached["vertices"], json.loads(str(cached["report"]))
-            if draped.shape == vertices.shape and np.isfinite(draped).all():
-                return draped, dict(report, cache="hit", cache_key=key)
-        except (OSError, ValueError, KeyError):
-            pass  # a damaged cache entry is simulated again and rewritten
+            draped, report = check_entry(path, key, len(vertices), faces, pattern, settings)
+            return draped, dict(report, cache="hit", cache_key=key)
+        except LgnprepError as error:
+            say(f"{error}: simulated again and replaced")
     draped, report = simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings, log)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp, open(tmp, "wb") as handle:
-        np.savez(handle, vertices=draped, report=json.dumps(report))
+    try:
+        with atomic_path(path) as tmp, open(tmp, "wb") as handle:
+            np.savez(handle, **entry_arrays(key, draped, faces, report))
+    except OSError as error:
+        if path.parent not in _UNWRITABLE:
+            _UNWRITABLE.add(path.parent)
+            say(f"{path.parent}: the drape cache cannot be written ({error.strerror or error}): drapes are kept "
+                "but not cached (LGNPREP_CACHE_DIR names another folder)")
+        return draped, dict(report, cache="not written", cache_key=key)
     return draped, dict(report, cache="miss", cache_key=key)
+
+
+#: Cache folders found unwritable in this process (each is warned about once).
+_UNWRITABLE = set()
+#: The median edge stretch against the pattern a cached drape may have: a drape keeps cloth
+#: within a few per cent of its pattern (:data:`lgnprep.garments.cloth.LIMITS`), an entry
+#: widened or shrunk beyond this is not one.
+ENTRY_STRETCH = (0.8, 1.25)
+#: Longest report (JSON bytes) a cache entry may hold.
+MAX_REPORT_BYTES = 2**16
+#: The report of :func:`simulate`: each key and the type of its value.
+REPORT_TYPES = {
+    "engine": str, "device": str, "settled": bool, "simulated_seconds": float, "settled_fraction": float,
+    "speed_at_stop_m_s": dict, "wall_seconds": float, "setup_seconds": float,
+    "seconds_per_simulated_second": float, "pinned_vertices": int, "seam_edges": int, "settings": dict,
+}
+
+
+def _stderr(message):
+    print(message, file=sys.stderr, flush=True)
+
+
+def _entry_digest(key, draped, report_bytes):
+    digest = hashlib.sha256(key.encode())
+    digest.update(f"{draped.dtype.str}{draped.shape}".encode())
+    digest.update(np.ascontiguousarray(draped).tobytes())
+    digest.update(report_bytes)
+    return digest.hexdigest()
+
+
+def entry_arrays(key, draped, faces, report):
+    """What a cache entry holds: the drape, its report (JSON as bytes), the key, the cloth's face
+    count and the sha256 of the key, the drape and the report."""
+    draped = np.ascontiguousarray(draped, dtype=np.float64)
+    report_bytes = json.dumps(report, sort_keys=True).encode()
+    return {"vertices": draped, "report": np.frombuffer(report_bytes, np.uint8), "key": np.array(key),
+            "face_count": np.array(len(faces), np.int64), "digest": np.array(_entry_digest(key, draped, report_bytes))}
+
+
+def check_entry(path, key, count, faces, pattern, settings):
+    """``(vertices (count, 3) float64, report)`` of the cache entry ``path``, or an error naming what
+    is wrong with it: unreadable or of another format, arrays of the wrong shape or type, another
+    key or face count, non-finite positions, a digest that does not match, a report of the
+    wrong types or settings, or edges stretched beyond :data:`ENTRY_STRETCH` of the pattern."""
+
+    def refused(reason):
+        return LgnprepError(f"{path}: drape cache entry refused ({reason})")
+
+    try:
+        entry = read_npz(path, {"vertices": ("f", (count, 3)), "report": ("u", ((2, MAX_REPORT_BYTES),)),
+                                "key": ("U", ()), "face_count": ("iu", ()), "digest": ("U", ())})
+    except LgnprepError as error:
+        raise refused(str(error).removeprefix(f"{path}: ")) from None
+    draped, report_bytes = entry["vertices"].astype(np.float64), entry["report"].astype(np.uint8).tobytes()
+    if str(entry["key"]) != key or int(entry["face_count"]) != len(faces):
+        raise refused(f"written for key {quote(str(entry['key']))[:20]}... and {int(entry['face_count'])} faces, "
+                      f"expected this key and {len(faces)} faces")
+    if not np.isfinite(draped).all():
+        raise refused("NaN or infinite positions")
+    if str(entry["digest"]) != _entry_digest(key, draped, report_bytes):
+        raise refused("its sha256 does not match its content: changed after it was written")
+    try:
+        report = json.loads(report_bytes)
+    except ValueError:
+        raise refused("the report is not JSON") from None
+    problem = _report_problem(report, settings)
+    if problem:
+        raise refused(problem)
+    stretch = float(np.median(edge_stretch(draped, faces, pattern)))
+    if not ENTRY_STRETCH[0] <= stretch <= ENTRY_STRETCH[1]:
+        raise refused(f"its edges are {stretch:.2f} times the pattern's (median), a drape keeps them within "
+                      f"{ENTRY_STRETCH[0]}-{ENTRY_STRETCH[1]}")
+    return draped, report
+
+
+def _report_problem(report, settings):
+    """What is wrong with a cached report (:data:`REPORT_TYPES`), or None."""
+    if not isinstance(report, dict):
+        return f"the report is {type(report).__name__}, expected a mapping"
+    for name, kind in REPORT_TYPES.items():
+        value = report.get(name)
+        number = kind in (int, float) and not isinstance(value, bool) and isinstance(value, kind if kind is int
+                                                                                     else (int, float))
+        if not (number if kind in (int, float) else isinstance(value, kind)):
+            return f"report key {name!r}: expected {kind.__name__}, got {quote(value)}"
+        if number and not math.isfinite(value):
+            return f"report key {name!r}: {value!r} is not finite"
+    if not 0 <= report["settled_fraction"] <= 1:
+        return f"report key 'settled_fraction': {report['settled_fraction']!r} outside [0, 1]"
+    if report["settings"] != settings.as_dict():
+        return "the report's settings are not the drape's"
+    return None
 
 
 def cached_keys():

@@ -11,6 +11,13 @@ LIB/<garment_id>/
   fabric.png      one tile of its fabric (garment.yaml's appearance.fabric; for people to look at)
   mhclo.npz       MakeHuman fitting rows, for garments imported through .mhclo (optional)
 ```
+
+:func:`load_garment` reads a library as a stranger's: the mesh's header is checked against
+:data:`~lgnprep.io.mesh.MAX_FACES_CEILING` before it is parsed, every array's header (shape and
+dtype kind) before its data (:mod:`lgnprep.io.arrays`), skinning weights must be finite,
+non-negative and sum to 1, and ``cloth.config.drape`` is range-checked
+(:meth:`~lgnprep.garments.drape.DrapeSettings.from_dict`). Its bone labels are compared with the
+body's skeleton where the body is built (:func:`check_bone_labels`).
 """
 
 from dataclasses import dataclass, field
@@ -24,9 +31,12 @@ from lgnprep.appearance.fabric import fabric_texture
 from lgnprep.appearance.uv import box_uv
 from lgnprep.categories import CATEGORIES, LENGTHS, SLEEVED, SLEEVES
 from lgnprep.errors import LgnprepError
+from lgnprep.garments.drape import DrapeSettings
+from lgnprep.garments.makehuman import BASE_VERTICES
 from lgnprep.io.atomic import atomic_folder, list_folders, write_png
 from lgnprep.io.checksum import sha256_file
-from lgnprep.io.mesh import write_ply
+from lgnprep.io.arrays import read_npy, read_npz
+from lgnprep.io.mesh import MAX_FACES_CEILING, check_mesh_size, write_ply
 from lgnprep.io.safety import confined, quote, read_yaml, safe_component
 
 
@@ -134,69 +144,130 @@ def load_garment(folder):
         raise LgnprepError(f"{mesh_path}: missing")
     if sha256_file(mesh_path) != meta["sha256"]:
         raise LgnprepError(f"{mesh_path}: sha256 differs from garment.yaml (file changed?)")
+    check_mesh_size(mesh_path, MAX_FACES_CEILING, flag=None)
     try:
         mesh = trimesh.load(mesh_path, process=False, force="mesh")
     except Exception as error:  # noqa: BLE001 - trimesh's readers fail in many ways; name the file
         raise LgnprepError(f"{mesh_path}: cannot be read as a mesh ({type(error).__name__})") from error
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
     faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
-    if len(faces) == 0 or not np.isfinite(vertices).all():
-        raise LgnprepError(f"{mesh_path}: empty mesh or NaN coordinates")
+    if len(faces) == 0:
+        raise LgnprepError(f"{mesh_path}: empty mesh (no faces)")
+    if not np.isfinite(vertices).all():
+        raise LgnprepError(f"{mesh_path}: {np.count_nonzero(~np.isfinite(vertices).all(axis=1))} vertices have NaN "
+                           "or infinite coordinates")
     if faces.min() < 0 or faces.max() >= len(vertices):
         raise LgnprepError(f"{mesh_path}: faces reference missing vertices (expected indices < {len(vertices):,})")
-    skin = _load_arrays(folder, "skinning.npz", ("bones", "weights", "bone_labels"))
-    if skin is None:
-        raise LgnprepError(f"{folder / 'skinning.npz'}: missing (the garment is not bound to a body)")
-    skin_path = folder / "skinning.npz"
-    if len(skin["bones"]) != len(vertices) or skin["bones"].shape != skin["weights"].shape:
-        raise LgnprepError(f"{skin_path}: {len(skin['bones'])} rows for {len(vertices)} vertices")
-    if len(skin["bones"]) and (skin["bones"].min() < 0 or skin["bones"].max() >= len(skin["bone_labels"])):
-        raise LgnprepError(f"{skin_path}: bone indices outside 0..{len(skin['bone_labels']) - 1}")
-    mhclo = _load_arrays(folder, "mhclo.npz", ()) or {}
+    drape_settings(meta, meta_path)  # refused here, not when combine --drape-poses reaches it
+    skin_path = confined(folder, "skinning.npz", meta_path, "skinning.npz")
+    if not skin_path.exists():
+        raise LgnprepError(f"{skin_path}: missing (the garment is not bound to a body)")
+    skin = read_npz(skin_path, {"bones": ("iu", (len(vertices), (1, MAX_BONES_PER_VERTEX))),
+                                "weights": ("f", (len(vertices), (1, MAX_BONES_PER_VERTEX))),
+                                "bone_labels": ("U", ((1, MAX_BONES),))})
+    check_skinning(skin, skin_path)
+    mhclo = {}
+    mhclo_path = confined(folder, "mhclo.npz", meta_path, "mhclo.npz")
+    if mhclo_path.exists():
+        mhclo = read_npz(mhclo_path, {"indices": ("iu", (len(vertices), 3)), "weights": ("f", (len(vertices), 3)),
+                                      "offsets": ("f", (len(vertices), 3)), "scale_refs": ("f", (3, 3))})
+        check_mhclo(mhclo, mhclo_path)
     uv_path = confined(folder, "uv.npy", meta_path, "uv.npy")
     if uv_path.exists():
-        uv = _load_array(uv_path)
+        uv = _corners(uv_path, len(faces), "texture coordinates")
     else:  # a library made before textures
 
         uv = box_uv(vertices, faces)
-    if uv.shape != (len(faces), 3, 2):
-        raise LgnprepError(f"{uv_path}: shape {uv.shape}, expected ({len(faces)}, 3, 2)")
     pattern = None
     if meta.get("pattern") is not None:
         pattern_path = confined(folder, meta["pattern"], meta_path, "key 'pattern'")
         if not pattern_path.exists():
             raise LgnprepError(f"{pattern_path}: missing (garment.yaml names it as the pattern)")
-        pattern = _load_array(pattern_path)
-        if pattern.shape != (len(faces), 3, 2) or not np.isfinite(pattern).all():
-            raise LgnprepError(f"{pattern_path}: shape {pattern.shape}, expected finite ({len(faces)}, 3, 2)")
+        pattern = _corners(pattern_path, len(faces), "pattern coordinates").astype(np.float64)
     return Garment(
-        path=folder, meta=meta, vertices=vertices, faces=faces, bones=skin["bones"],
-        weights=skin["weights"], bone_labels=[str(b) for b in skin["bone_labels"]], mhclo=mhclo, uv=uv,
-        pattern=pattern,
+        path=folder, meta=meta, vertices=vertices, faces=faces, bones=skin["bones"].astype(np.int64),
+        weights=skin["weights"].astype(np.float64), bone_labels=[str(b) for b in skin["bone_labels"]], mhclo=mhclo,
+        uv=uv, pattern=pattern,
     )
 
 
-def _load_array(path):
-    try:
-        return np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as error:
-        raise LgnprepError(f"{path}: not a readable .npy array ({' '.join(str(error).split())[:120]})")
+#: Skinning limits: bones per vertex (lgnprep keeps 4), bones of a skeleton (anny has 163).
+MAX_BONES_PER_VERTEX = 64
+MAX_BONES = 4096
+#: How far a vertex's skinning weights may sum from 1.
+WEIGHT_SUM_TOLERANCE = 1e-3
 
 
-def _load_arrays(folder, name, keys):
-    """The arrays of ``folder/name`` (an .npz, confined to the folder) as a dict, None if absent."""
-    path = confined(folder, name, Path(folder) / "garment.yaml", name)
-    if not path.exists():
-        return None
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-    except (OSError, ValueError, KeyError) as error:
-        raise LgnprepError(f"{path}: not a readable .npz archive ({' '.join(str(error).split())[:120]})")
-    missing = [key for key in keys if key not in arrays]
-    if missing:
-        raise LgnprepError(f"{path}: missing arrays {', '.join(missing)}")
-    return arrays
+def _corners(path, face_count, what):
+    """A finite ``(F, 3, 2)`` float array of per-face-corner coordinates (uv, pattern), its
+    header checked before it is read."""
+    array = read_npy(path, "f", (face_count, 3, 2))
+    bad = ~np.isfinite(array).all(axis=(1, 2))
+    if bad.any():
+        raise LgnprepError(f"{path}: {np.count_nonzero(bad)} faces have NaN or infinite {what} (first: face "
+                           f"{int(np.flatnonzero(bad)[0])})")
+    return array
+
+
+def check_skinning(skin, path):
+    """Raise unless ``skin`` (``bones (V, K)``, ``weights (V, K)``, ``bone_labels (B,)``, read from
+    ``path``) is a skinning: bone indices into the labels, the labels distinct, weights finite,
+    non-negative and summing to 1 per vertex."""
+    bones, weights, labels = skin["bones"], skin["weights"], skin["bone_labels"]
+    if bones.shape != weights.shape:
+        raise LgnprepError(f"{path}: bones {bones.shape} and weights {weights.shape} differ in shape")
+    if len(bones) and (bones.min() < 0 or bones.max() >= len(labels)):
+        raise LgnprepError(f"{path}: bone indices outside 0..{len(labels) - 1}")
+    if len(set(labels.tolist())) != len(labels):
+        raise LgnprepError(f"{path}: bone_labels repeat a name (expected one label per bone)")
+    for bad, what in ((~np.isfinite(weights).all(axis=1), "NaN or infinite"), ((weights < 0).any(axis=1), "negative")):
+        if bad.any():
+            raise LgnprepError(f"{path}: {np.count_nonzero(bad)} vertices have {what} skinning weights (first: vertex "
+                               f"{int(np.flatnonzero(bad)[0])}); expected weights in [0, 1] summing to 1")
+    sums = weights.sum(axis=1)
+    off = np.abs(sums - 1) > WEIGHT_SUM_TOLERANCE
+    if off.any():
+        first = int(np.flatnonzero(off)[0])
+        raise LgnprepError(f"{path}: the skinning weights of {np.count_nonzero(off)} vertices do not sum to 1 (first: "
+                           f"vertex {first}, {sums[first]:.4g})")
+
+
+def check_bone_labels(garment, labels):
+    """Raise unless ``garment``'s skinning names the bones ``labels`` (the body's, in order):
+    its bone indices mean those bones."""
+    labels = list(labels)
+    if garment.bone_labels != labels:
+        mismatch = next((k for k, (a, b) in enumerate(zip(garment.bone_labels, labels)) if a != b),
+                        min(len(garment.bone_labels), len(labels)))
+        found = garment.bone_labels[mismatch] if mismatch < len(garment.bone_labels) else "nothing"
+        wanted = labels[mismatch] if mismatch < len(labels) else "nothing"
+        raise LgnprepError(f"{garment.path / 'skinning.npz'}: bone_labels are not the body's skeleton "
+                           f"({len(garment.bone_labels)} bones, the body has {len(labels)}; bone {mismatch} is "
+                           f"{quote(found)}, the body's is {quote(wanted)})")
+
+
+def check_mhclo(rows, path):
+    """Raise unless the MakeHuman rows of ``path`` index the base mesh and hold finite numbers."""
+    refs = rows["scale_refs"]
+    if rows["indices"].size and (rows["indices"].min() < 0 or rows["indices"].max() >= BASE_VERTICES):
+        raise LgnprepError(f"{path}: indices outside the base mesh's 0..{BASE_VERTICES - 1}")
+    if not all(np.isfinite(rows[key]).all() for key in ("weights", "offsets", "scale_refs")):
+        raise LgnprepError(f"{path}: NaN or infinite weights, offsets or scale_refs")
+    ends = refs[:, :2]
+    if (ends != np.round(ends)).any() or ends.min() < 0 or ends.max() >= BASE_VERTICES or not (refs[:, 2] > 0).all():
+        raise LgnprepError(f"{path}: scale_refs rows must be two base-mesh vertices in 0..{BASE_VERTICES - 1} and a "
+                           "positive reference length")
+
+
+def drape_settings(meta, meta_path):
+    """The :class:`~lgnprep.garments.drape.DrapeSettings` a garment.yaml records
+    (``cloth.config.drape``), range-checked; the defaults when it records none."""
+    cloth = meta.get("cloth")
+    config = cloth.get("config") if isinstance(cloth, dict) else None
+    if (cloth is not None and not isinstance(cloth, dict)) or (config is not None and not isinstance(config, dict)):
+        raise LgnprepError(f"{meta_path}: key 'cloth' and its 'config': expected mappings")
+    recorded = (config or {}).get("drape")
+    return DrapeSettings.from_dict(recorded, f"{meta_path}: key 'cloth.config.drape'") if recorded else DrapeSettings()
 
 
 def list_library(root):

@@ -14,6 +14,7 @@ from lgnprep.appearance.hair import hair_mesh, pose_hair
 from lgnprep.body.anny_body import check_phenotype, make_body
 from lgnprep.categories import BODY, variant_of
 from lgnprep.garments import makehuman
+from lgnprep.garments.library import check_bone_labels, drape_settings
 from lgnprep.garments.skinning import pose_garment
 from lgnprep.geometry.triangles import barycentric
 from lgnprep.geometry.untangle import untangle
@@ -62,6 +63,7 @@ def dress_garment(garment, phenotype, pose, bodies):
       (barycentric blend of the per-vertex body displacement, same pose), then it is posed.
     """
     target = bodies.get(phenotype, pose)
+    check_bone_labels(garment, target.bone_labels)
     if garment.mhclo:
         rest = bodies.get(phenotype, "rest")
         fitted = makehuman.fit(garment.mhclo, rest.full_rest_vertices)
@@ -111,10 +113,9 @@ def drape_on_pose(garment, vertices, body):
     waist of skirts and pants held, the same settings, cached by content); ``combine
     --drape-poses``. The cloth's vertices nearer the body than its clearance are set off it."""
     from lgnprep.garments.cloth import clear_body, waist_loop
-    from lgnprep.garments.drape import DrapeSettings, drape
+    from lgnprep.garments.drape import drape
 
-    recorded = ((garment.meta.get("cloth") or {}).get("config") or {}).get("drape")
-    settings = DrapeSettings.from_dict(recorded) if recorded else DrapeSettings()
+    settings = drape_settings(garment.meta, garment.path / "garment.yaml")
     pinned = waist_loop(vertices, garment.faces) if garment.category in ("skirt", "pant") else np.zeros(0, np.int64)
     draped, _ = drape(vertices, garment.faces, garment.pattern, pinned, body.vertices, body.faces, settings)
     return clear_body(draped, body)[0]
