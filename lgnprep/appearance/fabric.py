@@ -12,6 +12,8 @@ import colorsys
 import numpy as np
 
 from lgnprep.appearance.colour import MIN_SKIN_DELTA_E, away_from_skin
+from lgnprep.errors import LgnprepError
+from lgnprep.io.safety import quote
 
 KINDS = ("solid", "stripes", "checks", "print", "denim", "knit")
 #: One texture tile covers this many metres of cloth.
@@ -34,6 +36,62 @@ def sample_fabric(rng):
         fabric["colours"] = [_colour(rng) for _ in range(3)]
     fabric["periods"] = int(rng.integers(3, 26))  # pattern repeats per tile: stripes of 0.5-4 cm
     fabric["across"] = bool(rng.integers(2))  # stripes across the grain (horizontal) or along
+    return fabric
+
+
+#: The colours a fabric's tile reads (``colours[k]``) per kind; stripes read a third when their
+#: periods are a multiple of 3 (:func:`fabric_texture`).
+_COLOURS_READ = {"solid": 1, "stripes": 2, "checks": 2, "print": 2, "denim": 2, "knit": 1}
+#: The allowed range of each number a fabric holds (:func:`sample_fabric` draws inside them).
+FABRIC_RANGES = {"roughness": (0.0, 1.0), "seed": (0, 2**32 - 1), "periods": (1, TILE_PIXELS)}
+
+
+def check_fabric(fabric, source, key="key 'appearance.fabric'"):
+    """A fabric read from a file (``garment.yaml``), checked before anything is made of it.
+
+    Parameters
+    ----------
+    fabric : dict or None
+        :func:`sample_fabric`'s keys, and no others (the fabric is copied into every outfit).
+    source : str or path
+        The file it came from, named by the error with ``key``.
+
+    Returns
+    -------
+    dict or None
+        ``fabric`` itself.
+
+    Raises
+    ------
+    LgnprepError
+        A missing or unknown key, a kind not in :data:`KINDS`, a number outside
+        :data:`FABRIC_RANGES`, or colours that are not 1 to 3 RGB triples in [0, 1] (as many as
+        the kind reads).
+    """
+    if fabric is None:
+        return None
+    expected = ("kind", "roughness", "seed", "colours", "periods", "across")
+    if not isinstance(fabric, dict) or set(fabric) != set(expected):
+        found = sorted(map(str, fabric)) if isinstance(fabric, dict) else type(fabric).__name__
+        raise LgnprepError(f"{source}: {key}: expected a mapping of {', '.join(expected)}, got {quote(found)}")
+    if fabric["kind"] not in KINDS:
+        raise LgnprepError(f"{source}: {key}.kind {quote(fabric['kind'])}: expected one of {', '.join(KINDS)}")
+    for name, (low, high) in FABRIC_RANGES.items():
+        value = fabric[name]
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not number or (name != "roughness" and not isinstance(value, int)) or not low <= value <= high:
+            raise LgnprepError(f"{source}: {key}.{name} {quote(value)}: outside the allowed range [{low}, {high}]"
+                               + ("" if name == "roughness" else " (an integer)"))
+    if not isinstance(fabric["across"], bool):
+        raise LgnprepError(f"{source}: {key}.across {quote(fabric['across'])}: expected true or false")
+    colours = fabric["colours"]
+    needed = 3 if fabric["kind"] == "stripes" and fabric["periods"] % 3 == 0 else _COLOURS_READ[fabric["kind"]]
+    valid = isinstance(colours, list) and needed <= len(colours) <= 3 and all(
+        isinstance(c, list) and len(c) == 3
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 1 for v in c) for c in colours)
+    if not valid:
+        raise LgnprepError(f"{source}: {key}.colours {quote(colours)}: expected {needed} to 3 RGB triples of "
+                           f"numbers in [0, 1] (a {fabric['kind']} with {fabric['periods']} periods reads {needed})")
     return fabric
 
 

@@ -2,9 +2,11 @@
 
 from pathlib import Path
 
-from lgnprep.cli.common import add_config_flag, add_threads_flag, config_line, log, report, resolve, threads
+from lgnprep.cli.common import (add_config_flag, add_threads_flag, config_line, log, report, resolve, threads,
+                                writes_into)
 from lgnprep.config import CombineConfig, override
 from lgnprep.names import OUTFITS_DIR
+from lgnprep.run.lock import out_lock
 
 
 def _poses(text):
@@ -40,6 +42,7 @@ def register(commands):
                              "alone; a GPU's work: docs/garments.md has the cost)")
     add_config_flag(parser)
     parser.set_defaults(run=run)
+    writes_into(parser, "out")
 
 
 def run(args):
@@ -51,8 +54,9 @@ def run(args):
                        clearance=args.clearance, rules=args.rules, max_iterations=args.max_iterations,
                        preview=args.preview, reject_self_intersections=args.reject_self_intersections,
                        drape_poses=args.drape_poses)
-    records = combine(args.garments, args.out, section, seed=seed, workers=workers, threads=threads(args, config),
-                      log=log)
+    with out_lock(args.out, "lgnprep combine", log):
+        records = combine(args.garments, args.out, section, seed=seed, workers=workers,
+                          threads=threads(args, config), log=log)
     written = sum(r["status"] == "ok" for r in records)
     report(f"{args.garments}/; {config_line(config)}",
            f"{args.out}/ ({written} outfits, {len(records) - written} rejected; {COMBINE_SUMMARY})",

@@ -2,6 +2,8 @@
 "read / wrote / config" lines each command ends with."""
 
 import argparse
+import errno
+import os
 import sys
 from pathlib import Path
 
@@ -12,26 +14,73 @@ from lgnprep.io.safety import no_space
 from lgnprep.run.stage import RunnerOptions, parse_shard
 
 
+#: OSError numbers of a file or folder that cannot be written (or read): one line, not a traceback.
+_REFUSED = (errno.EACCES, errno.EPERM, errno.EROFS)
+
+
 def run_command(parser, argv, prog):
-    """Parse ``argv`` and run the chosen command; a user error is one line on stderr, exit 2."""
+    """Parse ``argv`` and run the chosen command; a user error is one line on stderr, exit 2.
+
+    The folders a command writes into (:func:`writes_into`) are checked before it runs
+    (:func:`check_output_folder`). A full disk, or a file that cannot be written once the work
+    has begun, is one line too, exit 1: finished items are kept."""
     args = parser.parse_args(argv)
     try:
+        for dest in getattr(args, "output_folders", ()):
+            if getattr(args, dest) is not None:
+                check_output_folder(getattr(args, dest), f"--{dest.replace('_', '-')}")
         return args.run(args) or 0
     except LgnprepError as error:
         message = " ".join(str(error).split())  # one line, whatever the message holds
         print(f"{prog} {args.command}: error: {message}", file=sys.stderr)
         return 2
     except OSError as error:
-        if not no_space(error):
+        if no_space(error):
+            where = f" writing {error.filename}" if error.filename else ""
+            cause = f"no space left on device{where}"
+        elif error.errno in _REFUSED and error.filename:
+            cause = f"{error.filename}: {error.strerror.lower()}"
+        else:
             raise
-        where = f" writing {error.filename}" if error.filename else ""
-        print(f"{prog} {args.command}: error: no space left on device{where}; finished items are kept and a "
-              "rerun resumes", file=sys.stderr)
+        print(f"{prog} {args.command}: error: {cause}; finished items are kept and a rerun resumes", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"{prog} {args.command}: interrupted; finished items are kept and a rerun resumes",
               file=sys.stderr)
         return 130
+
+
+def writes_into(parser, *dests):
+    """Mark the flags ``dests`` (``"out"``) of ``parser``'s command as folders it writes into:
+    :func:`run_command` checks each before the command runs."""
+    parser.set_defaults(output_folders=dests)
+
+
+def check_output_folder(path, flag="--out"):
+    """Refuse, before any work, an output folder that cannot be written.
+
+    Parameters
+    ----------
+    path : path
+        The folder; it need not exist yet (its nearest existing parent is checked then).
+    flag : str
+        The flag that named it, for the message.
+
+    Raises
+    ------
+    LgnprepError
+        ``path`` (or the nearest existing path above it) is a file, or a folder that this
+        process may not write (read-only file system or permissions).
+    """
+    path = Path(path)
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    which = "it" if existing == path else f"{existing}, above it,"
+    if not existing.is_dir():
+        raise LgnprepError(f"{flag} {path}: {which} is a file, not a folder (expected a folder to write into)")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise LgnprepError(f"{flag} {path}: {which} cannot be written (read-only file system or no permission)")
 
 
 def log(message):
@@ -48,6 +97,7 @@ def add_outfits_to_shards(parser, shards_help):
     parser.add_argument("outfits", type=Path, nargs="?", default=Path(OUTFITS_DIR),
                         help=f"outfits folder (lgnprep combine; default {OUTFITS_DIR}/)")
     parser.add_argument("--out", type=Path, default=Path(SHARDS_DIR), help=f"{shards_help} (default {SHARDS_DIR}/)")
+    writes_into(parser, "out")
 
 
 def add_runner_flags(parser, seed=True):

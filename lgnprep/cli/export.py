@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from lgnprep.cli.common import add_config_flag, config_line, log, report, resolve
+from lgnprep.cli.common import add_config_flag, config_line, log, report, resolve, writes_into
 from lgnprep.names import OUTFITS_DIR
 
 
@@ -18,6 +18,7 @@ def register(commands):
     parser.add_argument("--seed", type=int, help="default: the config's, 0")
     add_config_flag(parser)
     parser.set_defaults(run=run)
+    writes_into(parser, "out")
 
 
 def run(args):

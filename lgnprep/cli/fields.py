@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from lgnprep.cli.common import log
+from lgnprep.cli.common import log, writes_into
 from lgnprep.errors import LgnprepError
 from lgnprep.geometry import GarmentField, mesh_topology
 from lgnprep.geometry.shapes import BUILTIN
@@ -29,6 +29,7 @@ def register(commands):
     parser.add_argument("--resolution", type=int, default=256, help="remesh grid (default 256)")
     parser.add_argument("--exact", action="store_true", help="exact winding numbers (slower)")
     parser.set_defaults(run=run)
+    writes_into(parser, "out")
 
 
 def _load(args):

@@ -3,12 +3,14 @@
 from pathlib import Path
 
 from lgnprep.categories import CATEGORIES, LENGTHS, SLEEVES, VARIANTS
-from lgnprep.cli.common import add_config_flag, add_threads_flag, config_line, log, report, resolve, threads
+from lgnprep.cli.common import (add_config_flag, add_threads_flag, config_line, log, report, resolve, threads,
+                                writes_into)
 from lgnprep.config import GarmentsConfig, override
 from lgnprep.errors import ConfigError
 from lgnprep.garments.build import CONFIG_FILE
 from lgnprep.io.mesh import MAX_FACES, MAX_FACES_CEILING
 from lgnprep.names import GARMENTS_DIR
+from lgnprep.run.lock import out_lock
 
 
 def register(commands):
@@ -29,6 +31,7 @@ def register(commands):
     add_threads_flag(synth)
     add_config_flag(synth)
     synth.set_defaults(run=_synth)
+    writes_into(synth, "out")
 
     imp = sub.add_parser("import", help="clean a real garment mesh and bind it to the body")
     imp.add_argument("mesh", type=Path)
@@ -51,12 +54,14 @@ def register(commands):
                           f"at most {MAX_FACES_CEILING:,})")
     imp.add_argument("--out", type=Path, default=Path(GARMENTS_DIR), help=f"library folder (default {GARMENTS_DIR}/)")
     imp.set_defaults(run=_import)
+    writes_into(imp, "out")
 
     mh = sub.add_parser("import-makehuman", help="MakeHuman clothes (.mhclo + .obj) fitted to anny")
     mh.add_argument("sources", nargs="+", type=Path, help=".mhclo files or folders holding them")
     mh.add_argument("--mapping", type=Path, help="YAML: {clothes name: {piece: {category, sleeve|length}}}")
     mh.add_argument("--out", type=Path, default=Path(GARMENTS_DIR), help=f"library folder (default {GARMENTS_DIR}/)")
     mh.set_defaults(run=_import_makehuman)
+    writes_into(mh, "out")
 
     show = sub.add_parser("show", help="contact-sheet PNG of a library (front and side)")
     show.add_argument("library", type=Path, nargs="?", default=Path(GARMENTS_DIR))
@@ -73,8 +78,9 @@ def _synth(args):
                        drape=False if args.no_drape else None)
     log(f"synthesizing {section.count} garment(s) of each of {len(VARIANTS)} variants into {args.out}"
         + (f", cut from patterns and draped ({workers} at a time)" if section.drape else " (offset shells)"))
-    folders = synth_library(args.out, seed, section.count, section.spacing, cloth=ClothConfig.of(section), workers=workers,
-                            threads=threads(args, config), log=log)
+    with out_lock(args.out, "lgnprep garments synth", log):
+        folders = synth_library(args.out, seed, section.count, section.spacing, cloth=ClothConfig.of(section),
+                                workers=workers, threads=threads(args, config), log=log)
     report(f"the anny body; {config_line(config)}", f"{args.out}/ ({len(folders)} garments)",
            args.out / CONFIG_FILE)
     return 0
@@ -96,12 +102,13 @@ def _import(args):
 
     if not 1 <= args.max_faces <= MAX_FACES_CEILING:
         raise ConfigError(f"--max-faces {args.max_faces}: outside the allowed range [1, {MAX_FACES_CEILING:,}]")
-    folder = import_garment(
-        args.mesh, args.category, args.out, sleeve=args.sleeve, length=args.length,
-        units=args.units, body=args.body, offset=parse_offset(args.offset) if args.offset else None,
-        floor=args.floor, expect_loops=args.expect_loops, licence=args.licence, repair=args.repair,
-        place=args.place, max_faces=args.max_faces, log=log,
-    )
+    with out_lock(args.out, "lgnprep garments import", log):
+        folder = import_garment(
+            args.mesh, args.category, args.out, sleeve=args.sleeve, length=args.length,
+            units=args.units, body=args.body, offset=parse_offset(args.offset) if args.offset else None,
+            floor=args.floor, expect_loops=args.expect_loops, licence=args.licence, repair=args.repair,
+            place=args.place, max_faces=args.max_faces, log=log,
+        )
     log(f"wrote {folder}")
     return 0
 
@@ -109,7 +116,8 @@ def _import(args):
 def _import_makehuman(args):
     from lgnprep.garments.build import import_makehuman
 
-    folders = import_makehuman(args.sources, args.out, mapping=args.mapping)
+    with out_lock(args.out, "lgnprep garments import-makehuman", log):
+        folders = import_makehuman(args.sources, args.out, mapping=args.mapping)
     log(f"{len(folders)} garments in {args.out}")
     return 0
 

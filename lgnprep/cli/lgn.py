@@ -15,7 +15,7 @@ import numpy as np
 
 from lgnprep import __version__
 from lgnprep.categories import BODY, LABEL_RGB
-from lgnprep.cli.common import log, run_command
+from lgnprep.cli.common import log, run_command, writes_into
 from lgnprep.config import (DATASET_CONFIG, NET_SECTIONS, Config, dataset_config, load_config, PRESETS, merged,
                             preset_path)
 from lgnprep.names import EVAL, LOSS_PICTURE, METRICS, RUNS_DIR, resolved_config
@@ -169,6 +169,7 @@ def build_parser():
                        help="PIFuHD's pifuhd.pt (CC BY-NC 4.0; never downloaded by lgn): its normal networks, "
                             "loaded and frozen as the authors start (the paper preset's sizes)")
     train.set_defaults(run=_train)
+    writes_into(train, "out")
     infer = commands.add_parser("infer", help="layered meshes from one image")
     infer.add_argument("image", nargs="?", type=Path)
     infer.add_argument("--seg", type=Path, help="segmentation PNG (labels, or the .pgn.png colours)")
@@ -181,6 +182,7 @@ def build_parser():
     infer.add_argument("--resolution", type=int)
     infer.add_argument("--device")
     infer.set_defaults(run=_infer)
+    writes_into(infer, "out")
     evaluation = commands.add_parser("eval", help="P2S, Chamfer and penetration of predicted layers")
     evaluation.add_argument("pred", type=Path, nargs="+",
                             help="predicted layers; several folders (runs of different training seeds): "

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from lgnprep.cli.common import log
+from lgnprep.cli.common import log, writes_into
 
 
 def register(commands):
@@ -14,6 +14,7 @@ def register(commands):
                              "seed; report.html and pred/eval.json show the mean and spread (default: the "
                              "config's train.seed)")
     parser.set_defaults(run=run)
+    writes_into(parser, "out")
 
 
 def _seeds(text):

@@ -24,7 +24,7 @@ from lgnprep.garments.synth import (
 )
 from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.topology import face_components
-from lgnprep.io.atomic import remove_folder, write_text
+from lgnprep.io.atomic import check_replaceable, remove_folder, write_text
 from lgnprep.io.checksum import sha256_file
 from lgnprep.io.mesh import MAX_FACES, load_mesh
 from lgnprep.io.safety import confined, read_yaml, remove_stale_temps, safe_component
@@ -92,6 +92,7 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print, c
             log(f"  {garment_id}: done already, skipped")
             folders[garment_id] = out / garment_id
         else:
+            check_replaceable(out / garment_id, "garment.yaml")  # before any garment is made
             todo.append((garment_id, category, variant, item_seed))
     with make_executor(workers, threads=threads) as executor:
         futures = [executor.submit(make_garment, str(out), garment_id, category, variant, item_seed, seed, spacing,
@@ -106,7 +107,7 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print, c
                 folders[garment_id] = Path(folder)
     for garment_id, *_ in todo:  # not made now: an earlier version of it is stale (other parameters)
         if garment_id not in folders and (out / garment_id).exists():
-            remove_folder(out / garment_id)
+            remove_folder(out / garment_id, "garment.yaml")
             log(f"  {garment_id}: removed the earlier garment of that name (parameters changed, no draw made)")
     write_text(out / REJECTED_FILE, json.dumps(rejected, indent=1))
     if rejected:
@@ -318,6 +319,8 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     log = log or (lambda message: None)
     mesh_path = Path(mesh_path)
     sleeve, length = check_variant(category, sleeve, length, str(mesh_path))
+    garment_id = safe_component(mesh_path.stem, mesh_path, "file name (the garment id)")
+    check_replaceable(Path(out) / garment_id, "garment.yaml")  # refused before the work, not after it
     loaded = load_mesh(mesh_path, units=units, max_faces=max_faces)
     topology = loaded.topology
     if topology.boundary_loops == 0:
@@ -376,7 +379,6 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     if repair_report is not None and expect_loops is None:
         _name_openings(repair_report["openings"], vertices, faces, lines)
     bones, weights = transfer_weights(vertices, faces, person)
-    garment_id = safe_component(mesh_path.stem, mesh_path, "file name (the garment id)")
     final = mesh_topology(faces, len(vertices))
     fabric = garment_fabric(derive_seed(0, f"import-{garment_id}-{loaded_digest(mesh_path)}"))
     meta = {

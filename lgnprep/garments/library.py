@@ -37,7 +37,7 @@ from lgnprep.io.atomic import atomic_folder, list_folders, write_png
 from lgnprep.io.checksum import sha256_file
 from lgnprep.io.arrays import read_npy, read_npz
 from lgnprep.io.mesh import MAX_FACES_CEILING, check_mesh_size, write_ply
-from lgnprep.io.safety import confined, quote, read_yaml, safe_component
+from lgnprep.io.safety import confined, quote, read_yaml, safe_component, within_parent
 
 
 def check_variant(category, sleeve=None, length=None, name="garment"):
@@ -99,7 +99,7 @@ def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhc
     """
 
     folder = Path(folder)
-    with atomic_folder(folder) as tmp:
+    with atomic_folder(folder, "garment.yaml") as tmp:
         mesh_path = tmp / "mesh.ply"
         write_ply(mesh_path, vertices, faces)
         np.savez(tmp / "skinning.npz", bones=bones, weights=weights, bone_labels=np.array(bone_labels))
@@ -125,10 +125,11 @@ REQUIRED_KEYS = ("id", "category", "units", "source", "licence", "body", "mesh",
 
 def load_garment(folder):
     """Read one garment folder, checking its metadata and mesh checksum."""
-    folder = Path(folder)
+    folder = within_parent(folder, "garment")
     meta_path = folder / "garment.yaml"
     if not meta_path.exists():
         raise LgnprepError(f"{meta_path}: missing (every garment folder needs garment.yaml)")
+    confined(folder, "garment.yaml", meta_path, "garment.yaml")
     meta = read_yaml(meta_path, "garment.yaml") or {}
     if not isinstance(meta, dict):
         raise LgnprepError(f"{meta_path}: expected a mapping of keys, got {type(meta).__name__}")

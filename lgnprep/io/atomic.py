@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 
 from lgnprep.errors import LgnprepError
+from lgnprep.io.safety import is_regular_file, read_yaml
 
 
 @contextlib.contextmanager
@@ -34,15 +35,61 @@ def atomic_path(path):
             tmp.unlink()
 
 
+def check_replaceable(folder, record):
+    """Refuse to replace ``folder`` unless lgnprep wrote it.
+
+    Parameters
+    ----------
+    folder : path
+        An item folder about to be replaced or removed (a garment, an outfit).
+    record : str
+        The file that marks it as lgnprep's (``"garment.yaml"``, ``"outfit.json"``): a regular
+        file in it whose ``id`` is the folder's name.
+
+    Raises
+    ------
+    LgnprepError
+        ``folder`` is something else (a file, or a folder without its record), named.
+
+    Notes
+    -----
+    An absent folder and a symlink pass: a link is replaced as a link, and what it points to is
+    never touched.
+    """
+    folder = Path(folder)
+    if folder.is_symlink() or not folder.exists():
+        return
+    if not folder.is_dir():
+        raise LgnprepError(f"{folder}: exists and is not a folder; lgnprep replaces only folders it wrote "
+                           f"(move it away or choose another --out)")
+    if _recorded_id(folder / record) != folder.name:
+        raise LgnprepError(f"{folder}: exists and is not a folder lgnprep wrote (no {record} with id "
+                           f"{folder.name!r}); refused to replace it: move it away or choose another --out")
+
+
+def _recorded_id(path):
+    """The ``id`` a record file (YAML or JSON) names, or None if it is missing or unreadable."""
+    if path.is_symlink() or not is_regular_file(path):
+        return None
+    try:
+        meta = read_yaml(path, path.name)
+    except LgnprepError:
+        return None
+    return meta.get("id") if isinstance(meta, dict) else None
+
+
 @contextlib.contextmanager
-def atomic_folder(folder):
+def atomic_folder(folder, record):
     """Yield an empty temporary folder beside ``folder``; on success it replaces ``folder``.
 
-    On an exception the temporary folder is removed and ``folder`` is left as it was.
+    On an exception the temporary folder is removed and ``folder`` is left as it was. An
+    existing ``folder`` is replaced only if lgnprep wrote it (:func:`check_replaceable` with
+    ``record``); checked before the work and again before the replacement.
     """
     import shutil
 
     folder = Path(folder)
+    check_replaceable(folder, record)
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = folder.with_name(f".{folder.name}.tmp-{os.getpid()}")
     if tmp.exists():
@@ -50,21 +97,20 @@ def atomic_folder(folder):
     tmp.mkdir()
     try:
         yield tmp
-        if folder.is_symlink():  # replace the link itself, never what it points to
-            folder.unlink()
-        elif folder.exists():
-            shutil.rmtree(folder)
+        remove_folder(folder, record)
         os.replace(tmp, folder)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp)
 
 
-def remove_folder(folder):
-    """Remove ``folder`` (a symlink: the link itself, never what it points to); nothing if absent."""
+def remove_folder(folder, record):
+    """Remove ``folder`` (a symlink: the link itself, never what it points to); nothing if absent.
+    Anything lgnprep did not write is refused (:func:`check_replaceable` with ``record``)."""
     import shutil
 
     folder = Path(folder)
+    check_replaceable(folder, record)
     if folder.is_symlink():
         folder.unlink()
     elif folder.exists():

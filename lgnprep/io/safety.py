@@ -26,9 +26,10 @@ MAX_TEXT_BYTES = 4 * 2**20
 #: Characters of an untrusted value quoted in an error message.
 QUOTE_CHARS = 80
 #: A safe name: letters, digits, ``_ - . + =``, not starting with a dot, at most 128 characters.
-_SAFE_NAME = re.compile(r"^[A-Za-z0-9_+=-][A-Za-z0-9_.+=-]{0,127}$")
+#: Both patterns are used with ``fullmatch``: ``match`` with ``$`` lets a trailing newline through.
+_SAFE_NAME = re.compile(r"[A-Za-z0-9_+=-][A-Za-z0-9_.+=-]{0,127}")
 #: Temporary names of :mod:`lgnprep.io.atomic`: ``.<name>.tmp-<pid>[<suffix>]``.
-_TEMP_NAME = re.compile(r"^\..+\.tmp-(\d+)(\.[^.]*)?$")
+_TEMP_NAME = re.compile(r"\..+\.tmp-(\d+)(\.[^.]*)?")
 
 
 def quote(value, limit=QUOTE_CHARS):
@@ -40,7 +41,7 @@ def quote(value, limit=QUOTE_CHARS):
 def safe_component(name, source, key="name"):
     """``name`` as one plain path component (a file or folder name), or an error naming
     ``source`` (the file it came from) and ``key``."""
-    if not isinstance(name, str) or not _SAFE_NAME.match(name):
+    if not isinstance(name, str) or not _SAFE_NAME.fullmatch(name):
         raise LgnprepError(f"{source}: {key} {quote(name)} is not a plain name (expected letters, digits and "
                            "_ - . + = only, not starting with a dot: no path, no '..')")
     return name
@@ -70,6 +71,17 @@ def inside(folder, path):
     return resolved == root or root in resolved.parents
 
 
+def within_parent(folder, what):
+    """``folder``, or an error naming it if its real path (every symlink resolved) lies outside
+    its parent: an item folder (``what``: ``"outfit"``, ``"garment"``) that links elsewhere is
+    never read."""
+    folder = Path(folder)
+    if not inside(folder.parent, folder):
+        raise LgnprepError(f"{folder}: the {what} folder is a symlink out of {folder.parent} (to "
+                           f"{folder.resolve()}): refused")
+    return folder
+
+
 def is_regular_file(path):
     """True for a regular file (not a device, a FIFO or a folder), symlinks followed."""
     try:
@@ -84,11 +96,16 @@ def read_text(path, what="file", limit=MAX_TEXT_BYTES):
     if not path.exists():
         raise LgnprepError(f"{path}: no such {what}")
     if not is_regular_file(path):
-        raise LgnprepError(f"{path}: not a regular file (a {what} must be one)")
+        raise LgnprepError(f"{path}: not a regular file ({_article(what)} {what} must be one)")
     size = path.stat().st_size
     if size > limit:
-        raise LgnprepError(f"{path}: {size:,} bytes, more than a {what} may hold ({limit:,}): refused")
+        raise LgnprepError(f"{path}: {size:,} bytes, more than {_article(what)} {what} may hold ({limit:,}): refused")
     return path.read_text(errors="replace")
+
+
+def _article(noun):
+    """``"an"`` before a vowel (``an outfit.json``), else ``"a"`` (``a YAML file``, ``a .mhclo file``)."""
+    return "an" if noun[:1].lower() in "aeiou" else "a"
 
 
 class _NoAliasLoader(yaml.SafeLoader):
@@ -130,7 +147,7 @@ def remove_stale_temps(folder, log=None, started=None):
     started = started if started is not None else _process_start()
     removed = []
     for entry in sorted(folder.iterdir()):
-        match = _TEMP_NAME.match(entry.name)
+        match = _TEMP_NAME.fullmatch(entry.name)
         if not match or entry.is_symlink():
             continue
         pid = int(match.group(1))

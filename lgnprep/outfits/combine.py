@@ -25,11 +25,11 @@ from lgnprep.errors import LgnprepError
 from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration, shared_work
 from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import inside_out
-from lgnprep.io.atomic import atomic_folder, write_text
+from lgnprep.io.atomic import atomic_folder, check_replaceable, write_text
 from lgnprep.io.safety import remove_stale_temps
 from lgnprep.names import COMBINE_RECORD, COMBINE_SECONDS, COMBINE_SUMMARY, REJECTED_DIR, resolved_config
 from lgnprep.outfits.correct import correct_layer
-from lgnprep.outfits.folder import HAIR, mesh_name, uv_name, write_outfit
+from lgnprep.outfits.folder import HAIR, META, mesh_name, uv_name, write_outfit
 from lgnprep.outfits.plan import parse_body_params, plan_specs
 from lgnprep.outfits.posing import Posing, pose_job
 from lgnprep.outfits.summary import format_table, summarise
@@ -230,7 +230,7 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
     if record["status"] != "ok":
         write_text(out / REJECTED / f"{job.id}.json", json.dumps(record, indent=1))
         return dict(record, seconds=time.perf_counter() - start)
-    with atomic_folder(out / job.id) as tmp:
+    with atomic_folder(out / job.id, META) as tmp:
         meta = _outfit_json(job, record, clearance)
         write_outfit(tmp, meta, vertices, [layer["faces"] for layer in job.layers],
                      uv=[layer.get("uv") for layer in job.layers], hair=job.hair)
@@ -319,6 +319,8 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
         if done is not None:
             records[job.id] = done
     todo = [job for job in jobs if job.id not in records]
+    for job in todo:  # a folder of that name that lgnprep did not write is refused before any work
+        check_replaceable(out / job.id, META)
     if records:
         log(f"{len(records)} outfits already finished in {out}: skipped")
     options = dict(clearance=config.clearance, max_iterations=config.max_iterations, rings=config.rings,

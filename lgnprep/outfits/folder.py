@@ -23,7 +23,7 @@ from lgnprep.categories import BODY, CATEGORIES
 from lgnprep.errors import LgnprepError
 from lgnprep.io.atomic import list_folders
 from lgnprep.io.mesh import write_ply
-from lgnprep.io.safety import confined, quote, read_text, safe_component
+from lgnprep.io.safety import MAX_TEXT_BYTES, confined, quote, read_text, safe_component, within_parent
 
 META = "outfit.json"
 REQUIRED = ("id", "layers", "covers", "pose")
@@ -115,9 +115,10 @@ def list_outfits(root):
 
 def read_meta(folder):
     """The validated ``outfit.json`` of an outfit folder."""
-    meta_path = Path(folder) / META
+    meta_path = within_parent(folder, "outfit") / META
     if not meta_path.exists():
         raise LgnprepError(f"{meta_path}: missing (not an outfit folder written by lgnprep combine)")
+    confined(folder, META, meta_path, META)
     try:
         meta = json.loads(read_text(meta_path, "outfit.json"))
     except json.JSONDecodeError as error:
@@ -191,10 +192,14 @@ def write_outfit(folder, meta, vertices, faces, uv=None, hair=None):
     into ``folder`` (a temporary folder of :func:`lgnprep.io.atomic.atomic_folder`).
     ``meta["layers"][k]["mesh"]`` (and ``["uv"]``) name the files; ``hair``: ``(vertices, faces)``."""
     folder = Path(folder)
+    text = json.dumps(meta, indent=1)
+    if len(text.encode()) > MAX_TEXT_BYTES:  # its reader would refuse it: nothing is written
+        raise LgnprepError(f"outfit {meta['id']}: its {META} would hold {len(text.encode()):,} bytes, more than "
+                           f"its reader accepts ({MAX_TEXT_BYTES:,}); not written")
     for k, (entry, v, f) in enumerate(zip(meta["layers"], vertices, faces)):
         write_ply(folder / entry["mesh"], v, f)
         if uv is not None and uv[k] is not None:
             np.save(folder / entry["uv"], uv[k])
     if hair is not None:
         write_ply(folder / HAIR, *hair)
-    (folder / META).write_text(json.dumps(meta, indent=1))
+    (folder / META).write_text(text)

@@ -8,12 +8,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from lgnprep.appearance.colour import skin_tone
+from lgnprep.appearance.fabric import check_fabric
 from lgnprep.appearance.hair import sample_hair
 from lgnprep.appearance.lighting import sample_lights
 from lgnprep.body.anny_body import PHENOTYPE_LABELS, check_phenotype, sample_phenotype
 from lgnprep.body.poses import pose_names
 from lgnprep.errors import LgnprepError
 from lgnprep.garments.library import list_library, load_garment
+from lgnprep.io.safety import quote
 from lgnprep.outfits.rules import load_rules, sample_outfits
 from lgnprep.run.seeds import derive_seed
 
@@ -74,7 +76,7 @@ def plan_specs(library, poses, count, seed, body_params="default", rules_path=No
     poses = resolve_poses(poses)
     garments = {}
     for folder in list_library(library):
-        garment = load_garment(folder)
+        garment = check_worn(load_garment(folder))
         garments[garment.id] = garment
     drawn = sample_outfits([g.meta for g in garments.values()], rules, count, np.random.default_rng(seed))
     specs = []
@@ -95,6 +97,33 @@ def plan_specs(library, poses, count, seed, body_params="default", rules_path=No
                 phenotype=phenotype, appearance=appearance, garments=tuple(worn), drape_poses=bool(drape_poses)))
     log(f"planned {len(specs)} outfits: {len(drawn)} combinations x {len(poses)} poses ({', '.join(poses)})")
     return specs
+
+
+#: Characters of a ``garment.yaml`` text that every outfit copies (``source``, ``licence``): an
+#: outfit.json of many layers stays far below the limit its reader enforces
+#: (:data:`lgnprep.io.safety.MAX_TEXT_BYTES`).
+MAX_COPIED_CHARS = 2000
+
+
+def check_worn(garment):
+    """``garment`` (a :class:`~lgnprep.garments.library.Garment`), with what an outfit copies
+    from it checked before any outfit is made: its ``source`` and ``licence`` texts (at most
+    :data:`MAX_COPIED_CHARS`) and its ``appearance`` (:func:`~lgnprep.appearance.fabric.check_fabric`;
+    :func:`~lgnprep.garments.library.load_garment` has checked its texture coordinates). An error
+    names the file and the key: a later stage never meets a value that no rerun can repair."""
+    meta_path = garment.path / "garment.yaml"
+    for key in ("source", "licence"):
+        value = garment.meta.get(key)
+        if not isinstance(value, str) or len(value) > MAX_COPIED_CHARS:
+            size = f"{len(value):,} characters" if isinstance(value, str) else type(value).__name__
+            raise LgnprepError(f"{meta_path}: key {key!r}: expected a text of at most {MAX_COPIED_CHARS:,} "
+                               f"characters (every outfit copies it), got {size}")
+    appearance = garment.meta.get("appearance")
+    if appearance is not None and (not isinstance(appearance, dict) or set(appearance) - {"fabric"}):
+        raise LgnprepError(f"{meta_path}: key 'appearance': expected a mapping holding 'fabric', got "
+                           f"{quote(sorted(map(str, appearance)) if isinstance(appearance, dict) else appearance)}")
+    check_fabric(garment.fabric, meta_path)
+    return garment
 
 
 def resolve_poses(poses):
