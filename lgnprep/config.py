@@ -177,13 +177,18 @@ class CombineConfig(_Section):
     rings: int = 6  # smoothing rings of the correction
     preview: bool = True  # a PNG per outfit
     reject_self_intersections: bool = True  # reject an outfit whose garment still folds through itself
-    drape_poses: bool = False  # drape cloth garments again on every posed body (a GPU's work), not skinning alone
+    posing: str = "drape"  # 'drape': each outfit's layers draped together in its pose; 'skin': the paper's (skinning, correction)
+    drape_seconds: float = 2.0  # simulated seconds at most of the layered drape
+    covering_check: bool = True  # reject an outfit whose field samples (sample_fields' settings) break the covering
 
     def check(self, where):
         _positive(where, count=self.count, max_iterations=self.max_iterations)
         _within(where, count=(self.count, 1, 1_000_000), max_iterations=(self.max_iterations, 1, 10_000),
                 rings=(self.rings, 0, 100))
         self._check_poses(where)
+        if self.posing not in ("drape", "skin"):
+            raise ConfigError(f"{where}: key 'posing': {self.posing!r}: expected 'drape' or 'skin'")
+        _within(where, drape_seconds=(self.drape_seconds, 0.1, 30.0))
         if not 0 < self.clearance <= 0.05:
             raise ConfigError(f"{where}: key 'clearance': {self.clearance} m: expected a few millimetres "
                               "(0 < clearance <= 0.05)")
@@ -286,7 +291,17 @@ class ModelConfig(_Section):
         if self.feature_padding not in FEATURE_PADDINGS:
             raise ConfigError(f"{where}: key 'feature_padding': {safety.quote(self.feature_padding)} is not one of "
                               f"{', '.join(FEATURE_PADDINGS)}")
-        _within(where, init_std=(self.init_std, 0.0, 1.0))
+        # sizes as a checkpoint from elsewhere may set them: each bounds the model built from it
+        # (a width of 10^5 asks for terabytes) at 8x the paper's
+        _within(where, init_std=(self.init_std, 0.0, 1.0), width=(self.width, 4, 2048), stacks=(self.stacks, 1, 32),
+                gif_stacks=(self.gif_stacks, 1, 32), hourglass_depth=(self.hourglass_depth, 1, 8),
+                feature_dim=(self.feature_dim, 1, 2048), norm_groups=(self.norm_groups, 1, 2048),
+                depth_scale=(self.depth_scale, 1e-3, 1e6), generator_base=(self.generator_base, 1, 512),
+                generator_down=(self.generator_down, 0, 8), generator_blocks=(self.generator_blocks, 0, 72))
+        if not 1 <= len(self.decoder_hidden) <= 16:
+            raise ConfigError(f"{where}: key 'decoder_hidden': {len(self.decoder_hidden)} layers, outside the allowed "
+                              "range [1, 16]")
+        _within(where, **{f"decoder_hidden[{k}]": (size, 1, 4096) for k, size in enumerate(self.decoder_hidden)})
 
 
 @dataclass(frozen=True)

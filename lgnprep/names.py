@@ -32,6 +32,8 @@ FIELDS_CHECKS = "fields_checks.json"
 METRICS = "metrics.csv"
 LOSS_PICTURE = "loss.png"
 EVAL = "eval.json"
+#: A prediction folder's record of its input (``lgn infer``; ``lgn eval`` compares it).
+PREDICTION = "prediction.json"
 #: The run's own files.
 PROJECTION = "projection.json"
 STAGE_SECONDS = "stage_seconds.json"

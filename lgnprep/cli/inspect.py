@@ -9,7 +9,7 @@ from lgnprep.io.shards import check_shard, shard_stage
 def register(commands):
     parser = commands.add_parser("inspect", help="summary, picture and checks of a field or view shard")
     parser.add_argument("shard", type=Path)
-    parser.add_argument("--png", type=Path, help="picture path (default: SHARD with .png)")
+    parser.add_argument("--png", type=Path, help="write a picture there (default: none)")
     parser.set_defaults(run=run)
 
 

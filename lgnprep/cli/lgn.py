@@ -14,12 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from lgnprep import __version__
-from lgnprep.categories import BODY, LABEL_RGB
+from lgnprep.categories import BODY, LABEL_RGB, NET_SLOTS
 from lgnprep.cli.common import log, run_command, writes_into
 from lgnprep.config import (DATASET_CONFIG, NET_SECTIONS, Config, dataset_config, load_config, PRESETS, merged,
                             preset_path)
 from lgnprep.names import EVAL, LOSS_PICTURE, METRICS, RUNS_DIR, resolved_config
 from lgnprep.errors import ConfigError, LgnprepError
+from lgnprep.io.safety import is_regular_file, quote
 
 
 def _info(_args):
@@ -100,7 +101,8 @@ def labels_from_png(segmentation):
 
 
 def _view_inputs(args):
-    """``(rgb, segmentation, calib)`` from ``--view SHARD:ID:K`` or from IMAGE and --seg."""
+    """``(rgb, segmentation, calib, outfit id or None)`` from ``--view SHARD:ID:K`` or from IMAGE
+    and --seg (and --calib)."""
     if args.view:
         from lgnprep.render.stage import read_views
 
@@ -110,27 +112,60 @@ def _view_inputs(args):
         except ValueError:
             raise ConfigError(f"--view {args.view!r}: expected SHARD:OUTFIT_ID:VIEW")
         data = read_views(shard, outfit_id)
-        return data["rgb"][view], data["segmentation"][view], data["calib"][view]
+        if not 0 <= view < len(data["rgb"]):
+            raise ConfigError(f"--view {args.view!r}: {shard} holds views 0..{len(data['rgb']) - 1} of {outfit_id}")
+        calib = check_calib(data["calib"][view], f"{shard}: /outfits/{outfit_id}/views/calib[{view}]")
+        return data["rgb"][view], data["segmentation"][view], calib, outfit_id
     if not args.image or not args.seg:
         raise ConfigError("give IMAGE and --seg SEG, or --view SHARD:OUTFIT_ID:VIEW")
     rgb = _read_image(args.image, "RGB")
     raw = _read_image(args.seg, "RGB")
     segmentation = labels_from_png(raw if not (raw[..., 0] == raw[..., 1]).all() else raw[..., 0])
-    calib = np.load(args.calib) if args.calib else np.diag([1.0, -1.0, -1.0, 1.0])
-    return rgb, segmentation, calib
+    calib = _read_calib(args.calib) if args.calib else np.diag([1.0, -1.0, -1.0, 1.0])
+    return rgb, segmentation, calib, None
+
+
+def _read_calib(path):
+    """A ``--calib`` file: a ``.npy`` 4x4 camera matrix of plain numbers (no pickle)."""
+    if not is_regular_file(path):
+        raise LgnprepError(f"--calib {path}: no such file (expected a .npy 4x4 camera matrix)")
+    try:
+        calib = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as error:
+        raise LgnprepError(f"--calib {path}: not a .npy array of numbers ({str(error)[:120]})") from None
+    return check_calib(calib, f"--calib {path}")
+
+
+def check_calib(calib, source):
+    """``calib`` as a ``(4, 4) float64`` camera matrix: finite, numeric and invertible (inference
+    maps its grid back through the inverse), or an error naming ``source``."""
+    calib = np.asarray(calib)
+    if calib.shape != (4, 4) or not (np.issubdtype(calib.dtype, np.number) and not np.iscomplexobj(calib)):
+        raise LgnprepError(f"{source}: a {calib.dtype} array of shape {calib.shape}, expected a 4x4 camera matrix "
+                           "of real numbers (calib of a view shard)")
+    calib = calib.astype(np.float64)
+    if not np.isfinite(calib).all():
+        raise LgnprepError(f"{source}: the camera matrix holds NaN or inf")
+    if np.linalg.cond(calib) > 1e12:
+        raise LgnprepError(f"{source}: the camera matrix is singular (no inverse maps the image back into space)")
+    return calib
 
 
 def _infer(args):
     from lgnprep.net.infer import infer, load_model, parse_covers, write_meshes
 
+    categories = [BODY] + [c for c in args.layers.split(",") if c]
+    unknown = [c for c in categories[1:] if c not in NET_SLOTS[1:]]
+    if unknown:
+        raise ConfigError(f"--layers {args.layers!r}: {quote(unknown[0])} is no garment category (expected "
+                          f"{', '.join(NET_SLOTS[1:])})")
     model, config = load_model(args.checkpoint, args.device or "cpu")
     infer_config = Config.from_dict(config, f"{args.checkpoint}").infer
-    categories = [BODY] + [c for c in args.layers.split(",") if c]
-    rgb, segmentation, calib = _view_inputs(args)
+    rgb, segmentation, calib, outfit_id = _view_inputs(args)
     covers = parse_covers(args.covers, categories)
-    meshes, _ = infer(model, rgb, segmentation, np.asarray(calib, np.float64), categories, covers,
+    meshes, _ = infer(model, rgb, segmentation, calib, categories, covers,
                       args.resolution or infer_config.resolution, infer_config.epsilon, args.device or "cpu")
-    for path in write_meshes(args.out, meshes, categories):
+    for path in write_meshes(args.out, meshes, categories, outfit_id):
         log(f"wrote {path}")
     return 0
 

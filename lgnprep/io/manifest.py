@@ -23,7 +23,7 @@ from lgnprep.errors import LgnprepError, ShardError
 from lgnprep.io.checksum import sha256_file
 from lgnprep.io.atomic import atomic_path
 from lgnprep.io.safety import inside, is_regular_file, quote, read_yaml
-from lgnprep.io.shards import check_shard
+from lgnprep.io.shards import check_shard, open_shard
 
 SCHEMA_VERSION = 1
 
@@ -98,6 +98,16 @@ def _damage(path):
     return ""
 
 
+def _layout(path):
+    """For an unchanged shard, why its layout is refused (:func:`lgnprep.io.shards.check_layout`:
+    its sha256 covers this file, not data it would take from elsewhere), or None."""
+    try:
+        with open_shard(path):
+            return None
+    except ShardError as error:
+        return str(error).removeprefix(f"{path}: ")
+
+
 def entries(manifest_path):
     """``(stage or "input NAME", entry, path)`` of every file the manifest hashes: each output,
     and each input with a path and a sha256."""
@@ -117,9 +127,28 @@ def entries(manifest_path):
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 
 
-def _refusal(stage, path, root):
-    """Why ``path`` is not hashed (outside the manifest's folder and the package, or not a
-    regular file), or None."""
+#: The longest path and path component a manifest entry may name (Linux's PATH_MAX, NAME_MAX).
+MAX_PATH, MAX_COMPONENT = 4096, 255
+
+
+def _unusable(text):
+    """Why a manifest's path text names no file this system can open (a NUL byte, too long), or
+    None."""
+    if "\0" in text:
+        return "holds a NUL byte"
+    if len(text.encode(errors="surrogateescape")) > MAX_PATH:
+        return f"is {len(text):,} characters long (at most {MAX_PATH:,})"
+    if any(len(part.encode(errors="surrogateescape")) > MAX_COMPONENT for part in text.split("/")):
+        return f"has a component longer than {MAX_COMPONENT} bytes"
+    return None
+
+
+def _refusal(stage, entry, path, root):
+    """Why ``path`` (``entry``'s) is not hashed (an unusable path, outside the manifest's folder
+    and the package, or not a regular file), or None."""
+    unusable = _unusable(entry["path"])
+    if unusable:
+        return f"{stage}: path {quote(entry['path'])} {unusable}: not checked (refused)"
     if not (inside(root, path) or (stage.startswith("input") and inside(PACKAGE_ROOT, path))):
         return f"{stage}: {path} lies outside the manifest's folder {root}: not checked (refused)"
     if path.exists() and not is_regular_file(path):
@@ -138,11 +167,18 @@ def verify(manifest_path):
     checked, problems = 0, []
     for stage, entry, path in entries(manifest_path):
         checked += 1
-        refusal = _refusal(stage, path, root)
+        refusal = _refusal(stage, entry, path, root)
+        recorded = entry.get("bytes")
         if refusal:
             problems.append(refusal)
         elif not path.exists():
             problems.append(f"{stage}: {path} is missing")
+        elif type(recorded) is int and path.stat().st_size != recorded:
+            # before hashing: a file far larger than recorded would be read in full for nothing
+            problems.append(f"{stage}: {path} changed ({path.stat().st_size:,} bytes, the manifest records "
+                            f"{recorded:,}; not hashed)" + _damage(path))
         elif sha256_file(path) != entry["sha256"]:
             problems.append(f"{stage}: {path} changed (sha256 differs from the manifest)" + _damage(path))
+        elif path.suffix == ".h5":
+            problems.extend(f"{stage}: {path}: {problem}" for problem in [_layout(path)] if problem)
     return checked, problems

@@ -7,6 +7,7 @@ samples, seeded). Penetration: :func:`lgnprep.geometry.contact.penetration` betw
 layers for each covering pair of the ground truth whose layers were predicted (cm).
 """
 
+import json
 from pathlib import Path
 
 import igl
@@ -14,10 +15,12 @@ import numpy as np
 import trimesh
 
 from lgnprep.errors import LgnprepError
+from lgnprep.io.safety import quote, read_text
 from lgnprep.geometry.sampling import area_sample
 from lgnprep.geometry.contact import Surface, penetration
 from lgnprep.outfits.folder import categories as outfit_categories
 from lgnprep.outfits.folder import load_outfit
+from lgnprep.names import PREDICTION
 
 
 def _distance(points, vertices, faces):
@@ -25,8 +28,30 @@ def _distance(points, vertices, faces):
     return np.sqrt(np.asarray(squared))
 
 
+def check_prediction(pred_dir, meta, predicted):
+    """Refuse a prediction of another outfit than the ground truth ``meta``: the outfit its
+    ``prediction.json`` names (``lgn infer --view``), or predicted garment categories the outfit
+    lacks (they would match nothing, and the body alone be scored)."""
+    record = Path(pred_dir) / PREDICTION
+    if record.exists():
+        try:
+            recorded = json.loads(read_text(record, "prediction record"))
+        except ValueError as error:
+            raise LgnprepError(f"{record}: not valid JSON ({str(error)[:120]})") from None
+        outfit = recorded.get("outfit") if isinstance(recorded, dict) else None
+        if outfit is not None and outfit != meta["id"]:
+            raise LgnprepError(f"{pred_dir}: a prediction of outfit {quote(outfit)} ({record}), the ground truth is "
+                               f"outfit {quote(meta['id'])}: pass that outfit's folder")
+    categories = outfit_categories(meta)
+    foreign = [c for c in predicted if c not in categories]
+    if foreign:
+        raise LgnprepError(f"{pred_dir}: predicted layers {', '.join(foreign)} are not in the ground-truth outfit "
+                           f"{quote(meta['id'])} (layers {', '.join(categories)}): a prediction of another outfit?")
+
+
 def evaluate(pred_dir, gt_outfit, samples=10000, seed=0):
-    """``{"outfit", "layers": [{layer, p2s_cm, chamfer_cm}], "penetration": [...]}``."""
+    """``{"outfit", "layers": [{layer, p2s_cm, chamfer_cm}], "penetration": [...]}``; a
+    prediction of another outfit is refused (:func:`check_prediction`)."""
     meta, gt_layers = load_outfit(gt_outfit)
     predicted = {}
     for path in sorted(Path(pred_dir).glob("layer_*_*.ply")):
@@ -35,6 +60,7 @@ def evaluate(pred_dir, gt_outfit, samples=10000, seed=0):
         predicted[category] = (np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int64))
     if not predicted:
         raise LgnprepError(f"{pred_dir}: no predicted layers (layer_<k>_<category>.ply)")
+    check_prediction(pred_dir, meta, predicted)
     rng = np.random.default_rng(seed)
     rows = []
     for layer in gt_layers:

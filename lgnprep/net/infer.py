@@ -6,17 +6,21 @@ is then trimmed by its GIF on the vertices (triangles whose vertices disagree ar
 linear zero crossing of ``GIF - 0.5``).
 """
 
+import json
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from lgnprep.categories import LABELS, NET_SLOTS as SLOTS
+from lgnprep.config import ModelConfig
 from lgnprep.errors import LgnprepError
+from lgnprep.io.atomic import write_text
 from lgnprep.io.mesh import write_ply
+from lgnprep.names import PREDICTION
 from lgnprep.net.data import PGN_COLOURS
 from lgnprep.net.model import LayeredGarmentNet
-from lgnprep.net.train import load_checkpoint
+from lgnprep.net.train import load_checkpoint, load_weights
 
 EPSILON = 1e-3
 
@@ -114,11 +118,14 @@ def trim(vertices, faces, g):
 
 
 def load_model(checkpoint, device="cpu"):
-    """``(model, config dict)`` of a checkpoint, read with ``weights_only=True``."""
+    """``(model, config dict)`` of a checkpoint, read with ``weights_only=True``; its model
+    section is range-checked before the model is built, and its weights must fit the model and
+    be finite (:func:`~lgnprep.net.train.load_weights`)."""
 
     state = load_checkpoint(checkpoint, device)
-    model = LayeredGarmentNet(state["config"]["model"]).to(device)
-    model.load_state_dict(state["model"])
+    sizes = ModelConfig.from_dict(state["config"]["model"], f"{checkpoint}: config section 'model'")
+    model = LayeredGarmentNet(sizes).to(device)
+    load_weights(model, state["model"], checkpoint)
     model.eval()
     return model, state["config"]
 
@@ -213,8 +220,10 @@ def parse_covers(text, categories):
     return sorted(pairs)
 
 
-def write_meshes(out, meshes, categories):
-    """``OUT/layer_<k>_<category>.ply`` of every non-empty layer; returns the paths."""
+def write_meshes(out, meshes, categories, outfit_id=None):
+    """``OUT/layer_<k>_<category>.ply`` of every non-empty layer, and ``OUT/prediction.json``
+    (``{"outfit": outfit_id, "layers": categories}``: what ``lgn eval`` compares with the ground
+    truth; ``outfit_id`` None for an image from elsewhere); returns the paths of the meshes."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -223,4 +232,5 @@ def write_meshes(out, meshes, categories):
         if len(faces):
             write_ply(path, vertices, faces)
             paths.append(path)
+    write_text(out / PREDICTION, json.dumps({"outfit": outfit_id, "layers": list(categories)}))
     return paths

@@ -29,6 +29,7 @@ from lgnprep.categories import NET_SLOTS as SLOTS
 from lgnprep.config import Config, load_config
 from lgnprep.errors import LgnprepError
 from lgnprep.io.atomic import atomic_path, write_text
+from lgnprep.io.safety import quote
 from lgnprep.io.shards import index_shards
 from lgnprep.names import LOSS_PICTURE, METRICS, resolved_config
 from lgnprep.net import losses
@@ -203,6 +204,29 @@ def _checkpoint_problem(state):
     return None
 
 
+def load_weights(model, weights, path):
+    """Load a checkpoint's ``model`` state dict into ``model``, or raise one line naming ``path``:
+    tensors missing or unknown to the model, of another shape or type, or holding NaN or inf (a
+    diverged run's weights predict nothing: every surface would be empty)."""
+    target = model.state_dict()
+    missing = [key for key in target if key not in weights]
+    unknown = [key for key in weights if key not in target]
+    if missing or unknown:
+        raise LgnprepError(f"{path}: its weights do not match the model its config builds ({len(missing)} tensors "
+                           f"missing, e.g. {quote((missing or ['-'])[0], 60)}; {len(unknown)} unknown, e.g. "
+                           f"{quote((unknown or ['-'])[0], 60)}): not a checkpoint of this lgn, or damaged")
+    for key, value in weights.items():
+        if not torch.is_tensor(value) or value.shape != target[key].shape:
+            shape = tuple(value.shape) if torch.is_tensor(value) else type(value).__name__
+            raise LgnprepError(f"{path}: weights {quote(key, 60)}: shape {shape}, the model's is "
+                               f"{tuple(target[key].shape)}: not a checkpoint of this lgn, or damaged")
+    bad = [key for key, value in weights.items() if value.is_floating_point() and not torch.isfinite(value).all()]
+    if bad:
+        raise LgnprepError(f"{path}: {len(bad)} weight tensors hold NaN or inf (e.g. {quote(bad[0], 60)}): a "
+                           "diverged or damaged checkpoint; train again")
+    model.load_state_dict(weights)
+
+
 def loss_figure(metrics_path, png_path):
     import matplotlib
 
@@ -303,7 +327,7 @@ class Run:
         """Restore the last checkpoint, if any, and drop metrics rows written after it."""
         if self.last.exists():
             state = load_checkpoint(self.last, self.device)
-            self.model.load_state_dict(state["model"])
+            load_weights(self.model, state["model"], self.last)
             self.optimiser.load_state_dict(state["optimizer"])
             for optimiser, saved in zip(self._authors_optimisers(), state.get("authors_optimizers", [])):
                 optimiser.load_state_dict(saved)

@@ -7,7 +7,8 @@ from lgnprep.render.stage import contact_sheet, read_views
 
 
 def inspect_views(shard, png=None, log=print):
-    """Print a summary per outfit, write the contact sheet of the first; ``(summaries, [])``.
+    """Print a summary per outfit, write the contact sheet of the first to ``png`` (none without
+    it); ``(summaries, [])``.
 
     Every dataset's checksum is verified first (:func:`lgnprep.io.shards.check_shard`)."""
     shard = Path(shard)
@@ -21,8 +22,7 @@ def inspect_views(shard, png=None, log=print):
             + ", ".join(f"{c} (complete {a * 100:.1f}%, visible {b * 100:.1f}%)"
                         for c, a, b in zip(data["layer_categories"], complete, visible)))
         summaries.append({"id": outfit_id, "complete": complete.tolist(), "visible": visible.tolist()})
-        if number == 0:
-            png = Path(png) if png else shard.with_suffix(".png")
+        if number == 0 and png:
             contact_sheet(shard, outfit_id, png)
             log(f"wrote {png}")
     return summaries, []

@@ -11,6 +11,7 @@ from lgnprep.io.atomic import atomic_path, write_png
 from lgnprep.io.shards import outfit_ids, read_outfit
 from lgnprep.outfits.folder import list_outfits
 from lgnprep.render.views import DATASETS, render_outfit
+from lgnprep.run.lock import out_lock
 from lgnprep.run.stage import RunnerOptions, ShardStage, run_stage, section
 
 VIEWS = ShardStage(name="views", config_class=RenderViewsConfig, work=render_outfit, datasets=DATASETS,
@@ -21,14 +22,16 @@ def render_views(outfits, out, config=None, runner=None, seed=0, png=None, log=p
     """Render every outfit folder under ``outfits`` into view shards under ``out`` (and PNGs
     under ``png``); returns the task reports. ``config``: the
     :class:`~lgnprep.config.RenderViewsConfig` (a mapping is read into one; None: the
-    defaults); ``runner``: the :class:`~lgnprep.run.stage.RunnerOptions` (None: serial)."""
+    defaults); ``runner``: the :class:`~lgnprep.run.stage.RunnerOptions` (None: serial). A second
+    run into the same ``out`` at once is refused (:func:`lgnprep.run.lock.out_lock`)."""
     config = section(config, RenderViewsConfig)  # first: a bad config is told before the outfits are read
-    reports = run_stage(VIEWS, list_outfits(outfits), out, config,
-                        runner or RunnerOptions(), seed, source=outfits, log=log)
-    if png:
-        for path in sorted(Path(out).glob("views-*.h5")):
-            export_png(path, png)
-        log(f"wrote PNGs under {png}")
+    folders = list_outfits(outfits)
+    with out_lock(out, "lgnprep render-views", log, name=VIEWS.name):
+        reports = run_stage(VIEWS, folders, out, config, runner or RunnerOptions(), seed, source=outfits, log=log)
+        if png:
+            for path in sorted(Path(out).glob("views-*.h5")):
+                export_png(path, png)
+            log(f"wrote PNGs under {png}")
     return reports
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 from lgnprep.errors import ConfigError
 from lgnprep.io.atomic import write_text
 from lgnprep.io.safety import remove_stale_temps
-from lgnprep.io.shards import root_attributes, shard_is_complete, shard_name, write_shard
+from lgnprep.io.shards import check_values, root_attributes, shard_is_complete, shard_name, write_shard
 from lgnprep.names import resolved_config
 from lgnprep.run.executors import make_executor
 from lgnprep.run.progress import Progress
@@ -104,6 +104,7 @@ def build_shard(stage, path, folders, config, config_text, seed, hash_, index, c
         outfit_seed = stage_seed(stage.name, seed, outfit_id)
         try:
             result = stage.work(folder, config, outfit_seed, timings)
+            check_values(outfit_id, result, stage.datasets, stage.prefix)  # a NaN never reaches a shard
         except Exception as error:  # noqa: BLE001 - reported by id, the others go on
             failed[outfit_id] = f"{type(error).__name__}: {error}"
             continue

@@ -18,12 +18,14 @@ def test_record_and_verify_catch_missing_and_changed_files(tmp_path):
     path = tmp_path / "data_manifest.yaml"
     manifest.record(path, "stage", [a, b], inputs={"thing": {"path": str(a), "sha256": manifest.sha256_file(a)}})
     assert manifest.verify(path) == (3, [])
-    b.write_bytes(b"changed")
+    b.write_bytes(b"owt")  # the recorded size: hashed
     a.unlink()
     checked, problems = manifest.verify(path)
     assert checked == 3
     assert sorted(problems) == sorted([f"stage: {a} is missing", f"stage: {b} changed (sha256 differs from the manifest)",
                                        f"input thing: {a} is missing"])
+    b.write_bytes(b"changed")  # another size: told without hashing
+    assert f"stage: {b} changed (7 bytes, the manifest records 3; not hashed)" in manifest.verify(path)[1]
 
 
 def test_paths_recorded_from_another_working_directory_verify(tmp_path, monkeypatch):
