@@ -65,9 +65,9 @@ def style3d(body, vertices, faces, pattern, pinned, seconds):
 
 
 def vbd(body, vertices, faces, pattern, pinned, seconds, substeps):
-    from lgnprep.garments.drape import _import_engine
+    from lgnprep.garments.engine import import_engine
 
-    wp, newton, _ = _import_engine()
+    wp, newton, _ = import_engine()
     builder = newton.ModelBuilder(up_axis=newton.Axis.Y)
     builder.add_cloth_mesh(pos=wp.vec3(0.0, 0.0, 0.0), rot=wp.quat_identity(), scale=1.0, vel=wp.vec3(0.0, 0.0, 0.0),
                            vertices=vertices.tolist(), indices=faces.reshape(-1).tolist(), density=0.2,

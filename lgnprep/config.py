@@ -177,13 +177,18 @@ class CombineConfig(_Section):
     rings: int = 6  # smoothing rings of the correction
     preview: bool = True  # a PNG per outfit
     reject_self_intersections: bool = True  # reject an outfit whose garment still folds through itself
-    drape_poses: bool = False  # drape cloth garments again on every posed body (a GPU's work), not skinning alone
+    posing: str = "skin"  # 'skin': the paper's (skinning, correction); 'drape': the layers draped on the body in its pose (docs/outfits.md)
+    drape_seconds: float = 2.0  # simulated seconds at most of the layered drape
+    covering_check: bool = True  # reject an outfit whose field samples (sample_fields' settings) break the covering
 
     def check(self, where):
         _positive(where, count=self.count, max_iterations=self.max_iterations)
         _within(where, count=(self.count, 1, 1_000_000), max_iterations=(self.max_iterations, 1, 10_000),
                 rings=(self.rings, 0, 100))
         self._check_poses(where)
+        if self.posing not in ("drape", "skin"):
+            raise ConfigError(f"{where}: key 'posing': {self.posing!r}: expected 'drape' or 'skin'")
+        _within(where, drape_seconds=(self.drape_seconds, 0.1, 30.0))
         if not 0 < self.clearance <= 0.05:
             raise ConfigError(f"{where}: key 'clearance': {self.clearance} m: expected a few millimetres "
                               "(0 < clearance <= 0.05)")

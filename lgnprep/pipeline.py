@@ -10,6 +10,7 @@ and the metrics. Stages resume like the stand-alone commands.
 """
 
 import contextlib
+import functools
 import json
 import time
 from dataclasses import dataclass, field
@@ -108,14 +109,15 @@ def stage_garments(ctx):
 
 
 def stage_combine(ctx):
+    from lgnprep.fields.inspect import outfit_covering
     from lgnprep.outfits.combine import combine
     from lgnprep.outfits.folder import read_meta
     from lgnprep.outfits.rules import load_rules
 
     section = ctx.config.combine
     records = combine(ctx.library, ctx.outfits, section, seed=ctx.config.seed, workers=ctx.config.workers,
-                      threads=ctx.config.threads,
-                      log=_quiet)
+                      threads=ctx.config.threads, log=_quiet,
+                      verify=functools.partial(outfit_covering, config=ctx.config.sample_fields))
     written = [r for r in records if r["status"] == "ok"]
     if not written:
         raise LgnprepError("combine wrote no outfit: " + "; ".join(r["reason"] for r in records))
@@ -148,6 +150,10 @@ def stage_fields(ctx):
     _, problems = inspect(paths[0], ctx.shards / "fields_slice.png", log=_quiet)
     checks = [shard_checks(path) for path in paths]  # every shard, for the report
     write_text(ctx.shards / FIELDS_CHECKS, json.dumps(checks, indent=1))
+    failing = [f"{path.name}: {failure}" for path in paths for failure in inspect(path, log=_quiet)[1]]
+    if failing:  # the chain does not train on ground truth that breaks the covering relation
+        raise LgnprepError(f"{len(failing)} covering checks failed (lgnprep inspect): " + "; ".join(failing[:5])
+                           + ("" if len(failing) <= 5 else f"; and {len(failing) - 5} more"))
     return {"files": paths + [ctx.shards / FIELDS_CHECKS], "pictures": [ctx.shards / "fields_slice.png"],
             "summary": f"{len(paths)} field shards; covering check of the first: "
                        + ("ok" if not problems else "; ".join(problems))}
@@ -208,7 +214,7 @@ def stage_infer(ctx):
         meshes, _ = infer(model, data["rgb"][holdout], data["segmentation"][holdout],
                           data["calib"][holdout].astype(np.float64), layers, covers(meta),
                           ctx.config.infer.resolution, ctx.config.infer.epsilon)
-        files = write_meshes(ctx.pred_of(seed), meshes, layers) + files
+        files = write_meshes(ctx.pred_of(seed), meshes, layers, outfit_id) + files
     shown = [(v, f, preview_rgb(layers[k])) for k, (v, f) in meshes.items() if len(f)]
     seen = "held-out outfit" if held else "an outfit trained on"
     contact_sheet(ctx.pred / "reconstruction.png", [(f"{outfit_id} view {holdout} ({seen})", shown)])

@@ -1,5 +1,6 @@
 """``lgnprep combine GARMENTS``: layered outfits on the posed body, corrected and verified."""
 
+import functools
 from pathlib import Path
 
 from lgnprep.cli.common import (add_config_flag, add_threads_flag, config_line, log, report, resolve, threads,
@@ -37,9 +38,9 @@ def register(commands):
     parser.add_argument("--keep-self-intersections", action="store_const", const=False,
                         dest="reject_self_intersections",
                         help="write outfits whose garments still intersect themselves (rejected by default)")
-    parser.add_argument("--drape-poses", action="store_const", const=True, dest="drape_poses",
-                        help="drape each cloth garment again on the body of every pose (instead of skinning "
-                             "alone; a GPU's work: docs/garments.md has the cost)")
+    parser.add_argument("--posing", choices=("drape", "skin"),
+                        help="skin: the paper's path, skinned and corrected (default); drape: each outfit's cloth "
+                             "garments then draped on its body in its pose, inside out, and checked (docs/outfits.md)")
     add_config_flag(parser)
     parser.set_defaults(run=run)
     writes_into(parser, "out")
@@ -47,16 +48,18 @@ def register(commands):
 
 def run(args):
     from lgnprep.names import COMBINE_SUMMARY
+    from lgnprep.fields.inspect import outfit_covering
     from lgnprep.outfits.combine import CONFIG_FILE, combine
 
     config, seed, workers = resolve(args)
     section = override(config.combine, poses=args.poses, count=args.count, body_params=args.body_params,
                        clearance=args.clearance, rules=args.rules, max_iterations=args.max_iterations,
                        preview=args.preview, reject_self_intersections=args.reject_self_intersections,
-                       drape_poses=args.drape_poses)
+                       posing=args.posing)
+    verify = functools.partial(outfit_covering, config=config.sample_fields)
     with out_lock(args.out, "lgnprep combine", log):
         records = combine(args.garments, args.out, section, seed=seed, workers=workers,
-                          threads=threads(args, config), log=log)
+                          threads=threads(args, config), log=log, verify=verify)
     written = sum(r["status"] == "ok" for r in records)
     report(f"{args.garments}/; {config_line(config)}",
            f"{args.out}/ ({written} outfits, {len(records) - written} rejected; {COMBINE_SUMMARY})",

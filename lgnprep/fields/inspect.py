@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lgnprep.fields.sample import DATASETS
+from lgnprep.fields.sample import DATASETS, sample_layers
 from lgnprep.io.atomic import atomic_path
 from lgnprep.io.shards import check_shard, outfit_ids, read_outfit
 
@@ -36,6 +36,21 @@ def covering_check(data):
                      "near": int(near.sum()), "near_violations": int((near & ~holds).sum()),
                      "near_uncovered": int((near_inner & ~near).sum())})
     return rows
+
+
+def outfit_covering(meta, layers, seed, config):
+    """The covering check of :func:`inspect` on an outfit before it is written
+    (``lgnprep combine``): its field samples drawn as ``lgnprep sample-fields`` draws them with
+    ``config`` (a :class:`~lgnprep.config.SampleFieldsConfig`) and ``seed`` (that stage's seed
+    of the outfit), then :func:`covering_check`. Returns ``(rows, problems)``: a problem per
+    covering pair with samples near its inner surface that lie outside the cover."""
+    data = sample_layers(meta, layers, config, seed)
+    data["covers"] = meta["covers"]
+    rows = covering_check(data)
+    problems = [f"covering check: {row['near_violations']} of {row['near']} field samples within "
+                f"{NEAR_INNER * 1000:.0f} mm of layer {row['pair'][1]} lie outside layer {row['pair'][0]}"
+                for row in rows if row["near_violations"]]
+    return rows, problems
 
 
 def slice_figure(path, data, title, thickness=0.02):

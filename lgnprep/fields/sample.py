@@ -92,14 +92,20 @@ def check_orientation(folder, meta, layers):
 
 def sample_outfit(folder, config=SampleFieldsConfig(), seed=0, timings=None):
     """All samples of one outfit as a dict of arrays (see ``docs/shards.md``)."""
+    meta, layers = load_outfit(folder)
+    check_orientation(folder, meta, layers)
+    return sample_layers(meta, layers, config, seed, timings)
+
+
+def sample_layers(meta, layers, config=SampleFieldsConfig(), seed=0, timings=None):
+    """:func:`sample_outfit` of an outfit in memory: its ``meta`` (the outfit.json) and
+    ``layers`` (:class:`~lgnprep.outfits.folder.Layer`, the body first)."""
     clock = time.perf_counter
     timings = {} if timings is None else timings
 
     def tick(key, start):
         timings[key] = timings.get(key, 0.0) + clock() - start
 
-    meta, layers = load_outfit(folder)
-    check_orientation(folder, meta, layers)
     rng = np.random.default_rng(seed)
     n_layers = len(layers)
     start = clock()

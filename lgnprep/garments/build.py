@@ -15,7 +15,7 @@ from lgnprep.garments import makehuman
 from lgnprep.garments.library import check_variant, load_garment, save_garment
 from lgnprep.garments.skinning import dense_weights, top_bones, transfer_weights
 from lgnprep.garments.cloth import ClothConfig, make_cloth
-from lgnprep.garments.drape import engine_version
+from lgnprep.garments.engine import engine_version
 from lgnprep.garments.place import place_on_body, rough_offset, skeleton
 from lgnprep.garments.repair import boundary_loops, loop_parts, opening_name, orientation, repair_garment
 from lgnprep.garments.synth import (

@@ -23,14 +23,20 @@ import numpy as np
 
 from lgnprep.errors import LgnprepError
 from lgnprep.garments.drape import DrapeSettings, drape
+from lgnprep.garments.engine import Cloth, Scene, at_rest
 from lgnprep.garments.pattern import flatten, panel_labels, stretch_summary
 from lgnprep.garments.repair import boundary_loops
 from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.triangles import self_intersecting_faces
 
 #: What a draped garment must satisfy (docs/garments.md): stretch of its 3-D edges against the
-#: pattern, penetration into the body (m), the share of vertices that had come to rest.
-LIMITS = {"stretch_median": (0.97, 1.04), "stretch_p95": 1.10, "penetration_m": 0.0, "settled_fraction": 0.985}
+#: pattern; on the simulator's result, before any vertex is set off the body, the depth of the
+#: deepest vertex inside the body (m) and the share of vertices inside; the share set off; after
+#: the set-off, no vertex inside; the share of vertices that had come to rest; and the share still
+#: at rest when the result is started again (:func:`lgnprep.garments.engine.at_rest`).
+LIMITS = {"stretch_median": (0.97, 1.04), "stretch_p95": 1.10, "penetration_before_set_off_m": 0.004,
+          "inside_before_set_off": 0.01, "set_off_fraction": 0.05, "penetration_m": 0.0,
+          "settled_fraction": 0.985, "rest_fraction": 0.95}
 #: After the drape, cloth vertices closer to the body than this (the cloth's contact radius
 #: lets a few dip in by a millimetre) are set this far out along the body's normal.
 BODY_CLEARANCE = 0.002
@@ -93,6 +99,20 @@ def check_cloth(report, name):
         problems.append(f"stretch p95 {stretch['p95']:.3f} above {LIMITS['stretch_p95']}")
     if report["penetration_m"] > LIMITS["penetration_m"]:
         problems.append(f"{report['penetration_m'] * 100:.2f} cm inside the body")
+    count = report["vertices"]
+    if report["penetration_before_set_off_m"] > LIMITS["penetration_before_set_off_m"]:
+        problems.append(f"{report['penetration_before_set_off_m'] * 1000:.1f} mm inside the body before the set-off "
+                        f"(limit {LIMITS['penetration_before_set_off_m'] * 1000:.0f} mm)")
+    if report["inside_before_set_off"] > LIMITS["inside_before_set_off"] * count:
+        problems.append(f"{report['inside_before_set_off']} of {count} vertices inside the body before the set-off "
+                        f"(limit {LIMITS['inside_before_set_off']:.0%})")
+    if report["vertices_set_off_the_body"] > LIMITS["set_off_fraction"] * count:
+        problems.append(f"{report['vertices_set_off_the_body']} of {count} vertices set off the body "
+                        f"(limit {LIMITS['set_off_fraction']:.0%})")
+    rest = report.get("rest_check")
+    if rest is not None and rest["rest_fraction"] < LIMITS["rest_fraction"]:
+        problems.append(f"not at rest: started again from the drape, {rest['rest_fraction'] * 100:.1f}% of the "
+                        f"vertices stayed slower than {report['drape']['settings']['settle_speed'] * 100:.0f} cm/s")
     if report["drape"]["settled_fraction"] < LIMITS["settled_fraction"]:
         problems.append(f"not settled: {report['drape']['settled_fraction'] * 100:.1f}% of the vertices slower "
                         f"than {report['drape']['settings']['settle_speed'] * 100:.0f} cm/s after "
@@ -120,9 +140,15 @@ def make_cloth(shell_vertices, shell_faces, category, body, marks, config=ClothC
     pattern = flatten(vertices, faces, panels, name)
     pinned = waist_loop(vertices, faces) if category in ("skirt", "pant") else np.zeros(0, np.int64)
     draped, drape_report = drape(vertices, faces, pattern, pinned, body.vertices, body.faces, config.drape, log)
+    raw_depth = signed_distance(body.vertices, body.faces, draped)  # the simulator's result, before any set-off
+    rest = at_rest(Scene((Cloth(draped, faces, pattern, pinned),), body.vertices, body.faces), config.drape)
     draped, nudged = clear_body(draped, body)
     depth = signed_distance(body.vertices, body.faces, draped)
     report = {
+        "vertices": int(len(draped)),
+        "penetration_before_set_off_m": float(max(0.0, -raw_depth.min())),
+        "inside_before_set_off": int((raw_depth < 0).sum()),
+        "rest_check": rest,
         "panels": int(panels.max() + 1),
         "pattern": "pattern.npy",
         "edge_m": float(config.edge),

@@ -30,16 +30,15 @@ Every number of :class:`DrapeSettings` that a file can set (a garment.yaml's
 import hashlib
 import json
 import math
-import os
 import sys
-import time
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
-from lgnprep.body.anny_body import cache_dir, quiet_warp
+from lgnprep.body.anny_body import cache_dir
 from lgnprep.errors import ConfigError, LgnprepError
+from lgnprep.garments.engine import Cloth, Scene, engine_version, simulate_scenes
 from lgnprep.garments.pattern import edge_stretch
 from lgnprep.io.arrays import read_npz
 from lgnprep.io.atomic import atomic_path
@@ -125,16 +124,6 @@ def _setting_number(value, low, high, where, kind):
     return kind(value)
 
 
-def engine_version():
-    """``"newton X / warp Y"``, or an error naming what to install."""
-    try:
-        from importlib.metadata import version
-
-        return f"newton {version('newton')} / warp {version('warp-lang')}"
-    except Exception as error:  # noqa: BLE001 - any metadata failure means: not installed
-        raise LgnprepError(f"draping needs newton (pip install 'lgnprep[cloth]'): {error}") from None
-
-
 def drape_key(vertices, faces, pattern, pinned, body_vertices, body_faces, settings):
     """sha256 of everything a drape depends on (the cache key)."""
     digest = hashlib.sha256()
@@ -149,45 +138,6 @@ def drape_key(vertices, faces, pattern, pinned, body_vertices, body_faces, setti
 
 def drape_cache_dir():
     return cache_dir() / "drape"
-
-
-def _import_engine():
-    """newton and warp, quietly, on the CPU unless ``LGNPREP_DRAPE_DEVICE`` names a device."""
-
-    wp = quiet_warp()
-    if wp is None:
-        raise LgnprepError("draping needs newton and warp-lang (pip install 'lgnprep[cloth]')")
-    wp.ScopedTimer.enabled = False  # Style3D times its set-up and prints the line on stdout
-    try:
-        import newton
-        from newton.solvers import style3d
-    except ImportError:
-        raise LgnprepError("draping needs newton (pip install 'lgnprep[cloth]')") from None
-    return wp, newton, style3d
-
-
-def _panel_points(pattern):
-    """``(points (P, 2), indices (F * 3,))``: the pattern's distinct corners per panel."""
-    corners = pattern.reshape(-1, 2)
-    points, indices = np.unique(corners, axis=0, return_inverse=True)
-    return points, indices.reshape(-1)
-
-
-def seam_edges(edge_indices, faces, panel_indices):
-    """``(E,) bool``: the bending stencils (newton's ``edge_indices`` rows: the two opposite
-    vertices, then the edge's two) whose triangles lie on different panels: the seams."""
-    corners = {}
-    for face, (a, b, c) in enumerate(faces):
-        for k, vertex in enumerate((a, b, c)):
-            corners[face, int(vertex)] = int(panel_indices[3 * face + k])
-    by_vertices = {tuple(sorted(map(int, f))): i for i, f in enumerate(faces)}
-    seams = np.zeros(len(edge_indices), bool)
-    for e, (o0, o1, v0, v1) in enumerate(np.asarray(edge_indices, np.int64)):
-        if o0 < 0 or o1 < 0:
-            continue
-        f0, f1 = by_vertices[tuple(sorted((o0, v0, v1)))], by_vertices[tuple(sorted((o1, v0, v1)))]
-        seams[e] = corners[f0, v0] != corners[f1, v0] or corners[f0, v1] != corners[f1, v1]
-    return seams
 
 
 def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=DrapeSettings(), log=None):
@@ -205,90 +155,10 @@ def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settin
     body_vertices, body_faces
         The body, a static collider.
     """
-    wp, newton, style3d = _import_engine()
-    device = os.environ.get("LGNPREP_DRAPE_DEVICE", "cpu")
-    start = time.perf_counter()
-    builder = newton.ModelBuilder(up_axis=newton.Axis.Y)
-    newton.solvers.SolverStyle3D.register_custom_attributes(builder)
-    panel_points, panel_indices = _panel_points(pattern)
-    style3d.add_cloth_mesh(
-        builder, pos=wp.vec3(0.0, 0.0, 0.0), rot=wp.quat_identity(), vel=wp.vec3(0.0, 0.0, 0.0),
-        vertices=vertices.tolist(), indices=faces.reshape(-1).tolist(),
-        panel_verts=panel_points.tolist(), panel_indices=panel_indices.tolist(),
-        density=settings.density, scale=1.0, particle_radius=settings.particle_radius,
-        tri_aniso_ke=wp.vec3(*settings.stretch_ke), edge_aniso_ke=wp.vec3(*settings.bend_ke))
-    builder.add_shape_mesh(body=-1, mesh=newton.Mesh(np.asarray(body_vertices, np.float32),
-                                                     np.asarray(body_faces, np.int32).reshape(-1)))
-    model = builder.finalize(device=device)
-    # A seam is a hinge: Style3D's bending stencil takes its rest shape from the panels, and
-    # across a seam the two triangles lie on different panels (their stencil mixes two flat
-    # layouts), so seams bend freely. With them stiff, side seams stood out as fins.
-    seams = seam_edges(model.edge_indices.numpy(), faces, panel_indices)
-    bending = model.edge_bending_properties.numpy()
-    bending[seams] = 0.0
-    model.edge_bending_properties = wp.array(bending, dtype=model.edge_bending_properties.dtype, device=device)
-    if len(pinned):
-        flags = model.particle_flags.numpy()
-        flags[np.asarray(pinned)] &= ~newton.ParticleFlags.ACTIVE
-        model.particle_flags = wp.array(flags, device=device)
-    model.soft_contact_ke = settings.contact_ke
-    model.soft_contact_kd = settings.contact_kd
-    model.soft_contact_mu = settings.friction
-    model.set_gravity((0.0, -9.81, 0.0))
-    solver = newton.solvers.SolverStyle3D(
-        model=model, config=newton.solvers.SolverStyle3D.Config(iterations=settings.iterations))
-    state, scratch = model.state(), model.state()
-    control = model.control()
-    pipeline = newton.CollisionPipeline(model)
-    contacts = pipeline.contacts()
-    dt = 1.0 / settings.fps / settings.substeps
-    free = np.ones(len(vertices), dtype=bool)
-    free[np.asarray(pinned, dtype=np.int64)] = False
-    setup = time.perf_counter() - start
-    frames, settled, slow = 0, False, 0.0
-    max_frames = int(round(settings.max_seconds * settings.fps))
-    min_frames = int(round(settings.min_seconds * settings.fps))
-    while frames < max_frames:
-        pipeline.collide(state, contacts)
-        for _ in range(settings.substeps):
-            state.clear_forces()
-            solver.step(state, scratch, control, contacts, dt)
-            state, scratch = scratch, state
-        frames += 1
-        if settings.air_damping:
-            velocities = state.particle_qd.numpy() * np.exp(-settings.air_damping / settings.fps)
-            state.particle_qd.assign(velocities.astype(np.float32))
-        if frames >= min_frames and frames % 5 == 0:
-            speed = np.linalg.norm(state.particle_qd.numpy()[free], axis=1)
-            if not np.isfinite(speed).all():
-                raise LgnprepError("the cloth simulation diverged (non-finite velocities)")
-            slow = float(np.mean(speed < settings.settle_speed))
-            if log and frames % 30 == 0:
-                log(f"    drape {frames / settings.fps:.2f} s simulated: {slow * 100:.1f}% settled")
-            if slow >= settings.settle_fraction:
-                settled = True
-                break
-    draped = state.particle_q.numpy().astype(np.float64)
-    speed = np.linalg.norm(state.particle_qd.numpy()[free], axis=1)
-    if not np.isfinite(draped).all():
-        raise LgnprepError("the cloth simulation diverged (non-finite positions)")
-    seconds = time.perf_counter() - start
-    simulated = frames / settings.fps
-    report = {
-        "engine": engine_version() + " SolverStyle3D",
-        "device": device,
-        "settled": settled,
-        "simulated_seconds": simulated,
-        "settled_fraction": float(np.mean(speed < settings.settle_speed)),
-        "speed_at_stop_m_s": {"median": float(np.median(speed)), "p95": float(np.percentile(speed, 95)),
-                              "max": float(speed.max())},
-        "wall_seconds": seconds,
-        "setup_seconds": setup,
-        "seconds_per_simulated_second": (seconds - setup) / max(simulated, 1e-9),
-        "pinned_vertices": int(len(pinned)),
-        "seam_edges": int(seams.sum()),
-        "settings": settings.as_dict(),
-    }
+    scene = Scene((Cloth(np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
+                         np.asarray(pattern, np.float64), np.asarray(pinned, np.int64)),),
+                  np.asarray(body_vertices, np.float64), np.asarray(body_faces, np.int64))
+    ((draped,),), (report,) = simulate_scenes([scene], settings, log)
     return draped, report
 
 

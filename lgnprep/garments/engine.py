@@ -166,17 +166,19 @@ class _Model:
         self.free[self.pinned] = False
         self.settings = settings
 
-    def frame(self):
-        """One frame: collision detection once, then the substeps, then the air's damping."""
+    def frame(self, damping=None):
+        """One frame: collision detection once, then the substeps, then the air's damping
+        (``damping`` 1/s, default the settings' ``air_damping``)."""
         settings = self.settings
+        damping = settings.air_damping if damping is None else damping
         dt = 1.0 / settings.fps / settings.substeps
         self.pipeline.collide(self.state, self.contacts)
         for _ in range(settings.substeps):
             self.state.clear_forces()
             self.solver.step(self.state, self.scratch, self.control, self.contacts, dt)
             self.state, self.scratch = self.scratch, self.state
-        if settings.air_damping:
-            velocities = self.state.particle_qd.numpy() * np.exp(-settings.air_damping / settings.fps)
+        if damping:
+            velocities = self.state.particle_qd.numpy() * np.exp(-damping / settings.fps)
             self.state.particle_qd.assign(velocities.astype(np.float32))
 
     def speeds(self):
@@ -207,7 +209,11 @@ class _Model:
         return result
 
 
-def simulate_scenes(scenes, settings, log=None):
+#: No relaxation: the library's drapes start from a cut that is near its rest shape.
+NO_RELAX = (0.0, 0.0)
+
+
+def simulate_scenes(scenes, settings, log=None, relax=NO_RELAX):
     """Drape every scene; returns ``(vertices per scene per cloth, report per scene)``.
 
     Parameters
@@ -216,6 +222,11 @@ def simulate_scenes(scenes, settings, log=None):
     settings : lgnprep.garments.drape.DrapeSettings
     log : callable, optional
         Told of the progress every half simulated second.
+    relax : (float, float)
+        ``(seconds, damping 1/s)``: for the first ``seconds`` the velocities decay at ``damping``
+        instead of the air's. A start far from its rest shape (a garment skinned to another
+        pose, stretched at the armpits and between the legs) then springs back slowly enough for
+        the contacts to hold (at the air's damping a skirt's hem swung through a leg).
     """
     device = os.environ.get("LGNPREP_DRAPE_DEVICE", "cpu")
     start = time.perf_counter()
@@ -225,8 +236,9 @@ def simulate_scenes(scenes, settings, log=None):
     max_frames = int(round(settings.max_seconds * settings.fps))
     min_frames = int(round(settings.min_seconds * settings.fps))
     settled = False
+    relax_frames = int(round(relax[0] * settings.fps))
     while frames < max_frames:
-        model.frame()
+        model.frame(relax[1] if frames < relax_frames else None)
         frames += 1
         if frames >= min_frames and frames % 5 == 0:
             slow = model.slow_fractions(model.speeds())
@@ -256,6 +268,7 @@ def simulate_scenes(scenes, settings, log=None):
             "setup_seconds": setup,
             "seconds_per_simulated_second": (seconds - setup) / max(simulated, 1e-9),
             "scenes_in_model": len(scenes),
+            "relax": {"seconds": float(relax[0]), "damping_per_s": float(relax[1])},
             "pinned_vertices": int(sum(len(c.pinned) for c in scenes[k].cloths)),
             "seam_edges": int(model.seams[np.isin(model.model.edge_indices.numpy()[:, 2],
                                                   np.flatnonzero(model.owner == k))].sum()),

@@ -159,7 +159,7 @@ def load_garment(folder):
                            "or infinite coordinates")
     if faces.min() < 0 or faces.max() >= len(vertices):
         raise LgnprepError(f"{mesh_path}: faces reference missing vertices (expected indices < {len(vertices):,})")
-    drape_settings(meta, meta_path)  # refused here, not when combine --drape-poses reaches it
+    drape_settings(meta, meta_path)  # a file sets them: range-checked when the library is read
     skin_path = confined(folder, "skinning.npz", meta_path, "skinning.npz")
     if not skin_path.exists():
         raise LgnprepError(f"{skin_path}: missing (the garment is not bound to a body)")

@@ -29,12 +29,14 @@ from lgnprep.io.atomic import atomic_folder, check_replaceable, write_text
 from lgnprep.io.safety import remove_stale_temps
 from lgnprep.names import COMBINE_RECORD, COMBINE_SECONDS, COMBINE_SUMMARY, REJECTED_DIR, resolved_config
 from lgnprep.outfits.correct import correct_layer
-from lgnprep.outfits.folder import HAIR, META, mesh_name, uv_name, write_outfit
+from lgnprep.outfits.folder import HAIR, META, Layer, mesh_name, pattern_name, uv_name, write_outfit
+from lgnprep.outfits.layered import check_layers, drape_layers, outfit_scene
 from lgnprep.outfits.plan import parse_body_params, plan_specs
 from lgnprep.outfits.posing import Posing, pose_job
 from lgnprep.outfits.summary import format_table, summarise
 from lgnprep.run.executors import make_executor
 from lgnprep.run.progress import Progress
+from lgnprep.run.stage import stage_seed
 
 #: Default clearance between a layer and each layer it covers, metres.
 CLEARANCE = CombineConfig.clearance
@@ -114,19 +116,79 @@ def shape_change(vertices, skinned, edges):
 
 
 def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_self_intersections=True,
-                   timings=None):
+                   timings=None, drape=None):
     """Correct one outfit inside out, untangle every layer, measure every covering pair.
 
+    ``drape``: the :class:`~lgnprep.garments.drape.DrapeSettings` of the layered drape
+    (``combine.posing: drape``): the corrected outfit is then draped as one
+    (:mod:`lgnprep.outfits.layered`), every layer checked, and corrected again as the last guard,
+    whose displacement is recorded. None: the paper's path (skinning and the correction alone).
+
     Returns ``(vertices per layer, record)``; ``record["status"]`` is ``"ok"`` or
-    ``"rejected"`` with ``record["reason"]``: a covering pair still penetrating, or (with
-    ``reject_self_intersections``) a garment still intersecting itself. ``timings``: seconds per
-    step are added to it.
+    ``"rejected"`` with ``record["reason"]``: a covering pair still penetrating, a draped layer
+    outside the cloth limits, or (with ``reject_self_intersections``) a garment still
+    intersecting itself. ``timings``: seconds per step are added to it.
     """
     with shared_work():  # the verification reads what the correction computed on the same bytes
-        return _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, timings)
+        return _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, timings, drape)
 
 
-def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, timings):
+def _correct_layers(surfaces, pairs, clearance, max_iterations, rings, timings):
+    """Every garment pushed outside the layers it covers, inside out (``surfaces`` replaced);
+    returns ``(corrections, folds after)`` per layer (None for the body)."""
+    corrections, folds_after = [None], [None]
+    for j in range(1, len(surfaces)):
+        inners = [surfaces[i] for (outer, i) in pairs if outer == j]
+        surfaces[j], result, rounds, folds, left = correct_and_untangle(surfaces[j], inners, clearance,
+                                                                       max_iterations, rings, timings)
+        corrections.append((result, rounds, folds))
+        folds_after.append(left)
+    return corrections, folds_after
+
+
+def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
+    """The layered drape (:mod:`lgnprep.outfits.layered`), inside out: layer ``j`` is pushed
+    outside the layers it covers as they were draped (``correction``: the arguments of
+    :func:`correct_and_untangle` after the inners), then draped on the body with those layers
+    held, resting on them. ``surfaces`` are replaced by the draped layers, set off the body;
+    returns ``(record of the drape, problems)``: every layer checked against the cloth limits,
+    the whole outfit started again at rest (nothing held but the waists)."""
+    layers = job.layers
+    body = (layers[0]["vertices"], layers[0]["faces"])
+    patterns = [layers[k]["pattern"][0] for k in range(1, len(layers))]
+    names = [f"layer {k} ({layers[k]['name']})" for k in range(1, len(layers))]
+    stages, problems = [], []
+    for j in range(1, len(layers)):
+        start = time.perf_counter()
+        if j > 1:  # the layers under it moved: push it outside them as they now lie
+            inners = [surfaces[i] for (outer, i) in pairs if outer == j]
+            surfaces[j] = correct_and_untangle(surfaces[j], inners, *correction, timings)[0]
+        _tick(timings, "correction", start)
+        start = time.perf_counter()
+        scene = outfit_scene([(surfaces[k].vertices, layers[k]["faces"], layers[k]["category"]) for k in range(1, j + 1)],
+                             patterns[:j], body)
+        draped, simulation = drape_layers(scene, settings)
+        _tick(timings, "layered drape", start)
+        surfaces[j] = surfaces[j].with_vertices(draped[-1])
+        stages.append(simulation)
+        if not simulation["settled"]:
+            problems.append(f"{names[j - 1]}: not settled, {simulation['settled_fraction'] * 100:.1f}% of its vertices "
+                            f"slower than {settings.settle_speed * 100:.0f} cm/s after "
+                            f"{simulation['simulated_seconds']:.1f} s")
+    start = time.perf_counter()
+    scene = outfit_scene([(surfaces[k].vertices, layers[k]["faces"], layers[k]["category"])
+                          for k in range(1, len(layers))], patterns, body)
+    cleared, reports, checked = check_layers(scene, [c.vertices for c in scene.cloths], settings, names)
+    _tick(timings, "drape checks", start)
+    for k, vertices in enumerate(cleared, start=1):
+        surfaces[k] = surfaces[k].with_vertices(vertices)
+    record = {"stages": stages,
+              "layers": [None] + [dict(report, pattern_graded=bool(layers[k]["pattern"][1]))
+                                  for k, report in enumerate(reports, start=1)]}
+    return record, problems + checked
+
+
+def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, timings, drape):
     layers = job.layers
     for layer in layers[1:]:
         problem = _orientation_problem(layer, layers[0])
@@ -137,19 +199,22 @@ def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersect
     start = time.perf_counter()
     before = {pair: penetration(surfaces[pair[0]], surfaces[pair[1]]) for pair in pairs}
     _tick(timings, "verification", start)
-    corrections = [None]
-    folds_after = [None]
-    for j in range(1, len(layers)):
-        inners = [surfaces[i] for (outer, i) in pairs if outer == j]
-        surfaces[j], result, rounds, folds, left = correct_and_untangle(surfaces[j], inners, clearance,
-                                                                       max_iterations, rings, timings)
-        corrections.append((result, rounds, folds))
-        folds_after.append(left)
+    corrections, folds_after = _correct_layers(surfaces, pairs, clearance, max_iterations, rings, timings)
+    reasons, draping = [], None
+    references = [layer.get("skinned") for layer in layers]
+    if drape is not None and all(layer["pattern"][0] is not None for layer in layers[1:]):
+        start_shapes = [s.vertices for s in surfaces]
+        draping, problems = _drape_outfit(job, surfaces, pairs, drape, (clearance, max_iterations, rings), timings)
+        reasons.extend(problems)
+        draping["start_correction"] = [None] + [
+            shape_change(start_shapes[k], layers[k]["skinned"], surfaces[k].edges)
+            for k in range(1, len(layers))]
+        references = [s.vertices for s in surfaces]  # the guard's displacement is measured from the drape
+        corrections, folds_after = _correct_layers(surfaces, pairs, clearance, max_iterations, rings, timings)
     start = time.perf_counter()
     after = {pair: penetration(surfaces[pair[0]], surfaces[pair[1]]) for pair in pairs}
     _tick(timings, "verification", start)
 
-    reasons = []
     for pair, report in after.items():
         if report.penetration_m >= PENETRATION_TOLERANCE or report.crossings:
             reasons.append(f"penetration {report.penetration_m * 1000:.2f} mm, {report.crossings} crossing "
@@ -174,10 +239,13 @@ def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersect
              "max_displacement_m": c.max_displacement_m, "converged": c.converged,
              **layers[k]["posing"], "folded_by_correction": folds, "untangle_rounds_after_correction": rounds,
              "self_intersecting_faces": folds_after[k],
-             "shape_change": shape_change(surfaces[k].vertices, layers[k]["skinned"], surfaces[k].edges)}
+             "shape_change": shape_change(surfaces[k].vertices, references[k], surfaces[k].edges)}
             for k, (c, rounds, folds) in enumerate(corrections[1:], start=1)
         ],
+        "posing": "skin" if draping is None else "drape",
     }
+    if draping is not None:
+        record["drape"] = draping
     changes = [c["shape_change"] for c in record["correction"][1:]]
     record["displacement"] = {"max_m": max(c["displacement_max_m"] for c in changes),
                               "gradient_max": max(c["displacement_gradient_max"] for c in changes)}
@@ -195,6 +263,8 @@ def _outfit_json(job, record, clearance):
                 entry[key] = layer[key]
         if layer.get("uv") is not None:
             entry["uv"] = uv_name(k, layer["category"])
+        if record.get("posing") == "drape" and layer.get("pattern", (None, False))[1]:
+            entry["pattern"] = pattern_name(k, layer["category"])  # graded for this body: draped from it
         entry["correction"] = record["correction"][k]
         layers.append(entry)
     appearance = dict(job.appearance, hair=dict(job.appearance["hair"], mesh=HAIR))
@@ -222,11 +292,21 @@ SECONDS_FILE = COMBINE_SECONDS
 
 
 def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=True,
-            reject_self_intersections=True):
-    """Worker: correct, verify and write one outfit (folder, or a rejection record)."""
+            reject_self_intersections=True, drape=None, verify=None):
+    """Worker: correct (and with ``drape``, drape), verify and write one outfit (folder, or a
+    rejection record). ``verify``: the covering check of the written layers,
+    ``verify(meta, layers, seed) -> (rows, problems)`` (:func:`lgnprep.fields.inspect.outfit_covering`,
+    which the caller gives: the outfits know nothing of the field stage), an outfit with a
+    problem rejected; None for none."""
     start = time.perf_counter()
     out = Path(out)
-    vertices, record = correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections)
+    vertices, record = correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, drape=drape)
+    if record["status"] == "ok" and verify is not None:
+        layers = [Layer(layer["name"], layer["category"], v, layer["faces"]) for layer, v in zip(job.layers, vertices)]
+        record["covering_check"], problems = verify(_outfit_json(job, record, clearance), layers,
+                                                    stage_seed("fields", job.seed, job.id))
+        if problems:
+            record.update(status="rejected", reason="; ".join(problems))
     if record["status"] != "ok":
         write_text(out / REJECTED / f"{job.id}.json", json.dumps(record, indent=1))
         return dict(record, seconds=time.perf_counter() - start)
@@ -234,6 +314,9 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
         meta = _outfit_json(job, record, clearance)
         write_outfit(tmp, meta, vertices, [layer["faces"] for layer in job.layers],
                      uv=[layer.get("uv") for layer in job.layers], hair=job.hair)
+        for entry, layer in zip(meta["layers"], job.layers):
+            if "pattern" in entry:
+                np.save(tmp / entry["pattern"], np.asarray(layer["pattern"][0], np.float64))
         if preview:
             write_preview(tmp / "preview.png", job, vertices)
         (tmp / COMBINE_RECORD).write_text(json.dumps(record, indent=1))
@@ -282,6 +365,16 @@ def write_preview(path, job, vertices):
     contact_sheet(path, [(title, meshes)], views=("front", "side"), panel=3.0)
 
 
+def outfit_drape_settings(config):
+    """The :class:`~lgnprep.garments.drape.DrapeSettings` of the layered drape of ``config`` (a
+    :class:`~lgnprep.config.CombineConfig`), or None for ``posing: skin``."""
+    if config.posing == "skin":
+        return None
+    from lgnprep.garments.drape import DrapeSettings
+
+    return DrapeSettings(max_seconds=config.drape_seconds, min_seconds=min(0.5, config.drape_seconds))
+
+
 def existing_record(out, outfit_id):
     """The record of an outfit already finished in ``out`` (written or rejected), else None."""
     out = Path(out)
@@ -294,8 +387,10 @@ def existing_record(out, outfit_id):
     return None
 
 
-def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, **options):
+def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, verify=None, **options):
     """Plan, run (skipping finished outfits) and summarise; returns the list of records.
+
+    ``verify``: the covering check of each outfit before it is written (:func:`run_job`), or None.
 
     ``config``: a :class:`~lgnprep.config.CombineConfig` (default: its defaults); ``options``
     override any of its keys (``rules_path`` is accepted for ``rules``). The resolved config is
@@ -310,7 +405,7 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     out.mkdir(parents=True, exist_ok=True)
     remove_stale_temps(out, log)
     jobs = plan_specs(library, config.poses, config.count, seed, parse_body_params(config.body_params),
-                      config.rules, config.drape_poses, log)
+                      config.rules, log)
     write_text(out / CONFIG_FILE, yaml.safe_dump({"combine": config.as_dict(), "seed": seed,
                                                  "garments": str(library)}, sort_keys=False))
     records = {}
@@ -324,7 +419,8 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     if records:
         log(f"{len(records)} outfits already finished in {out}: skipped")
     options = dict(clearance=config.clearance, max_iterations=config.max_iterations, rings=config.rings,
-                   preview=config.preview, reject_self_intersections=config.reject_self_intersections)
+                   preview=config.preview, reject_self_intersections=config.reject_self_intersections,
+                   drape=outfit_drape_settings(config), verify=verify if config.covering_check else None)
     progress = Progress(len(todo), "outfits")
     with make_executor(workers, threads=threads) as executor:
         # the largest outfits first (garment faces), so that no worker is left with a big one at the end

@@ -22,7 +22,7 @@ import numpy as np
 from lgnprep.categories import BODY, CATEGORIES
 from lgnprep.errors import LgnprepError
 from lgnprep.io.atomic import list_folders
-from lgnprep.io.mesh import write_ply
+from lgnprep.io.mesh import MAX_FACES_CEILING, check_mesh_size, write_ply
 from lgnprep.io.safety import MAX_TEXT_BYTES, confined, quote, read_text, safe_component, within_parent
 
 META = "outfit.json"
@@ -44,6 +44,12 @@ def mesh_name(index, category):
     return f"layer_{index:02d}_{category}.ply"
 
 
+def pattern_name(index, category):
+    """The file of a layer's graded sewing pattern ``(F, 3, 2) float64`` (the layered drape's
+    rest shape, written when the garment was graded for the outfit's body)."""
+    return f"layer_{index:02d}_{category}_pattern.npy"
+
+
 def uv_name(index, category):
     """File name of layer ``index``'s texture coordinates."""
     return f"layer_{index:02d}_{category}_uv.npy"
@@ -61,6 +67,7 @@ def _read_mesh(folder, name, key):
     path = confined(folder, name, folder / META, key)
     if not path.exists():
         raise LgnprepError(f"{path}: missing (listed in {folder / META})")
+    check_mesh_size(path, MAX_FACES_CEILING, flag=None)  # from its header, before it is parsed
     try:
         mesh = trimesh.load(path, process=False, force="mesh")
     except Exception as error:  # noqa: BLE001 - trimesh's readers fail in many ways; name the file

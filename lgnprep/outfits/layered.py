@@ -20,20 +20,17 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
-from lgnprep.garments.cloth import BODY_CLEARANCE, clear_body, waist_loop
+from lgnprep.garments.cloth import BODY_CLEARANCE, LIMITS, clear_body, waist_loop
 from lgnprep.garments.engine import Cloth, Scene, at_rest, panel_points, simulate_scenes
 from lgnprep.garments.pattern import edge_stretch
 from lgnprep.geometry import signed_distance
 from lgnprep.geometry.triangles import self_intersecting_faces
 
-#: What every layer of a draped outfit must satisfy. The library's stretch limits
-#: (:data:`lgnprep.garments.cloth.LIMITS`), a worst face, and limits on the body contact measured
-#: before any vertex is set off the body: depth of the deepest vertex, the share of vertices
-#: inside, the share set off. The rest check: the share of free vertices still slower than the
-#: settle speed after :data:`lgnprep.garments.engine.REST_FRAMES` frames started from the result.
-OUTFIT_LIMITS = {"stretch_median": (0.97, 1.04), "stretch_p95": 1.10, "stretch_max": 2.0,
-                 "penetration_before_set_off_m": 0.004, "inside_before_set_off": 0.01,
-                 "set_off_fraction": 0.05, "rest_fraction": 0.95}
+#: What every layer of a draped outfit must satisfy: the library's limits
+#: (:data:`lgnprep.garments.cloth.LIMITS`: stretch, the body contact measured before any vertex is
+#: set off the body, the rest check), and no face stretched more than twice its pattern's size
+#: (skinning a T-pose drape to the rest pose stretched faces 40-fold at the armpits).
+OUTFIT_LIMITS = {**LIMITS, "stretch_max": 2.0}
 
 
 def pattern_panels(pattern):
@@ -98,13 +95,19 @@ def stretch_figures(vertices, faces, pattern):
     return {"median": float(median), "p05": float(p05), "p95": float(p95), "max": float(ratio.max())}
 
 
-def outfit_scene(layers, patterns, body):
+def outfit_scene(layers, patterns, body, fixed=()):
     """The :class:`~lgnprep.garments.engine.Scene` of an outfit: ``layers`` ``[(vertices, faces,
     category), ...]`` of its garments (inside out, from their start), ``patterns`` their rest
-    shapes, on ``body`` (vertices, faces). Skirts and pants are held at their waist."""
+    shapes, on ``body`` (vertices, faces). Skirts and pants are held at their waist; the layers
+    numbered in ``fixed`` (0-based, in ``layers``) are held whole (cloth that others rest on)."""
     cloths = []
-    for (vertices, faces, category), pattern in zip(layers, patterns):
-        pinned = waist_loop(vertices, faces) if category in ("skirt", "pant") else np.zeros(0, np.int64)
+    for k, ((vertices, faces, category), pattern) in enumerate(zip(layers, patterns)):
+        if k in fixed:
+            pinned = np.arange(len(vertices), dtype=np.int64)
+        elif category in ("skirt", "pant"):
+            pinned = waist_loop(vertices, faces)
+        else:
+            pinned = np.zeros(0, np.int64)
         cloths.append(Cloth(np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
                             np.asarray(pattern, np.float64), pinned))
     return Scene(tuple(cloths), np.asarray(body[0], np.float64), np.asarray(body[1], np.int64))
@@ -171,7 +174,13 @@ def check_layers(scene, draped, settings, names, limits=OUTFIT_LIMITS, rest=True
     return result, reports, problems
 
 
-def drape_layers(scene, settings, log=None):
-    """Simulate the outfit's layers together: ``(vertices per layer, the simulation's report)``."""
-    (draped,), (report,) = simulate_scenes([scene], settings, log)
+#: The start of a layered drape is the pose's skinned cloth: for its first 0.3 s its velocities
+#: decay at 30/s (:func:`lgnprep.garments.engine.simulate_scenes`' ``relax``). At the air's 2/s a
+#: skirt skinned to the walk pose sprang back through a leg (3 vertices 37 mm inside it).
+RELAX = (0.3, 30.0)
+
+
+def drape_layers(scene, settings, log=None, relax=RELAX):
+    """Simulate the cloth of ``scene`` (the held layers stay): ``(vertices per layer, report)``."""
+    (draped,), (report,) = simulate_scenes([scene], settings, log, relax)
     return draped, report

@@ -33,7 +33,6 @@ class OutfitSpec:
     phenotype: dict  # anny's parameters, or None for its defaults
     appearance: dict  # skin_rgb, hair, lights (:func:`outfit_appearance`)
     garments: tuple  # the Garments worn, inside out
-    drape_poses: bool = False  # drape cloth garments again on the posed body
 
     @property
     def garment_faces(self):
@@ -67,7 +66,7 @@ def outfit_appearance(seed):
     return {"skin_rgb": [float(c) for c in skin_tone(rng)], "hair": sample_hair(rng), "lights": sample_lights(rng)}
 
 
-def plan_specs(library, poses, count, seed, body_params="default", rules_path=None, drape_poses=False, log=print):
+def plan_specs(library, poses, count, seed, body_params="default", rules_path=None, log=print):
     """Every outfit to make (:class:`OutfitSpec`): combinations drawn from the library with the
     rules, each in each of ``poses`` (a count of the library's first poses or their names, as
     :meth:`lgnprep.config.CombineConfig.check` has validated them), with its phenotype,
@@ -94,7 +93,7 @@ def plan_specs(library, poses, count, seed, body_params="default", rules_path=No
             specs.append(OutfitSpec(
                 id=f"o{index:04d}_{pose}", combination=combination.name, pose=pose,
                 covers=tuple(tuple(pair) for pair in combination.covers), seed=seed, outfit_seed=outfit_seed,
-                phenotype=phenotype, appearance=appearance, garments=tuple(worn), drape_poses=bool(drape_poses)))
+                phenotype=phenotype, appearance=appearance, garments=tuple(worn)))
     log(f"planned {len(specs)} outfits: {len(drawn)} combinations x {len(poses)} poses ({', '.join(poses)})")
     return specs
 

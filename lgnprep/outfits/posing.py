@@ -1,9 +1,8 @@
 """Posing an outfit (in the worker that makes it): the body in the pose, every garment moved
 onto it (MakeHuman garments refitted from their ``.mhclo`` rows, others carried along the body's
-shape change, then posed by their skinning weights, untangled, optionally draped again), the
+shape change, then posed by their skinning weights, untangled), the
 hair, as a frozen :class:`OutfitJob`. Bodies, posed garments and hair are cached per process."""
 
-import dataclasses
 from dataclasses import dataclass
 
 import igl
@@ -14,10 +13,11 @@ from lgnprep.appearance.hair import hair_mesh, pose_hair
 from lgnprep.body.anny_body import check_phenotype, make_body
 from lgnprep.categories import BODY, variant_of
 from lgnprep.garments import makehuman
-from lgnprep.garments.library import check_bone_labels, drape_settings
+from lgnprep.garments.library import check_bone_labels
 from lgnprep.garments.skinning import pose_garment
 from lgnprep.geometry.triangles import barycentric
 from lgnprep.geometry.untangle import untangle
+from lgnprep.outfits.layered import grade_pattern
 from lgnprep.run.bounded import Bounded
 
 
@@ -68,6 +68,15 @@ def dress_garment(garment, phenotype, pose, bodies):
         rest = bodies.get(phenotype, "rest")
         fitted = makehuman.fit(garment.mhclo, rest.full_rest_vertices)
         return pose_garment(fitted, garment.bones, garment.weights, rest, target)
+    vertices, target_bound = carry_to_phenotype(garment, phenotype, bodies)
+    return pose_garment(vertices, garment.bones, garment.weights, target_bound, target)
+
+
+def carry_to_phenotype(garment, phenotype, bodies):
+    """``(vertices (V, 3), body)``: a garment bound to the body it was made or imported on,
+    carried to the body of ``phenotype`` in the same pose (each vertex following the body's
+    shape change at its closest body point), and that body. The same vertices when the bodies
+    are the same."""
     spec = garment.meta["body"]
     bound = bodies.get(spec["phenotype"], spec["pose"])
     target_bound = bodies.get(phenotype, spec["pose"])
@@ -78,7 +87,19 @@ def dress_garment(garment, phenotype, pose, bodies):
         bary = barycentric(closest, bound.vertices[tri])
         shift = target_bound.vertices - bound.vertices
         vertices = vertices + np.einsum("nk,nkd->nd", bary, shift[tri])
-    return pose_garment(vertices, garment.bones, garment.weights, target_bound, target)
+    return vertices, target_bound
+
+
+def graded_pattern(garment, phenotype, bodies):
+    """``(pattern (F, 3, 2), graded)``: a cloth garment's pattern graded for the body of
+    ``phenotype`` (:func:`lgnprep.outfits.layered.grade_pattern`), or its own pattern (``graded``
+    False) when that is the body it was made on; ``(None, False)`` for a garment without one."""
+    if garment.pattern is None or garment.mhclo:
+        return None, False
+    moved, _ = carry_to_phenotype(garment, phenotype, bodies)
+    if np.array_equal(moved, garment.vertices):
+        return garment.pattern, False
+    return grade_pattern(garment.pattern, garment.faces, garment.vertices, moved), True
 
 
 class PosedGarments:
@@ -90,35 +111,14 @@ class PosedGarments:
         self.bodies = bodies
         self._posed = Bounded(size)
 
-    def get(self, garment, phenotype, pose, drape=False):
-        """``drape``: a cloth garment (one with a pattern) is draped again on the posed body,
-        from its skinned and untangled shape (:func:`drape_on_pose`)."""
-        drape = bool(drape) and garment.pattern is not None
-        key = (garment.id, tuple(sorted(check_phenotype(phenotype).items())), pose, drape)
+    def get(self, garment, phenotype, pose):
+        key = (garment.id, tuple(sorted(check_phenotype(phenotype).items())), pose)
 
         def make():
             skinned = dress_garment(garment, phenotype, pose, self.bodies)
-            tangle = untangle(skinned, garment.faces)
-            if drape:
-                tangle = dataclasses.replace(tangle, vertices=drape_on_pose(
-                    garment, tangle.vertices, self.bodies.get(phenotype, pose)))
-            return skinned, tangle
+            return skinned, untangle(skinned, garment.faces)
 
         return self._posed.get(key, make)
-
-
-def drape_on_pose(garment, vertices, body):
-    """``garment`` (a cloth garment: its ``pattern`` the rest shape) draped on ``body`` from
-    ``vertices`` (its skinned shape there), as the library drapes it on the making pose (the
-    waist of skirts and pants held, the same settings, cached by content); ``combine
-    --drape-poses``. The cloth's vertices nearer the body than its clearance are set off it."""
-    from lgnprep.garments.cloth import clear_body, waist_loop
-    from lgnprep.garments.drape import drape
-
-    settings = drape_settings(garment.meta, garment.path / "garment.yaml")
-    pinned = waist_loop(vertices, garment.faces) if garment.category in ("skirt", "pant") else np.zeros(0, np.int64)
-    draped, _ = drape(vertices, garment.faces, garment.pattern, pinned, body.vertices, body.faces, settings)
-    return clear_body(draped, body)[0]
 
 
 class Posing:
@@ -128,6 +128,12 @@ class Posing:
         self.bodies = BodyCache()
         self.garments = PosedGarments(self.bodies)
         self.hairs = Bounded(8)
+        self.patterns = Bounded(64)  # graded patterns by (garment, phenotype)
+
+
+def key_of(garment, phenotype):
+    """A cache key of a garment on a phenotype."""
+    return garment.id, tuple(sorted(check_phenotype(phenotype).items()))
 
 
 def pose_job(spec, posing):
@@ -146,7 +152,7 @@ def pose_job(spec, posing):
         "vertices": body.vertices, "faces": body.faces,
     }]
     for garment in spec.garments:
-        skinned, tangle = posing.garments.get(garment, phenotype, pose, drape=spec.drape_poses)
+        skinned, tangle = posing.garments.get(garment, phenotype, pose)
         layers.append({
             "category": garment.category, "name": garment.id,
             "variant": variant_of(garment.meta),
@@ -155,6 +161,7 @@ def pose_job(spec, posing):
             "library_path": str(garment.path), "sha256": garment.meta["sha256"],
             "vertices": tangle.vertices, "faces": garment.faces, "skinned": skinned,
             "uv": garment.uv, "fabric": fabric_for_skin(garment.fabric, appearance["skin_rgb"]),
+            "pattern": posing.patterns.get(key_of(garment, phenotype), lambda: graded_pattern(garment, phenotype, bodies)),
             "posing": {"skinned_self_intersecting_faces": tangle.faces_before,
                        "posed_self_intersecting_faces": tangle.faces_after,
                        "posing_untangle_rounds": tangle.rounds,

@@ -2,7 +2,6 @@
 
 from dataclasses import dataclass
 from importlib import resources
-from pathlib import Path
 
 from lgnprep.io.safety import load_yaml, read_text
 

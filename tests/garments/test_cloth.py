@@ -134,7 +134,10 @@ def test_the_skirt_hangs_from_its_waist_and_the_drape_moved_it(cloth_library):
     _, folders, _, _ = cloth_library
     skirt = load_garment(folders[0])
     assert skirt.meta["cloth"]["drape"]["pinned_vertices"] == len(waist_loop(skirt.vertices, skirt.faces))
-    assert skirt.meta["cloth"]["drape"]["simulated_seconds"] >= 0.5
+    cut = skirt.meta["cloth"]["stretch_before_drape"]
+    assert cut != skirt.meta["cloth"]["stretch"]  # the drape changed the cloth's shape
+    rest = skirt.meta["cloth"]["rest_check"]  # and it hangs at rest: started again, it stays
+    assert rest["rest_fraction"] >= 0.95 and rest["rest_drift_max_m"] < 0.01
 
 
 def test_a_rerun_hits_the_drape_cache_and_skips(cloth_library):
@@ -205,38 +208,88 @@ def test_the_library_sheet_shows_the_panels(cloth_library, tmp_path):
     assert (tmp_path / "sheet.png").stat().st_size > 10_000
 
 
-def test_drape_poses_drapes_the_skinned_garment_on_the_posed_body(cloth_library):
-    """``combine --drape-poses``: the skirt skinned to the walk pose, then draped there: outside
-    the body, within the stretch limit, moved by the drape, and the same garment twice (cache)."""
-    from lgnprep.garments.library import load_garment
-    from lgnprep.garments.pattern import stretch_summary
-    from lgnprep.geometry import signed_distance
-    from lgnprep.geometry.triangles import self_intersecting_faces
-    from lgnprep.outfits.posing import Posing
-
-    _, folders, _, _ = cloth_library
-    skirt = load_garment(folders[0])
-    posing = Posing()
-    skinned, tangle = posing.garments.get(skirt, None, "walk")
-    _, draped = posing.garments.get(skirt, None, "walk", drape=True)
-    body = posing.bodies.get(None, "walk")
-    assert signed_distance(body.vertices, body.faces, draped.vertices).min() > 0
-    assert stretch_summary(draped.vertices, skirt.faces, skirt.pattern)["p95"] < 1.1
-    assert self_intersecting_faces(draped.vertices, skirt.faces) == 0
-    assert np.abs(draped.vertices - tangle.vertices).max() > 0.005
-    again = Posing().garments.get(skirt, None, "walk", drape=True)[1]
-    assert np.array_equal(again.vertices, draped.vertices)
-
-
 def test_seams_are_found_where_the_faces_of_an_edge_lie_on_different_panels():
     """Two squares of two triangles each, side by side and sewn along x = 1: the bending
     stencils across the sewn edge are the seam, those across each square's diagonal are not."""
-    from lgnprep.garments.drape import _panel_points, seam_edges
+    from lgnprep.garments.engine import panel_points, seam_edges
 
     faces = np.array([[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]])
     pattern = np.array([[[0, 0], [1, 0], [1, 1]], [[0, 0], [1, 1], [0, 1]],  # panel A
                         [[5, 0], [6, 0], [6, 1]], [[5, 0], [6, 1], [5, 1]]], float)  # panel B, elsewhere
-    _, panel_indices = _panel_points(pattern)
+    _, panel_indices = panel_points(pattern)
     # stencils (opposite, opposite, edge, edge): the diagonals 0-4 and 1-5, the seam 1-4
     stencils = np.array([[1, 3, 0, 4], [2, 4, 1, 5], [0, 5, 1, 4], [-1, 0, 3, 4]])
     assert seam_edges(stencils, faces, panel_indices).tolist() == [False, False, True, False]
+
+
+# ----- outfits draped as outfits (issue 39) ----------------------------------------------------
+SHIRT_ALONE = """
+combinations:
+  - name: shirt
+    layers: [shirt]
+"""
+
+
+@pytest.fixture(scope="module")
+def shirt_job(cloth_library, tmp_path_factory):
+    """The shirt on a heavier, taller body than the one it was made on, in the walk pose, posed as
+    the paper does (skinned, untangled)."""
+    from lgnprep.outfits.plan import parse_body_params, plan_specs
+    from lgnprep.outfits.posing import Posing, pose_job
+
+    root, _, _, _ = cloth_library
+    rules = tmp_path_factory.mktemp("shirt") / "rules.yaml"
+    rules.write_text(SHIRT_ALONE)
+    specs = plan_specs(root / "lib", ["walk"], 1, 2, parse_body_params("weight=0.65,height=0.6"), rules,
+                       log=lambda message: None)
+    return pose_job(specs[0], Posing())
+
+
+def test_an_outfit_drapes_in_its_pose_on_its_graded_pattern(shirt_job):
+    """``posing: drape``: the shirt draped on the outfit's body in its pose from its graded pattern:
+    within the cloth limits against that pattern (stretch by hand here), nothing inside the body
+    before the set-off, at rest when started again, moved by the drape, and the last guard's
+    correction moved it by at most 2 cm."""
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.outfits.combine import correct_outfit
+    from lgnprep.outfits.layered import OUTFIT_LIMITS
+
+    vertices, record = correct_outfit(shirt_job, drape=DrapeSettings(max_seconds=1.5))
+    assert record["posing"] == "drape" and record["status"] == "ok", record["reason"]
+    layer = shirt_job.layers[1]
+    pattern, graded = layer["pattern"]
+    assert graded and not np.array_equal(pattern, load_garment_of(layer).pattern)  # graded for this body
+    ratio = _stretch_by_hand(vertices[1], layer["faces"], pattern)
+    low, high = OUTFIT_LIMITS["stretch_median"]
+    assert low <= np.median(ratio) <= high and np.percentile(ratio, 95) <= OUTFIT_LIMITS["stretch_p95"]
+    assert ratio.max() <= OUTFIT_LIMITS["stretch_max"]
+    skinned = _stretch_by_hand(layer["vertices"], layer["faces"], pattern)
+    assert skinned.max() > ratio.max()  # skinning to the walk pose stretched it more than the drape leaves
+    checked = record["drape"]["layers"][1]
+    assert checked["penetration_before_set_off_m"] <= OUTFIT_LIMITS["penetration_before_set_off_m"]
+    assert checked["rest_check"]["rest_fraction"] >= OUTFIT_LIMITS["rest_fraction"]
+    assert record["displacement"]["max_m"] <= 0.02
+    assert np.abs(vertices[1] - layer["vertices"]).max() > 0.005
+
+
+def load_garment_of(layer):
+    from lgnprep.garments.library import load_garment
+
+    return load_garment(layer["library_path"])
+
+
+def test_a_drape_that_returns_its_start_is_rejected(shirt_job, monkeypatch):
+    """The layered drape replaced by one that hands back its start (the skinned, corrected shirt
+    on another pose and body) and reports itself settled: the checks, which do not trust the
+    simulation's report, reject it."""
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.outfits import combine
+
+    def no_op(scene, settings, log=None):
+        report = {"settled": True, "settled_fraction": 1.0, "simulated_seconds": 1.0}
+        return [c.vertices.copy() for c in scene.cloths], report
+
+    monkeypatch.setattr(combine, "drape_layers", no_op)
+    _, record = combine.correct_outfit(shirt_job, drape=DrapeSettings(max_seconds=1.5))
+    assert record["status"] == "rejected"
+    assert "not at rest" in record["reason"], record["reason"]
