@@ -20,6 +20,7 @@ every command reads (:data:`DATASET_CONFIG`); ``--config FILE`` names another.
 """
 
 import dataclasses
+import os
 import types
 import typing
 from dataclasses import asdict, dataclass, field, fields
@@ -177,8 +178,8 @@ class CombineConfig(_Section):
     rings: int = 6  # smoothing rings of the correction
     preview: bool = True  # a PNG per outfit
     reject_self_intersections: bool = True  # reject an outfit whose garment still folds through itself
-    posing: str = "skin"  # 'skin': the paper's (skinning, correction); 'drape': the layers draped on the body in its pose (docs/outfits.md)
-    drape_seconds: float = 2.0  # simulated seconds at most of the layered drape
+    posing: str = "skin"  # 'skin': the paper's (skinned, corrected); 'drape': then draped in its pose (docs/outfits.md)
+    drape_seconds: float = 2.5  # simulated seconds at most of each stage of the layered drape
     covering_check: bool = True  # reject an outfit whose field samples (sample_fields' settings) break the covering
 
     def check(self, where):
@@ -395,12 +396,22 @@ SECTIONS = (GarmentsConfig, CombineConfig, SampleFieldsConfig, RenderViewsConfig
 NET_SECTIONS = ("model", "data", "train", "infer")
 
 
+def machine_cores():
+    """The cores this process may use (its CPU affinity), at least 1 and at most 1024: the
+    default of ``workers``."""
+    try:
+        count = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        count = os.cpu_count() or 1
+    return max(1, min(count, 1024))
+
+
 @dataclass(frozen=True)
 class Config:
     """A whole config file: the top-level keys and every section."""
 
     seed: int = 0
-    workers: int = 1
+    workers: int = field(default_factory=machine_cores)  # items at a time, one process each
     threads: int = 0  # per worker; 0: the cores shared out (one each when workers = cores)
     garments: GarmentsConfig = field(default_factory=GarmentsConfig)
     combine: CombineConfig = field(default_factory=CombineConfig)

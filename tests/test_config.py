@@ -98,3 +98,21 @@ def test_poses_are_checked_once_and_named_where_they_came_from(tmp_path):
     with pytest.raises(ConfigError, match=r"run\.yaml: section 'combine': key 'poses': 12: the pose library has 7"):
         cfg.load_config(path)
     assert cfg.override(cfg.CombineConfig(), poses=["walk", "rest"]).poses == ["walk", "rest"]
+
+
+def test_workers_default_to_the_machines_cores_and_the_choice_is_said(capsys):
+    """Issue 41: with no --workers and no workers key, a stage uses this machine's cores, and says so once."""
+    import argparse
+    import os
+
+    from lgnprep.cli.common import resolve
+    from lgnprep.config import Config, machine_cores
+
+    assert machine_cores() == len(os.sched_getaffinity(0))
+    assert Config().workers == machine_cores()
+    _, _, workers = resolve(argparse.Namespace(config=None, seed=None, workers=None))
+    assert workers == machine_cores()
+    said = capsys.readouterr().out
+    assert said.count(f"workers: {workers}") == 1 and "--workers N" in said
+    _, _, workers = resolve(argparse.Namespace(config=None, seed=None, workers=3))
+    assert workers == 3 and "workers:" not in capsys.readouterr().out

@@ -30,7 +30,7 @@ def register(commands):
     parser.add_argument("--body-params", help="'default', 'random' (per combination) or gender=G,age=A,... (0-1 each)")
     parser.add_argument("--clearance", type=float, help=f"metres (default {CombineConfig.clearance})")
     parser.add_argument("--rules", type=str, help="combination rules YAML (default: the shipped rules)")
-    parser.add_argument("--workers", type=int, help="default: the config's, 1")
+    parser.add_argument("--workers", type=int, help="default: the config's, else the machine's cores")
     add_threads_flag(parser)
     parser.add_argument("--max-iterations", type=int, help=f"default {CombineConfig.max_iterations}")
     parser.add_argument("--no-preview", action="store_const", const=False, dest="preview",

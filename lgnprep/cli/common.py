@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from lgnprep.config import DATASET_CONFIG, dataset_config
+from lgnprep.config import DATASET_CONFIG, dataset_config, machine_cores
 from lgnprep.names import OUTFITS_DIR, SHARDS_DIR
 from lgnprep.errors import ConfigError, LgnprepError
 from lgnprep.io.safety import no_space
@@ -104,7 +104,8 @@ def add_runner_flags(parser, seed=True):
     """The flags of every stage that runs items on an executor (defined once, here)."""
     if seed:
         parser.add_argument("--seed", type=int, help="global seed (default: the config's, 0)")
-    parser.add_argument("--workers", type=int, help="local worker processes (default: the config's, 1)")
+    parser.add_argument("--workers", type=int,
+                        help="local worker processes (default: the config's, else the machine's cores)")
     add_threads_flag(parser)
     parser.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
     parser.add_argument("--local-cluster", action="store_true", help="start a local Dask cluster")
@@ -141,6 +142,8 @@ def resolve(args):
         raise ConfigError(f"--threads {args.threads}: outside the allowed range [0, 1024]")
     if getattr(args, "seed", None) is not None and args.seed < 0:
         raise ConfigError(f"--seed {args.seed}: must be 0 or more")
+    if hasattr(args, "workers") and args.workers is None:  # the choice, said once
+        log(f"workers: {workers} (the config's, else this machine's {machine_cores()} cores; --workers N sets it)")
     return config, seed, workers
 
 

@@ -27,7 +27,8 @@ def register(commands):
     synth.add_argument("--edge", type=float, help=f"edge length of the cloth mesh in metres (default {GarmentsConfig.edge})")
     synth.add_argument("--no-drape", action="store_true",
                        help="write the cut's offset shells, not cloth cut from patterns and draped")
-    synth.add_argument("--workers", type=int, help="garments draped at a time, one process each (default: the config's)")
+    synth.add_argument("--workers", type=int,
+                       help="garments draped at a time, one process each (default: the config's, else the machine's cores)")
     add_threads_flag(synth)
     add_config_flag(synth)
     synth.set_defaults(run=_synth)

@@ -88,15 +88,23 @@ def clear_body(vertices, body, clearance=BODY_CLEARANCE):
     return vertices, len(near)
 
 
-def check_cloth(report, name):
-    """Raise naming the limits a draped garment misses (:data:`LIMITS`)."""
+def stretch_problems(stretch, limits=LIMITS):
+    """The stretch limits of ``limits`` that ``stretch`` (``median``, ``p95`` and, where the
+    limits have ``stretch_max``, ``max``) misses, one text each."""
+    low, high = limits["stretch_median"]
     problems = []
-    low, high = LIMITS["stretch_median"]
-    stretch = report["stretch"]
     if not low <= stretch["median"] <= high:
         problems.append(f"stretch median {stretch['median']:.3f} outside [{low}, {high}]")
-    if stretch["p95"] > LIMITS["stretch_p95"]:
-        problems.append(f"stretch p95 {stretch['p95']:.3f} above {LIMITS['stretch_p95']}")
+    if stretch["p95"] > limits["stretch_p95"]:
+        problems.append(f"stretch p95 {stretch['p95']:.3f} above {limits['stretch_p95']}")
+    if "stretch_max" in limits and stretch["max"] > limits["stretch_max"]:
+        problems.append(f"a face stretched {stretch['max']:.2f} times (limit {limits['stretch_max']})")
+    return problems
+
+
+def check_cloth(report, name):
+    """Raise naming the limits a draped garment misses (:data:`LIMITS`)."""
+    problems = stretch_problems(report["stretch"])
     if report["penetration_m"] > LIMITS["penetration_m"]:
         problems.append(f"{report['penetration_m'] * 100:.2f} cm inside the body")
     count = report["vertices"]

@@ -35,7 +35,7 @@ from lgnprep.names import LOSS_PICTURE, METRICS, resolved_config
 from lgnprep.net import losses
 from lgnprep.net.data import LayeredDataset, collate, prepare, split_outfits
 from lgnprep.net.model import LayeredGarmentNet
-from lgnprep.net.weights import load_normal_weights
+from lgnprep.net.weights import check_state_dict, load_normal_weights
 
 COLUMNS = ("step", "phase", "loss", "l_mask", "l_normal", "l_sdf", "l_gif", "l_igr", "l_cov", "seconds")
 PHASES = ("masks", "fields", "cov")
@@ -208,18 +208,8 @@ def load_weights(model, weights, path):
     """Load a checkpoint's ``model`` state dict into ``model``, or raise one line naming ``path``:
     tensors missing or unknown to the model, of another shape or type, or holding NaN or inf (a
     diverged run's weights predict nothing: every surface would be empty)."""
-    target = model.state_dict()
-    missing = [key for key in target if key not in weights]
-    unknown = [key for key in weights if key not in target]
-    if missing or unknown:
-        raise LgnprepError(f"{path}: its weights do not match the model its config builds ({len(missing)} tensors "
-                           f"missing, e.g. {quote((missing or ['-'])[0], 60)}; {len(unknown)} unknown, e.g. "
-                           f"{quote((unknown or ['-'])[0], 60)}): not a checkpoint of this lgn, or damaged")
-    for key, value in weights.items():
-        if not torch.is_tensor(value) or value.shape != target[key].shape:
-            shape = tuple(value.shape) if torch.is_tensor(value) else type(value).__name__
-            raise LgnprepError(f"{path}: weights {quote(key, 60)}: shape {shape}, the model's is "
-                               f"{tuple(target[key].shape)}: not a checkpoint of this lgn, or damaged")
+    check_state_dict(model.state_dict(), weights, f"{path}: its weights",
+                     "not a checkpoint of this lgn (its config builds another model), or damaged")
     bad = [key for key, value in weights.items() if value.is_floating_point() and not torch.isfinite(value).all()]
     if bad:
         raise LgnprepError(f"{path}: {len(bad)} weight tensors hold NaN or inf (e.g. {quote(bad[0], 60)}): a "

@@ -17,6 +17,7 @@ from pathlib import Path
 import torch
 
 from lgnprep.errors import LgnprepError
+from lgnprep.io.safety import quote
 
 #: Where the two networks sit in a PIFuHD checkpoint (its full multi-level model), or in a
 #: state dict of the coarse network alone.
@@ -43,6 +44,22 @@ def _read(path):
     return state
 
 
+def check_state_dict(target, theirs, what, hint):
+    """Raise one line (``what``: the file and the part, ``hint``: what to do) unless ``theirs``
+    holds exactly the tensors of ``target`` (a model's state dict), each of its shape."""
+    missing = [key for key in target if key not in theirs]
+    unknown = [key for key in theirs if key not in target]
+    if missing or unknown:
+        raise LgnprepError(f"{what} does not match the model ({len(missing)} tensors missing, e.g. "
+                           f"{quote((missing or ['-'])[0], 60)}; {len(unknown)} unknown, e.g. "
+                           f"{quote((unknown or ['-'])[0], 60)}): {hint}")
+    for key, value in theirs.items():
+        if not torch.is_tensor(value) or value.shape != target[key].shape:
+            shape = tuple(value.shape) if torch.is_tensor(value) else type(value).__name__
+            raise LgnprepError(f"{what}: {quote(key, 60)}: shape {shape}, the model's is "
+                               f"{tuple(target[key].shape)}: {hint}")
+
+
 def _ours(key):
     """A Pix2PixHD generator key (``model.K...``, ``conv_block``) -> ours (``net.K...``, ``block``)."""
     return "net." + key.replace(".conv_block.", ".block.")
@@ -63,17 +80,7 @@ def load_normal_weights(model, path):
         theirs = {_ours(k[len(prefix):]): v for k, v in state.items() if k.startswith(prefix)}
         network = getattr(model, name)
         target = network.state_dict()
-        missing = sorted(set(target) - set(theirs))
-        extra = sorted(set(theirs) - set(target))
-        if missing or extra:
-            raise LgnprepError(f"{path}: its {name} does not match this model's generators "
-                               f"({len(missing)} tensors missing, e.g. {(missing or ['-'])[0]}; {len(extra)} unknown, "
-                               f"e.g. {(extra or ['-'])[0]}): the paper preset's sizes are needed")
-        for key, value in theirs.items():
-            if not torch.is_tensor(value) or value.shape != target[key].shape:
-                shape = tuple(value.shape) if torch.is_tensor(value) else type(value).__name__
-                raise LgnprepError(f"{path}: {name} {key}: shape {shape}, this model's is "
-                                   f"{tuple(target[key].shape)}: the paper preset's sizes are needed")
+        check_state_dict(target, theirs, f"{path}: its {name}", "the paper preset's sizes are needed")
         network.load_state_dict({k: v.to(target[k].dtype) for k, v in theirs.items()})
         loaded += len(theirs)
     return loaded

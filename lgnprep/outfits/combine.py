@@ -22,6 +22,7 @@ from lgnprep.body.anny_body import load_body_model
 from lgnprep.categories import preview_rgb
 from lgnprep.config import CombineConfig
 from lgnprep.errors import LgnprepError
+from lgnprep.garments.cloth import stretch_problems
 from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration, shared_work
 from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import inside_out
@@ -30,7 +31,7 @@ from lgnprep.io.safety import remove_stale_temps
 from lgnprep.names import COMBINE_RECORD, COMBINE_SECONDS, COMBINE_SUMMARY, REJECTED_DIR, resolved_config
 from lgnprep.outfits.correct import correct_layer
 from lgnprep.outfits.folder import HAIR, META, Layer, mesh_name, pattern_name, uv_name, write_outfit
-from lgnprep.outfits.layered import check_layers, drape_layers, outfit_scene
+from lgnprep.outfits.layered import OUTFIT_LIMITS, check_layers, drape_layers, outfit_scene, stretch_figures
 from lgnprep.outfits.plan import parse_body_params, plan_specs
 from lgnprep.outfits.posing import Posing, pose_job
 from lgnprep.outfits.summary import format_table, summarise
@@ -165,8 +166,8 @@ def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
             surfaces[j] = correct_and_untangle(surfaces[j], inners, *correction, timings)[0]
         _tick(timings, "correction", start)
         start = time.perf_counter()
-        scene = outfit_scene([(surfaces[k].vertices, layers[k]["faces"], layers[k]["category"]) for k in range(1, j + 1)],
-                             patterns[:j], body)
+        scene = outfit_scene([(surfaces[k].vertices, layers[k]["faces"], layers[k]["category"])
+                              for k in range(1, j + 1)], patterns[:j], body)
         draped, simulation = drape_layers(scene, settings)
         _tick(timings, "layered drape", start)
         surfaces[j] = surfaces[j].with_vertices(draped[-1])
@@ -211,6 +212,12 @@ def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersect
             for k in range(1, len(layers))]
         references = [s.vertices for s in surfaces]  # the guard's displacement is measured from the drape
         corrections, folds_after = _correct_layers(surfaces, pairs, clearance, max_iterations, rings, timings)
+        draping["problems"] = problems
+        for k in range(1, len(layers)):  # what is written, after the guard, against the pattern it was draped from
+            written = stretch_figures(surfaces[k].vertices, layers[k]["faces"], layers[k]["pattern"][0])
+            draping["layers"][k]["written_stretch"] = written
+            reasons.extend(f"layer {k} ({layers[k]['name']}) as written: {problem}"
+                           for problem in stretch_problems(written, OUTFIT_LIMITS))
     start = time.perf_counter()
     after = {pair: penetration(surfaces[pair[0]], surfaces[pair[1]]) for pair in pairs}
     _tick(timings, "verification", start)

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
-from lgnprep.garments.cloth import BODY_CLEARANCE, LIMITS, clear_body, waist_loop
+from lgnprep.garments.cloth import BODY_CLEARANCE, LIMITS, clear_body, stretch_problems, waist_loop
 from lgnprep.garments.engine import Cloth, Scene, at_rest, panel_points, simulate_scenes
 from lgnprep.garments.pattern import edge_stretch
 from lgnprep.geometry import signed_distance
@@ -141,15 +141,8 @@ def check_layers(scene, draped, settings, names, limits=OUTFIT_LIMITS, rest=True
             "self_intersecting_faces": int(self_intersecting_faces(cleared, cloth.faces)),
             "set_off_m": BODY_CLEARANCE,
         }
-        low, high = limits["stretch_median"]
-        stretch = report["stretch"]
         count = len(vertices)
-        if not low <= stretch["median"] <= high:
-            problems.append(f"{name}: stretch median {stretch['median']:.3f} outside [{low}, {high}]")
-        if stretch["p95"] > limits["stretch_p95"]:
-            problems.append(f"{name}: stretch p95 {stretch['p95']:.3f} above {limits['stretch_p95']}")
-        if stretch["max"] > limits["stretch_max"]:
-            problems.append(f"{name}: a face stretched {stretch['max']:.2f} times (limit {limits['stretch_max']})")
+        problems.extend(f"{name}: {problem}" for problem in stretch_problems(report["stretch"], limits))
         if report["penetration_before_set_off_m"] > limits["penetration_before_set_off_m"]:
             problems.append(f"{name}: {report['penetration_before_set_off_m'] * 1000:.1f} mm inside the body "
                             f"(limit {limits['penetration_before_set_off_m'] * 1000:.0f} mm)")
@@ -170,7 +163,8 @@ def check_layers(scene, draped, settings, names, limits=OUTFIT_LIMITS, rest=True
         if resting["rest_fraction"] < limits["rest_fraction"]:
             problems.append(f"not at rest: started again from the result, {resting['rest_fraction']:.1%} of the "
                             f"vertices stayed slower than {settings.settle_speed * 100:.0f} cm/s "
-                            f"(limit {limits['rest_fraction']:.0%}; moved up to {resting['rest_drift_max_m'] * 100:.1f} cm)")
+                            f"(limit {limits['rest_fraction']:.0%}; moved up to "
+                            f"{resting['rest_drift_max_m'] * 100:.1f} cm)")
     return result, reports, problems
 
 
