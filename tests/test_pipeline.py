@@ -247,10 +247,14 @@ def test_manifest_verifies_then_catches_a_changed_shard(demo):
     shard = sorted((out / "shards").glob("fields-*.h5"))[0]
     original = shard.read_bytes()
     try:
-        shard.write_bytes(original + b"x")
+        shard.write_bytes(original + b"x")  # a size that differs is told before any hashing
+        checked, problems = verify(out / "data_manifest.yaml")
+        assert problems == [f"sample-fields: {shard} changed ({len(original) + 1:,} bytes, the manifest records "
+                            f"{len(original):,}; not hashed)"]
+        assert main(["manifest", "verify", str(out / "data_manifest.yaml")]) == 1
+        shard.write_bytes(original[:-1] + bytes([original[-1] ^ 1]))  # the same size, one bit flipped
         checked, problems = verify(out / "data_manifest.yaml")
         assert problems == [f"sample-fields: {shard} changed (sha256 differs from the manifest)"]
-        assert main(["manifest", "verify", str(out / "data_manifest.yaml")]) == 1
     finally:
         shard.write_bytes(original)
 

@@ -27,7 +27,10 @@ def summarise(records):
     for record in records:
         if record["status"] != "ok":
             for reason in record["reason"].split("; "):
-                kind = "fold through themselves" if "folds through itself" in reason else "penetration remains"
+                kind = ("fold through themselves" if "folds through itself" in reason
+                        else "covering check" if reason.startswith("covering check")
+                        else "penetration remains" if "after correction" in reason
+                        else "cloth limits of the drape")
                 reasons[kind] = reasons.get(kind, 0) + 1
     folds = {stage: [0, 0] for stage in FOLD_STAGES}  # [layers, faces]
     shape = {key: [] for key in SHAPE_KEYS}
