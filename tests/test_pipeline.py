@@ -253,8 +253,9 @@ def test_manifest_verifies_then_catches_a_changed_shard(demo):
                             f"{len(original):,}; not hashed)"]
         assert main(["manifest", "verify", str(out / "data_manifest.yaml")]) == 1
         shard.write_bytes(original[:-1] + bytes([original[-1] ^ 1]))  # the same size, one bit flipped
-        checked, problems = verify(out / "data_manifest.yaml")
-        assert problems == [f"sample-fields: {shard} changed (sha256 differs from the manifest)"]
+        checked, problems = verify(out / "data_manifest.yaml")  # (the flip may also break its layout)
+        assert len(problems) == 1
+        assert problems[0].startswith(f"sample-fields: {shard} changed (sha256 differs from the manifest)")
     finally:
         shard.write_bytes(original)
 
