@@ -23,6 +23,7 @@ from lgnprep.categories import preview_rgb
 from lgnprep.config import CombineConfig
 from lgnprep.errors import LgnprepError
 from lgnprep.garments.cloth import stretch_problems
+from lgnprep.garments.drape import DrapeSettings
 from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration, shared_work
 from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import inside_out
@@ -377,8 +378,6 @@ def outfit_drape_settings(config):
     :class:`~lgnprep.config.CombineConfig`), or None for ``posing: skin``."""
     if config.posing == "skin":
         return None
-    from lgnprep.garments.drape import DrapeSettings
-
     return DrapeSettings(max_seconds=config.drape_seconds, min_seconds=min(0.5, config.drape_seconds))
 
 

@@ -118,7 +118,7 @@ class _BodyProxy:
         self.vertices, self.faces = vertices, faces
 
 
-def check_layers(scene, draped, settings, names, limits=OUTFIT_LIMITS, rest=True):
+def check_layers(scene, draped, settings, names, limits=OUTFIT_LIMITS):
     """Measure every draped layer of ``scene`` (before any set-off) and set it off the body.
 
     Returns ``(vertices per layer, reports per layer, problems)``: the vertices after
@@ -156,15 +156,14 @@ def check_layers(scene, draped, settings, names, limits=OUTFIT_LIMITS, rest=True
             problems.append(f"{name}: {report['self_intersecting_faces']} self-intersecting faces")
         reports.append(report)
         result.append(cleared)
-    if rest:
-        resting = at_rest(Scene(tuple(Cloth(v, c.faces, c.pattern, c.pinned) for v, c in zip(draped, scene.cloths)),
-                                scene.body_vertices, scene.body_faces), settings)
-        reports[0]["rest_check"] = resting
-        if resting["rest_fraction"] < limits["rest_fraction"]:
-            problems.append(f"not at rest: started again from the result, {resting['rest_fraction']:.1%} of the "
-                            f"vertices stayed slower than {settings.settle_speed * 100:.0f} cm/s "
-                            f"(limit {limits['rest_fraction']:.0%}; moved up to "
-                            f"{resting['rest_drift_max_m'] * 100:.1f} cm)")
+    resting = at_rest(Scene(tuple(Cloth(v, c.faces, c.pattern, c.pinned) for v, c in zip(draped, scene.cloths)),
+                            scene.body_vertices, scene.body_faces), settings)
+    reports[0]["rest_check"] = resting
+    if resting["rest_fraction"] < limits["rest_fraction"]:
+        problems.append(f"not at rest: started again from the result, {resting['rest_fraction']:.1%} of the "
+                        f"vertices stayed slower than {settings.settle_speed * 100:.0f} cm/s "
+                        f"(limit {limits['rest_fraction']:.0%}; moved up to "
+                        f"{resting['rest_drift_max_m'] * 100:.1f} cm)")
     return result, reports, problems
 
 

@@ -112,7 +112,7 @@ class PosedGarments:
         self._posed = Bounded(size)
 
     def get(self, garment, phenotype, pose):
-        key = (garment.id, tuple(sorted(check_phenotype(phenotype).items())), pose)
+        key = (*key_of(garment, phenotype), pose)
 
         def make():
             skinned = dress_garment(garment, phenotype, pose, self.bodies)
