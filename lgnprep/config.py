@@ -157,11 +157,15 @@ class GarmentsConfig(_Section):
     drape: bool = True  # cut each garment from its pattern and drape it (False: the offset shells)
     edge: float = 0.02  # m, edge length of the cloth mesh
     drape_seconds: float = 3.0  # most simulated seconds a drape may take to settle
+    # garments draped together in one model, laid apart (the CPU's cost is in kernel launches,
+    # shared: six drapes in one model cost about two alone; docs/garments.md)
+    drape_batch: int = 6
 
     def check(self, where):
         _positive(where, count=self.count, spacing=self.spacing)
         _within(where, count=(self.count, 1, 10_000), spacing=(self.spacing, 0.002, 0.1),
-                edge=(self.edge, 0.005, 0.1), drape_seconds=(self.drape_seconds, 0.1, 60.0))
+                edge=(self.edge, 0.005, 0.1), drape_seconds=(self.drape_seconds, 0.1, 60.0),
+                drape_batch=(self.drape_batch, 1, 64))
 
 
 @dataclass(frozen=True)

@@ -42,6 +42,10 @@ def _quiet(message):
     return None
 
 
+def _indented(message):
+    return "\n".join("   " + line for line in str(message).splitlines())
+
+
 def sample_evenly(items, count):
     """At most ``count`` of ``items``, evenly spread (first and last included)."""
     items = list(items)
@@ -59,6 +63,7 @@ class Context:
     out: Path
     results: list = field(default_factory=list)
     seeds: tuple = ()  # training seeds (``--seeds``); empty: the config's train.seed alone
+    log: object = _quiet  # the stages' own lines and progress (lgnprep run: indented under the stage)
 
     @property
     def train_seeds(self):
@@ -99,7 +104,7 @@ def stage_garments(ctx):
     from lgnprep.garments.show import library_sheet
 
     section = ctx.config.garments
-    folders = synth_library(ctx.library, ctx.config.seed, section.count, section.spacing, log=_quiet,
+    folders = synth_library(ctx.library, ctx.config.seed, section.count, section.spacing, log=ctx.log,
                             cloth=ClothConfig.of(section), workers=ctx.config.workers, threads=ctx.config.threads)
     library_sheet(ctx.library, ctx.library / "library.png")
     files = [f / name for f in folders for name in ("mesh.ply", "garment.yaml", "skinning.npz", "pattern.npy")
@@ -116,7 +121,7 @@ def stage_combine(ctx):
 
     section = ctx.config.combine
     records = combine(ctx.library, ctx.outfits, section, seed=ctx.config.seed, workers=ctx.config.workers,
-                      threads=ctx.config.threads, log=_quiet,
+                      threads=ctx.config.threads, log=ctx.log,
                       verify=functools.partial(outfit_covering, config=ctx.config.sample_fields))
     written = [r for r in records if r["status"] == "ok"]
     if not written:
@@ -142,7 +147,7 @@ def stage_fields(ctx):
     from lgnprep.fields.stage import sample_fields
 
     reports = sample_fields(ctx.outfits, ctx.shards, ctx.config.sample_fields, _runner(ctx), ctx.config.seed,
-                            log=_quiet)
+                            log=ctx.log)
     failed = [k for r in reports for k in r["failed"]]
     if failed:
         raise LgnprepError(f"sample-fields failed for {', '.join(failed)}")
@@ -164,7 +169,7 @@ def stage_views(ctx):
     from lgnprep.render.stage import VIEWS, contact_sheet, gallery_strip, render_views
     from lgnprep.run.stage import stage_seed
 
-    render_views(ctx.outfits, ctx.shards, ctx.config.render_views, _runner(ctx), ctx.config.seed, log=_quiet)
+    render_views(ctx.outfits, ctx.shards, ctx.config.render_views, _runner(ctx), ctx.config.seed, log=ctx.log)
     paths = sorted(ctx.shards.glob("views-*.h5"))
     index = index_shards(ctx.shards)
     first = sorted(index)[0]
@@ -186,7 +191,7 @@ def stage_train(ctx):
     files = []
     for seed in ctx.train_seeds:
         config = ctx.config.replace(train=replace(ctx.config.train, seed=seed))
-        files += [train(ctx.shards, config, ctx.run_of(seed), log=_quiet), ctx.run_of(seed) / METRICS]
+        files += [train(ctx.shards, config, ctx.run_of(seed), log=ctx.log), ctx.run_of(seed) / METRICS]
     seeds = ctx.train_seeds
     seeds = f" ({len(seeds)} seeds: {', '.join(map(str, seeds))})" if len(seeds) > 1 else ""
     return {"files": files, "pictures": [ctx.run / LOSS_PICTURE],
@@ -278,14 +283,15 @@ def run_pipeline(config_path, out, log=print, seeds=()):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_text(out / resolved_config("pipeline"), yaml.safe_dump(config.as_dict(), sort_keys=False))
-    ctx = Context(config, out, seeds=tuple(seeds))
+    ctx = Context(config, out, seeds=tuple(seeds), log=lambda message: log(_indented(message)))
     manifest_path = out / MANIFEST
     with contextlib.ExitStack() as workers:
         workers.enter_context(keep_workers())  # one process pool for the data stages
-        for name, function in STAGES:
+        run_start = time.perf_counter()
+        for number, (name, function) in enumerate(STAGES, start=1):
             if name == "train":
                 workers.close()  # training runs here: the idle workers' memory back first
-            log(f"== {name}")
+            log(f"== stage {number}/{len(STAGES)}: {name} ({time.perf_counter() - run_start:.0f} s into the run)")
             start = time.perf_counter()
             result = function(ctx)
             result.update(name=name, seconds=time.perf_counter() - start)

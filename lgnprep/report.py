@@ -47,8 +47,8 @@ code { font-size: .9em; background: var(--band); padding: 0 .25em; border-radius
 .grid figure { margin: 0; border: 1px solid var(--rule); border-radius: 4px; padding: .35rem; break-inside: avoid; }
 .grid img { width: 100%; height: 170px; object-fit: contain; display: block; }
 .grid.wide { grid-template-columns: repeat(auto-fill, minmax(340px, 1fr)); } .grid.wide img { height: auto; }
-.grid.gallery { grid-template-columns: 1fr; overflow-x: auto; }
-.grid.gallery img { width: auto; max-width: none; height: auto; }
+.grid.gallery { grid-template-columns: repeat(auto-fill, minmax(380px, 1fr)); }
+.grid.gallery img { height: auto; }
 figcaption { font-size: .78rem; color: var(--muted); overflow-wrap: anywhere; margin-top: .2rem; }
 details { border: 1px solid var(--rule); border-radius: 4px; margin: .5rem 0; padding: .4rem .8rem; }
 details > summary { cursor: pointer; font-weight: 600; }
@@ -145,19 +145,33 @@ def _combine_rows(table, out, results):
     why = "; ".join(f"{n} {reason}" for reason, n in sorted(summary["rejected_by_reason"].items()))
     table.row("outfits.rejected", "rejected", summary["rejected"],
               f"{summary['rejected']}" + (f" ({why})" if why else ""))
-    pairs = summary["pairs"].values()
-    before = max((p["before_max_m"] for p in pairs), default=0.0)
-    after = max((p["after_max_m"] for p in pairs), default=0.0)
-    table.row("penetration.before_m", "max penetration before correction", before, _mm(before))
-    table.row("penetration.after_m", "max penetration after correction", after, _mm(after), after == 0.0)
-    crossings = [sum(p["crossings_before"] for p in pairs), sum(p["crossings_after"] for p in pairs)]
-    table.row("crossings", "crossing faces before → after", crossings, f"{crossings[0]} → {crossings[1]}",
-              crossings[1] == 0)
+    # what the written data holds is judged (red when it is in doubt); the rejected outfits'
+    # figures are shown apart, plain: they are why those outfits were not written
+    written = _pairs_figures(summary.get("pairs_written", summary["pairs"]))
+    table.row("penetration.before_m", "written outfits: max penetration before correction", written["before"],
+              _mm(written["before"]))
+    table.row("penetration.after_m", "written outfits: max penetration after correction", written["after"],
+              _mm(written["after"]), written["after"] == 0.0)
+    table.row("crossings", "written outfits: crossing faces before → after", written["crossings"],
+              f"{written['crossings'][0]} → {written['crossings'][1]}", written["crossings"][1] == 0)
+    if "pairs_written" in summary and summary["rejected"]:
+        every = _pairs_figures(summary["pairs"])
+        table.row("rejected.penetration", "rejected outfits (not written): max penetration after correction, "
+                  "crossing faces", [every["after"], every["crossings"][1] - written["crossings"][1]],
+                  f"{_mm(every['after'])}, {every['crossings'][1] - written['crossings'][1]} crossing faces "
+                  "(why they were rejected; none of it is in the data)")
     folds = summary.get("self_intersections_written")
     if folds is not None:
         table.row("self_intersections", "self-intersecting garment layers written (faces)",
                   [folds["layers"], folds["faces"]], f"{folds['layers']} ({folds['faces']} faces)",
                   folds["layers"] == 0)
+
+
+def _pairs_figures(pairs):
+    pairs = list(pairs.values())
+    return {"before": max((p["before_max_m"] for p in pairs), default=0.0),
+            "after": max((p["after_max_m"] for p in pairs), default=0.0),
+            "crossings": [sum(p["crossings_before"] for p in pairs), sum(p["crossings_after"] for p in pairs)]}
 
 
 def _fields_rows(table, out, results):
@@ -206,14 +220,32 @@ def _views_rows(table, out, results):
     table.row("views.shards", "view shards", config["shards"], f"{config['shards']}")
 
 
+#: The share of a phase's steps averaged at its start and at its end (at least one step, at most
+#: :data:`WINDOW_MAX`): one step's loss is one batch's (two items in the demo), which varies by
+#: outfit more than the phase changes it.
+WINDOW = 0.1
+WINDOW_MAX = 50
+
+
 def loss_by_phase(path):
-    """``{phase: {"first": loss, "last": loss, "steps": n}}`` from a ``metrics.csv``."""
-    phases = {}
+    """``{phase: {"first": mean loss, "last": mean loss, "window": steps averaged, "steps": n,
+    "cov_first", "cov_last": the same of the covering term}}`` from a ``metrics.csv``: the means
+    over the first and the last :data:`WINDOW` of each phase's steps."""
+    rows = {}
     with open(path, newline="") as handle:
         for row in csv.DictReader(handle):
-            entry = phases.setdefault(row["phase"], {"first": float(row["loss"]), "steps": 0})
-            entry["last"] = float(row["loss"])
-            entry["steps"] += 1
+            rows.setdefault(row["phase"], []).append(row)
+    phases = {}
+    for phase, entries in rows.items():
+        window = max(1, min(WINDOW_MAX, int(len(entries) * WINDOW)))
+
+        def mean(key, part):
+            values = [float(r[key]) for r in part if r.get(key) not in (None, "")]
+            return sum(values) / len(values) if values else None
+
+        phases[phase] = {"first": mean("loss", entries[:window]), "last": mean("loss", entries[-window:]),
+                         "window": window, "steps": len(entries),
+                         "cov_first": mean("l_cov", entries[:window]), "cov_last": mean("l_cov", entries[-window:])}
     return phases
 
 
@@ -224,8 +256,12 @@ def _train_rows(table, out, results):
     if not path.exists():
         return table.missing("loss", "loss", f"no {METRICS}")
     for phase, entry in loss_by_phase(path).items():
-        table.row(f"loss.{phase}", f"loss, phase {phase}: first → last", [entry["first"], entry["last"]],
-                  f"{entry['first']:.4g} → {entry['last']:.4g} ({entry['steps']} steps)",
+        shown = (f"{entry['first']:.4g} → {entry['last']:.4g} (means of the first and last {entry['window']} of "
+                 f"{entry['steps']} steps)")
+        if phase == "cov" and entry["cov_first"] is not None:
+            shown += (f"; of it the covering term L_cov {entry['cov_first']:.3g} → {entry['cov_last']:.3g} (added "
+                      "in this phase, so the total starts above the fields phase's)")
+        table.row(f"loss.{phase}", f"loss, phase {phase}: start → end", [entry["first"], entry["last"]], shown,
                   entry["last"] < entry["first"])
 
 

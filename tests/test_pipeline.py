@@ -4,6 +4,7 @@ import html
 import html.parser
 import json
 
+import numpy as np
 import pytest
 import yaml
 
@@ -141,9 +142,11 @@ def test_report_summary_holds_the_figures_of_the_stage_outputs(demo):
         for row in csv.DictReader(handle):
             losses.setdefault(row["phase"], []).append(float(row["loss"]))
     assert set(losses) == {"masks", "fields", "cov"}
-    for phase, series in losses.items():
-        assert value[f"loss.{phase}"] == [series[0], series[-1]]
-        assert f"({len(series)} steps)" in rows[f"loss.{phase}"][1]
+    for phase, series in losses.items():  # means over a tenth of the phase at each end (one batch is noisy)
+        window = max(1, min(50, len(series) // 10))
+        assert value[f"loss.{phase}"] == pytest.approx([np.mean(series[:window]), np.mean(series[-window:])],
+                                                       rel=1e-12)
+        assert f"first and last {window} of {len(series)} steps)" in rows[f"loss.{phase}"][1]
 
     evaluation = json.loads((out / "pred" / "eval.json").read_text())
     for layer in evaluation["layers"]:
@@ -182,7 +185,9 @@ addEventListener('load', () => {
   const images = [...document.images].map(i => [i.getAttribute('src'), i.naturalWidth]);
   const pre = document.createElement('pre');
   pre.id = 'lgnprep-check';
-  pre.textContent = JSON.stringify({images, scroll: document.documentElement.scrollWidth,
+  const sideways = [...document.querySelectorAll('body *')].filter(e => e.scrollWidth > e.clientWidth + 1
+      && ['auto', 'scroll'].includes(getComputedStyle(e).overflowX)).map(e => e.tagName + '.' + e.className);
+  pre.textContent = JSON.stringify({images, sideways, scroll: document.documentElement.scrollWidth,
                                     window: window.innerWidth});
   document.body.appendChild(pre);
 });
@@ -190,8 +195,8 @@ addEventListener('load', () => {
 
 
 def test_report_renders_in_headless_chromium(demo, tmp_path):
-    """Every <img> loads, nothing is wider than a 1400 px window (all sections open), and a
-    screenshot is written beside the report."""
+    """Every <img> loads, nothing is wider than a 1280 px window and nothing in it scrolls
+    sideways (all sections open), and a screenshot is written beside the report."""
     import re
     import subprocess
 
@@ -207,7 +212,7 @@ def test_report_renders_in_headless_chromium(demo, tmp_path):
                     .replace("</body>", CHECK + "</body>", 1))
     flags = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--hide-scrollbars",
              "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1400,1000"]
+             f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1280,1000"]
     dom = subprocess.run(flags + ["--virtual-time-budget=20000", "--dump-dom", copy.as_uri()],
                          capture_output=True, text=True, timeout=180)
     found = re.search(r'<pre id="lgnprep-check">(.*?)</pre>', dom.stdout, re.S)
@@ -216,11 +221,12 @@ def test_report_renders_in_headless_chromium(demo, tmp_path):
     sources = summary_rows(page).images
     assert sorted(src for src, _ in check["images"]) == sorted(sources) and len(sources) >= 8
     assert [src for src, width in check["images"] if width == 0] == []
-    assert check["scroll"] <= check["window"] == 1400
+    assert check["scroll"] <= check["window"] == 1280
+    assert check["sideways"] == []
     shot = out / "report.png"
-    subprocess.run(flags[:-1] + ["--window-size=1400,2600", f"--screenshot={shot}", (out / "report.html").as_uri()],
+    subprocess.run(flags[:-1] + ["--window-size=1280,2600", f"--screenshot={shot}", (out / "report.html").as_uri()],
                    capture_output=True, timeout=180, check=True)
-    assert Image.open(shot).size == (1400, 2600)
+    assert Image.open(shot).size == (1280, 2600)
 
 
 def test_thumbnails_are_sampled_for_a_paper_sized_run():

@@ -187,7 +187,7 @@ def export_lgn(outfits, out, config=None, log=print):
     for combo in COMBOS:  # the loader lists all four
         (exporter.out / "RENDERS" / combo).mkdir(parents=True, exist_ok=True)
     folders = list_outfits(outfits)
-    progress = Progress(len(folders), "outfits")
+    progress = Progress(len(folders), "outfits", log, name="export")
     for folder in folders:
         try:
             load_outfit(folder)  # validates outfit.json and reads its meshes

@@ -14,8 +14,9 @@ from lgnprep.errors import LgnprepError
 from lgnprep.garments import makehuman
 from lgnprep.garments.library import check_variant, load_garment, save_garment
 from lgnprep.garments.skinning import dense_weights, top_bones, transfer_weights
-from lgnprep.garments.cloth import ClothConfig, make_cloth
-from lgnprep.garments.engine import engine_version
+from lgnprep.garments.cloth import ClothConfig, cut_cloth, finish_cloth
+from lgnprep.garments.drape import drape_batch
+from lgnprep.garments.engine import at_rests, engine_version
 from lgnprep.garments.place import place_on_body, rough_offset, skeleton
 from lgnprep.garments.repair import boundary_loops, loop_parts, opening_name, orientation, repair_garment
 from lgnprep.garments.synth import (
@@ -29,7 +30,8 @@ from lgnprep.io.checksum import sha256_file
 from lgnprep.io.mesh import MAX_FACES, load_mesh
 from lgnprep.io.safety import confined, read_yaml, remove_stale_temps, safe_component
 from lgnprep.names import resolved_config
-from lgnprep.run.executors import make_executor
+from lgnprep.run.executors import as_finished, make_executor
+from lgnprep.run.progress import Progress
 from lgnprep.run.seeds import derive_seed
 
 #: The resolved config of ``garments synth``, written beside the library.
@@ -93,18 +95,28 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print, c
             folders[garment_id] = out / garment_id
         else:
             check_replaceable(out / garment_id, "garment.yaml")  # before any garment is made
-            todo.append((garment_id, category, variant, item_seed))
-    with make_executor(workers, threads=threads) as executor:
-        futures = [executor.submit(make_garment, str(out), garment_id, category, variant, item_seed, seed, spacing,
-                                   phenotype, cloth, strata.get(garment_id))
-                   for garment_id, category, variant, item_seed in todo]
-        for (garment_id, *_), future in zip(todo, futures):
-            folder, lines, refused = future.result()
-            for line in lines:
-                log(line)
-            rejected.update(refused)
-            if folder is not None:
-                folders[garment_id] = Path(folder)
+            todo.append(garment_id)
+    # The drapes of a batch share one model (and its linear solve), so batches are planned over
+    # the whole list, whatever is done already or how many workers there are: a batch with a
+    # garment to make is draped whole, its made garments again (the same result) but not rewritten.
+    size = max(1, int(cloth.batch)) if cloth else 1
+    batches = [[(g, c, v, s, strata.get(g)) for g, c, v, s in jobs[k:k + size]] for k in range(0, len(jobs), size)]
+    tasks = [(_batch_label([g for g, *_ in batch if g in todo]), make_garments,
+              (str(out), batch, [g for g, *_ in batch if g in todo], seed, spacing, phenotype, cloth))
+             for batch in batches if any(g in todo for g, *_ in batch)]
+    with make_executor(workers, threads=threads) as executor, \
+            Progress(len(todo), "garments", log, name="garments" + (" (cloth)" if cloth else "")) as progress:
+        for _, future in as_finished(executor, tasks, progress):
+            made = future.result()
+            lines = [line for _, _, mine, _ in made for line in mine] or [f"  {made[-1][0]}: finished"]
+            for line in lines[:-1]:
+                progress.log(line)
+            progress.advance(len(made), line=lines[-1])  # a batch finishes at once: counted at once
+            for garment_id, folder, _, refused in made:
+                rejected.update(refused)
+                if folder is not None:
+                    folders[garment_id] = Path(folder)
+    rejected = {key: rejected[key] for g, *_ in jobs for key in sorted(rejected) if key.split(" ")[0] == g}
     for garment_id, *_ in todo:  # not made now: an earlier version of it is stale (other parameters)
         if garment_id not in folders and (out / garment_id).exists():
             remove_folder(out / garment_id, "garment.yaml")
@@ -136,7 +148,8 @@ def _cloth_meta(cloth):
     if not cloth:
         return None
 
-    return {"edge_m": float(cloth.edge), "drape": cloth.drape.as_dict(), "engine": engine_version()}
+    return {"edge_m": float(cloth.edge), "drape": cloth.drape.as_dict(), "batch": int(cloth.batch),
+            "engine": engine_version()}
 
 
 @lru_cache(maxsize=4)
@@ -146,39 +159,84 @@ def _making_body(phenotype_items, spacing):
     return body, BodyDistance(body, spacing=spacing)
 
 
-def make_garment(out, garment_id, category, variant, item_seed, seed, spacing, phenotype, cloth, stratum=None):
-    """Task: make and write one library garment. Returns ``(folder or None, log lines,
-    rejected {draw: reason})``; a draw that misses the cloth limits is rejected and the next
-    seeded draw is tried (at most :data:`SYNTH_ATTEMPTS`)."""
+def _batch_label(ids):
+    return ids[0] if len(ids) == 1 else f"{ids[0]} and {len(ids) - 1} more"
+
+
+def make_garments(out, batch, todo, seed, spacing, phenotype, cloth):
+    """Task: make the garments of ``batch`` (``[(id, category, variant, item seed, stratum), ...]``)
+    and write those named in ``todo``. Their drapes share one model (``drape_batch``): a round
+    drapes the current draw of every garment not yet made; a draw that misses the cloth limits
+    is rejected and the garment's next seeded draw goes into the next round (at most
+    :data:`SYNTH_ATTEMPTS` draws). Returns ``[(id, folder or None, log lines, rejected {draw:
+    reason}), ...]`` for the garments of ``todo``."""
     out = Path(out)
-    lines, rejected = [], {}
     body, distance = _making_body(tuple(sorted(phenotype.items())) if phenotype else None, spacing)
-    start = 0
-    pattern = report = None
-    while True:
-        try:
-            params, vertices, faces, topology = synthesize_garment(body, distance, category, variant, item_seed,
-                                                                    garment_id, cloth=bool(cloth), first=start,
-                                                                    stratum=stratum)
-        except LgnprepError as error:
-            rejected[garment_id] = str(error)
-            lines.append(f"  {garment_id}: not made: {error}")
-            return None, lines, rejected
-        if not cloth:
+    marks = Landmarks.from_body(body)
+    state = {g: {"first": 0, "lines": [], "rejected": {}, "folder": None} for g, *_ in batch}
+    pending = [item for item in batch]
+    while pending:
+        cuts = []  # (item, params, cut)
+        for item in pending:
+            garment_id, category, variant, item_seed, stratum = item
+            mine = state[garment_id]
+            try:
+                params, vertices, faces, topology = synthesize_garment(
+                    body, distance, category, variant, item_seed, garment_id, cloth=bool(cloth), first=mine["first"],
+                    stratum=stratum)
+            except LgnprepError as error:
+                mine["rejected"][garment_id] = str(error)
+                mine["lines"].append(f"  {garment_id}: not made: {error}")
+                continue
+            if not cloth:
+                _finish_garment(out, item, seed, spacing, body, params, vertices, faces, topology, None, None, cloth,
+                                mine, garment_id in todo)
+                continue
+            try:
+                cut = cut_cloth(vertices, faces, category, body, marks, cloth, garment_id,
+                                sleeved=not (category in SLEEVED and variant == "none"))
+            except LgnprepError as error:
+                _rejected_draw(mine, garment_id, params, error)
+                continue
+            cuts.append((item, params, cut))
+        pending = []
+        if not cuts:
             break
-        try:
-            vertices, faces, pattern, _, report = make_cloth(
-                vertices, faces, category, body, Landmarks.from_body(body), cloth, garment_id,
-                sleeved=not (category in SLEEVED and variant == "none"))
-            topology = mesh_topology(faces, len(vertices))
-            break
-        except LgnprepError as error:
-            rejected[f"{garment_id} (draw {params['attempt']})"] = str(error)
-            lines.append(f"  {garment_id}: draw {params['attempt']} {error}")
-            start = params["attempt"] + 1
-            if start >= SYNTH_ATTEMPTS:
-                lines.append(f"  {garment_id}: not made: every draw was rejected")
-                return None, lines, rejected
+        drapes = drape_batch([cut.drape_item(body) for _, _, cut in cuts], cloth.drape)
+        rests = at_rests([cut.scene(draped, body) for (_, _, cut), (draped, _) in zip(cuts, drapes)], cloth.drape)
+        for (item, params, cut), (draped, drape_report), rest in zip(cuts, drapes, rests):
+            garment_id = item[0]
+            mine = state[garment_id]
+            try:
+                vertices, faces, pattern, _, report = finish_cloth(cut, draped, drape_report, rest, body, cloth,
+                                                                   garment_id)
+            except LgnprepError as error:
+                if _rejected_draw(mine, garment_id, params, error):
+                    pending.append(item)
+                continue
+            _finish_garment(out, item, seed, spacing, body, params, vertices, faces,
+                            mesh_topology(faces, len(vertices)), pattern, report, cloth, mine, garment_id in todo)
+    return [(g, state[g]["folder"], state[g]["lines"], state[g]["rejected"]) for g, *_ in batch if g in todo]
+
+
+def _rejected_draw(mine, garment_id, params, error):
+    """Record a rejected draw; True when another draw may be tried."""
+    mine["rejected"][f"{garment_id} (draw {params['attempt']})"] = str(error)
+    mine["lines"].append(f"  {garment_id}: draw {params['attempt']} {error}")
+    mine["first"] = params["attempt"] + 1
+    if mine["first"] >= SYNTH_ATTEMPTS:
+        mine["lines"].append(f"  {garment_id}: not made: every draw was rejected")
+        return False
+    return True
+
+
+def _finish_garment(out, item, seed, spacing, body, params, vertices, faces, topology, pattern, report, cloth, mine,
+                    write):
+    """Skinning weights, garment.yaml and the files of a made garment (when ``write``: a garment
+    of the batch made already is draped again with it, the same, and not rewritten)."""
+    garment_id, category, variant, item_seed, _ = item
+    if not write:
+        return
     bones, weights = transfer_weights(vertices, faces, body)
     meta = {
         "id": garment_id,
@@ -195,17 +253,17 @@ def make_garment(out, garment_id, category, variant, item_seed, seed, spacing, p
         "fit": fit_report(vertices, body),
         **({"cloth": {**report, "config": _cloth_meta(cloth)}} if cloth else {}),
     }
-    folder = save_garment(out / garment_id, vertices, faces, meta, bones, weights, body.bone_labels,
-                          fabric=garment_fabric(item_seed), pattern=pattern)
+    mine["folder"] = save_garment(out / garment_id, vertices, faces, meta, bones, weights, body.bone_labels,
+                                  fabric=garment_fabric(item_seed), pattern=pattern)
     line = (f"  {garment_id}: {len(vertices)} vertices, {len(faces)} faces, {topology.boundary_loops} loops, "
             f"gap {meta['fit']['median_gap_m'] * 1e3:.1f} mm")
     if cloth:
         drape_report = report["drape"]
         line += (f"; {report['panels']} panels, stretch {report['stretch']['median']:.3f} "
                  f"(p95 {report['stretch']['p95']:.3f}), draped {drape_report['simulated_seconds']:.1f} s in "
-                 f"{drape_report['wall_seconds']:.0f} s ({drape_report['cache']})")
-    lines.append(line)
-    return folder, lines, rejected
+                 f"{drape_report['wall_seconds']:.0f} s ({drape_report['cache']}"
+                 + (f", {drape_report['batch']} draped together" if drape_report.get("batch", 1) > 1 else "") + ")")
+    mine["lines"].append(line)
 
 
 #: A draw whose cuts do not give a clean garment is drawn again (seeded): at most this often.

@@ -48,6 +48,7 @@ class ClothConfig:
 
     edge: float = 0.02  # m, target edge length of the cloth mesh
     drape: DrapeSettings = DrapeSettings()
+    batch: int = 6  # garments draped together in one model (``garments.drape_batch``)
 
     @classmethod
     def of(cls, section):
@@ -55,7 +56,8 @@ class ClothConfig:
         for the offset shells (``drape: false``)."""
         if not section.drape:
             return False
-        return cls(edge=section.edge, drape=DrapeSettings(max_seconds=section.drape_seconds))
+        return cls(edge=section.edge, drape=DrapeSettings(max_seconds=section.drape_seconds),
+                   batch=section.drape_batch)
 
 
 def remesh(vertices, faces, edge):
@@ -131,13 +133,27 @@ def check_cloth(report, name):
         raise LgnprepError(f"{name}: rejected after draping: " + "; ".join(problems))
 
 
-def make_cloth(shell_vertices, shell_faces, category, body, marks, config=ClothConfig(), name="garment",
-               log=None, sleeved=True):
-    """The cloth garment of one shell: ``(vertices, faces, pattern (F, 3, 2), panels (F,), report)``.
+@dataclass(frozen=True)
+class Cut:
+    """A garment cut into panels and sewn around the body, before its drape."""
 
-    Raises :class:`~lgnprep.errors.LgnprepError` naming the problem when the remeshed shell
-    changed its openings or the draped garment misses :data:`LIMITS`.
-    """
+    vertices: np.ndarray  # (V, 3): the remeshed shell, the drape's start
+    faces: np.ndarray  # (F, 3)
+    pattern: np.ndarray  # (F, 3, 2): the flat panels, its rest shape
+    panels: np.ndarray  # (F,) panel of each face
+    pinned: np.ndarray  # (P,) the waist of a skirt or pant, held
+
+    def drape_item(self, body):
+        """The arguments of :func:`~lgnprep.garments.drape.drape` (and of ``drape_batch``)."""
+        return (self.vertices, self.faces, self.pattern, self.pinned, body.vertices, body.faces)
+
+    def scene(self, draped, body):
+        return Scene((Cloth(draped, self.faces, self.pattern, self.pinned),), body.vertices, body.faces)
+
+
+def cut_cloth(shell_vertices, shell_faces, category, body, marks, config=ClothConfig(), name="garment", sleeved=True):
+    """Remesh the shell to the cloth's edge, cut it into panels and lay them flat: a :class:`Cut`.
+    Raises naming the problem when the remeshed shell changed its openings."""
     vertices, faces = remesh(shell_vertices, shell_faces, config.edge)
     before = mesh_topology(shell_faces, len(shell_vertices))
     after = mesh_topology(faces, len(vertices))
@@ -147,25 +163,45 @@ def make_cloth(shell_vertices, shell_faces, category, body, marks, config=ClothC
     panels = panel_labels(vertices, faces, category, marks, sleeved)
     pattern = flatten(vertices, faces, panels, name)
     pinned = waist_loop(vertices, faces) if category in ("skirt", "pant") else np.zeros(0, np.int64)
-    draped, drape_report = drape(vertices, faces, pattern, pinned, body.vertices, body.faces, config.drape, log)
+    return Cut(vertices, faces, pattern, panels, pinned)
+
+
+def finish_cloth(cut, draped, drape_report, rest, body, config=ClothConfig(), name="garment"):
+    """Measure the drape of ``cut`` (``rest``: its :func:`~lgnprep.garments.engine.at_rest`),
+    set it off the body and check it against :data:`LIMITS`: ``(vertices, faces, pattern,
+    panels, report)``, or an error naming the limits it misses."""
     raw_depth = signed_distance(body.vertices, body.faces, draped)  # the simulator's result, before any set-off
-    rest = at_rest(Scene((Cloth(draped, faces, pattern, pinned),), body.vertices, body.faces), config.drape)
     draped, nudged = clear_body(draped, body)
     depth = signed_distance(body.vertices, body.faces, draped)
+    faces, pattern = cut.faces, cut.pattern
     report = {
         "vertices": int(len(draped)),
         "penetration_before_set_off_m": float(max(0.0, -raw_depth.min())),
         "inside_before_set_off": int((raw_depth < 0).sum()),
         "rest_check": rest,
-        "panels": int(panels.max() + 1),
+        "panels": int(cut.panels.max() + 1),
         "pattern": "pattern.npy",
         "edge_m": float(config.edge),
         "stretch": stretch_summary(draped, faces, pattern),
-        "stretch_before_drape": stretch_summary(vertices, faces, pattern),
+        "stretch_before_drape": stretch_summary(cut.vertices, faces, pattern),
         "penetration_m": float(max(0.0, -depth.min())),
         "vertices_set_off_the_body": int(nudged),
         "self_intersecting_faces": int(self_intersecting_faces(draped, faces)),
         "drape": drape_report,
     }
     check_cloth(report, name)
-    return draped, faces, pattern, panels, report
+    return draped, faces, pattern, cut.panels, report
+
+
+def make_cloth(shell_vertices, shell_faces, category, body, marks, config=ClothConfig(), name="garment",
+               log=None, sleeved=True):
+    """The cloth garment of one shell: ``(vertices, faces, pattern (F, 3, 2), panels (F,), report)``:
+    :func:`cut_cloth`, draped alone, :func:`finish_cloth`.
+
+    Raises :class:`~lgnprep.errors.LgnprepError` naming the problem when the remeshed shell
+    changed its openings or the draped garment misses :data:`LIMITS`.
+    """
+    cut = cut_cloth(shell_vertices, shell_faces, category, body, marks, config, name, sleeved)
+    draped, drape_report = drape(*cut.drape_item(body), config.drape, log)
+    rest = at_rest(cut.scene(draped, body), config.drape)
+    return finish_cloth(cut, draped, drape_report, rest, body, config, name)

@@ -53,8 +53,13 @@ class DrapeSettings:
     """The cloth and the simulation (SI units; the fabric: a mid-weight cotton)."""
 
     fps: int = 60  # collision detection once per frame
-    substeps: int = 10
+    # 5 substeps of 4 non-linear iterations of 5 conjugate-gradient iterations: against Style3D's
+    # 10 linear iterations and our earlier 10 substeps, 2.0x cheaper on six seed-3 cuts draped
+    # together, with the same settle times (0.5-2 s), stretch p95 (1.012-1.046 against
+    # 1.011-1.044), no vertex in the body and 98.5-100% at rest when started again (docs/garments.md)
+    substeps: int = 5
     iterations: int = 4  # Style3D's non-linear iterations per substep
+    linear_iterations: int = 5  # its conjugate-gradient iterations per non-linear iteration
     density: float = 0.2  # kg/m^2
     stretch_ke: tuple = (100.0, 100.0, 10.0)  # Style3D's anisotropic stretch (warp, weft, shear)
     bend_ke: tuple = (2e-5, 1e-5, 5e-6)  # and bending
@@ -95,14 +100,15 @@ class DrapeSettings:
 #: ``(low, high)`` of every setting (each about 10-100x its default either way; a triple's
 #: range applies to each of its numbers). fps, substeps and iterations are integers.
 SETTINGS_RANGES = {
-    "fps": (10, 1000), "substeps": (1, 100), "iterations": (1, 100), "density": (0.01, 10.0),
+    "fps": (10, 1000), "substeps": (1, 100), "iterations": (1, 100), "linear_iterations": (1, 100),
+    "density": (0.01, 10.0),
     "stretch_ke": (0.0, 1e6), "bend_ke": (0.0, 1.0), "particle_radius": (1e-4, 0.05), "contact_ke": (0.0, 1e7),
     "contact_kd": (0.0, 1e3), "friction": (0.0, 10.0), "air_damping": (0.0, 100.0), "settle_speed": (0.0, 10.0),
     "settle_fraction": (0.0, 1.0), "min_seconds": (0.0, 60.0), "max_seconds": (0.1, 60.0),
 }
-#: Most solver steps (``max_seconds * fps * substeps``) of one drape: the default takes 1,800.
+#: Most solver steps (``max_seconds * fps * substeps``) of one drape: the default takes 900.
 MAX_SOLVER_STEPS = 100_000
-_INTEGER_SETTINGS = ("fps", "substeps", "iterations")
+_INTEGER_SETTINGS = ("fps", "substeps", "iterations", "linear_iterations")
 _TRIPLE_SETTINGS = ("stretch_ke", "bend_ke")
 
 
@@ -193,6 +199,50 @@ def drape(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=
     return draped, dict(report, cache="miss", cache_key=key)
 
 
+def drape_batch(items, settings=DrapeSettings(), log=None):
+    """:func:`drape` of several cloths at once, each on its own body, in one model
+    (:func:`~lgnprep.garments.engine.simulate_scenes`: a cloth frozen when it settles, the model's
+    kernel launches shared). ``items``: ``[(vertices, faces, pattern, pinned, body_vertices,
+    body_faces), ...]``; returns ``[(vertices, report), ...]`` in their order. One item is
+    :func:`drape` itself. The cache keys of a batch name its companions too (they share the
+    linear solve): the batch is read from the cache only when every one of its entries is
+    there and sound, else simulated whole again."""
+    if len(items) == 1:
+        return [drape(*items[0], settings=settings, log=log)]
+    say = log or _stderr
+    items = [(np.asarray(v, np.float64), np.asarray(f, np.int64), np.asarray(p, np.float64),
+              np.asarray(n, np.int64), np.asarray(bv, np.float64), np.asarray(bf, np.int64))
+             for v, f, p, n, bv, bf in items]
+    own = [drape_key(*item, settings) for item in items]
+    batch = hashlib.sha256(("batch:" + ",".join(own)).encode()).hexdigest()
+    keys = [hashlib.sha256(f"{batch}:{k}:{key}".encode()).hexdigest() for k, key in enumerate(own)]
+    paths = [drape_cache_dir() / f"{key}.npz" for key in keys]
+    if all(path.exists() for path in paths):
+        try:
+            return [(lambda entry: (entry[0], dict(entry[1], cache="hit", cache_key=key)))(
+                check_entry(path, key, len(item[0]), item[1], item[2], settings))
+                for item, key, path in zip(items, keys, paths)]
+        except LgnprepError as error:
+            say(f"{error}: the batch simulated again and replaced")
+    scenes = [Scene((Cloth(v, f, p, n),), bv, bf) for v, f, p, n, bv, bf in items]
+    draped, reports = simulate_scenes(scenes, settings, log)
+    results = []
+    for (vertices,), report, item, key, path in zip(draped, reports, items, keys, paths):
+        report = dict(report, batch=len(items))
+        try:
+            with atomic_path(path) as tmp, open(tmp, "wb") as handle:
+                np.savez(handle, **entry_arrays(key, vertices, item[1], report))
+            cache = "miss"
+        except OSError as error:
+            if path.parent not in _UNWRITABLE:
+                _UNWRITABLE.add(path.parent)
+                say(f"{path.parent}: the drape cache cannot be written ({error.strerror or error}): drapes are "
+                    "kept but not cached (LGNPREP_CACHE_DIR names another folder)")
+            cache = "not written"
+        results.append((vertices, dict(report, cache=cache, cache_key=key)))
+    return results
+
+
 #: Cache folders found unwritable in this process (each is warned about once).
 _UNWRITABLE = set()
 #: The median edge stretch against the pattern a cached drape may have: a drape keeps cloth
@@ -207,6 +257,8 @@ REPORT_TYPES = {
     "speed_at_stop_m_s": dict, "wall_seconds": float, "setup_seconds": float,
     "seconds_per_simulated_second": float, "pinned_vertices": int, "seam_edges": int, "settings": dict,
 }
+#: Optional keys of a cached report (``batch``: the cloths draped together in its model).
+OPTIONAL_REPORT_TYPES = {"batch": int}
 
 
 def _stderr(message):
@@ -278,6 +330,10 @@ def _report_problem(report, settings):
             return f"report key {name!r}: expected {kind.__name__}, got {quote(value)}"
         if number and not math.isfinite(value):
             return f"report key {name!r}: {value!r} is not finite"
+    for name, kind in OPTIONAL_REPORT_TYPES.items():
+        if name in report and (isinstance(report[name], bool) or not isinstance(report[name], kind)
+                               or not 1 <= report[name] <= 10_000):
+            return f"report key {name!r}: expected a count, got {quote(report[name])}"
     if not 0 <= report["settled_fraction"] <= 1:
         return f"report key 'settled_fraction': {report['settled_fraction']!r} outside [0, 1]"
     if report["settings"] != settings.as_dict():

@@ -9,9 +9,14 @@ moved apart along x before they are simulated and moved back after, so that they
 model's kernel launches (Style3D's cost on the CPU is about constant per substep, whatever the
 cloth's size: docs/garments.md) without touching each other.
 
-The simulation stops once, in every scene, :attr:`DrapeSettings.settle_fraction` of the free
-vertices move slower than :attr:`DrapeSettings.settle_speed` (after at least ``min_seconds``),
-or at ``max_seconds``. :func:`at_rest` is the check of a result that does not trust the
+A scene stops once :attr:`DrapeSettings.settle_fraction` of its free vertices move slower than
+:attr:`DrapeSettings.settle_speed` (after at least ``min_seconds``), or at ``max_seconds``:
+a settled scene is frozen where it settled (its particles put back there after every frame,
+their velocities zeroed) while the others go on, so that it ends about as it would have alone,
+and the model stops when every scene has. The scenes still share one linear solve (Style3D's conjugate gradients
+take their step sizes over all the particles), so a scene's result depends a little on its
+companions: callers keep the companions the same from run to run (a batch is planned from the
+whole list of work, never from what is left of it). :func:`at_rest` is the check of a result that does not trust the
 simulation's own report: it starts the cloth again from the returned shape, at rest, and
 measures how fast it moves off it.
 """
@@ -157,11 +162,13 @@ class _Model:
         model.set_gravity((0.0, -9.81, 0.0))
         self.model = model
         self.solver = newton.solvers.SolverStyle3D(
-            model=model, config=newton.solvers.SolverStyle3D.Config(iterations=settings.iterations))
+            model=model, config=newton.solvers.SolverStyle3D.Config(iterations=settings.iterations,
+                                                                linear_iterations=settings.linear_iterations))
         self.state, self.scratch = model.state(), model.state()
         self.control = model.control()
         self.pipeline = newton.CollisionPipeline(model)
         self.contacts = self.pipeline.contacts()
+        self.held = self.held_q = None  # the particles of frozen scenes and where they are held
         self.free = np.ones(len(self.vertices), dtype=bool)
         self.free[self.pinned] = False
         self.settings = settings
@@ -180,6 +187,26 @@ class _Model:
         if damping:
             velocities = self.state.particle_qd.numpy() * np.exp(-damping / settings.fps)
             self.state.particle_qd.assign(velocities.astype(np.float32))
+        self._hold()
+
+    def freeze(self, scenes):
+        """Hold the particles of ``scenes`` (indices) where they are now, at rest: after every
+        later frame they are put back and their velocities zeroed. (Made inactive instead, with
+        Style3D's particle flags, a batch diverged within frames.)"""
+        held = np.isin(self.owner, scenes)
+        self.held = held if self.held is None else (self.held | held)
+        self.held_q = self.state.particle_q.numpy().copy()
+        self._hold()
+
+    def _hold(self):
+        if self.held is None:
+            return
+        q = self.state.particle_q.numpy()
+        q[self.held] = self.held_q[self.held]
+        self.state.particle_q.assign(q)
+        qd = self.state.particle_qd.numpy()
+        qd[self.held] = 0.0
+        self.state.particle_qd.assign(qd)
 
     def speeds(self):
         """``(V,)`` speed of every vertex (m/s); an error if the simulation diverged."""
@@ -232,41 +259,50 @@ def simulate_scenes(scenes, settings, log=None, relax=NO_RELAX):
     start = time.perf_counter()
     model = _Model(scenes, settings, device)
     setup = time.perf_counter() - start
-    frames, slow = 0, [0.0] * len(scenes)
+    frames = 0
     max_frames = int(round(settings.max_seconds * settings.fps))
     min_frames = int(round(settings.min_seconds * settings.fps))
-    settled = False
     relax_frames = int(round(relax[0] * settings.fps))
+    stopped = [None] * len(scenes)  # per scene: (frame it settled at, its speeds then)
     while frames < max_frames:
         model.frame(relax[1] if frames < relax_frames else None)
         frames += 1
         if frames >= min_frames and frames % 5 == 0:
-            slow = model.slow_fractions(model.speeds())
+            speed = model.speeds()
+            slow = model.slow_fractions(speed)
             if log and frames % 30 == 0:
-                log(f"    drape {frames / settings.fps:.2f} s simulated: {min(slow) * 100:.1f}% settled")
-            if min(slow) >= settings.settle_fraction:
-                settled = True
+                going = [f for f, done in zip(slow, stopped) if done is None]
+                log(f"    drape {frames / settings.fps:.2f} s simulated: {min(going) * 100:.1f}% settled"
+                    + (f" (the slowest of {len(going)} scenes)" if len(going) > 1 else ""))
+            newly = [k for k, fraction in enumerate(slow)
+                     if stopped[k] is None and fraction >= settings.settle_fraction]
+            for k in newly:
+                stopped[k] = (frames, speed[model.owner == k])
+            if all(s is not None for s in stopped):
                 break
+            if newly:
+                model.freeze(newly)
     draped = model.positions()
     speed = model.speeds()
     seconds = time.perf_counter() - start
-    simulated = frames / settings.fps
     reports = []
     for k in range(len(scenes)):
-        mine = speed[model.free & (model.owner == k)]
+        settled = stopped[k] is not None
+        at, speeds = stopped[k] if settled else (frames, speed[model.owner == k])
+        mine = speeds[model.free[model.owner == k]]
         if not len(mine):
             mine = np.zeros(1)
         reports.append({
             "engine": engine_version() + " SolverStyle3D",
             "device": device,
             "settled": bool(settled or float(np.mean(mine < settings.settle_speed)) >= settings.settle_fraction),
-            "simulated_seconds": simulated,
+            "simulated_seconds": at / settings.fps,
             "settled_fraction": float(np.mean(mine < settings.settle_speed)),
             "speed_at_stop_m_s": {"median": float(np.median(mine)), "p95": float(np.percentile(mine, 95)),
                                   "max": float(mine.max())},
             "wall_seconds": seconds,
             "setup_seconds": setup,
-            "seconds_per_simulated_second": (seconds - setup) / max(simulated, 1e-9),
+            "seconds_per_simulated_second": (seconds - setup) / max(frames / settings.fps, 1e-9),
             "scenes_in_model": len(scenes),
             "relax": {"seconds": float(relax[0]), "damping_per_s": float(relax[1])},
             "pinned_vertices": int(sum(len(c.pinned) for c in scenes[k].cloths)),
@@ -282,20 +318,29 @@ REST_FRAMES = 6
 
 
 def at_rest(scene, settings, frames=REST_FRAMES):
-    """How far the cloth of ``scene`` is from rest: started at its given shape with no velocity,
-    on its body, with its rest shape and pins, for ``frames`` frames.
+    """:func:`at_rests` of one scene."""
+    return at_rests([scene], settings, frames)[0]
 
-    Returns a dict: ``rest_fraction`` (free vertices slower than the settle speed at the end),
+
+def at_rests(scenes, settings, frames=REST_FRAMES):
+    """How far the cloth of each of ``scenes`` is from rest: started at its given shape with no
+    velocity, on its body, with its rest shape and pins, for ``frames`` frames (the scenes in one
+    model, laid apart).
+
+    Returns a dict per scene: ``rest_fraction`` (free vertices slower than the settle speed at the end),
     ``rest_speed_p95_m_s`` and ``rest_drift_max_m`` (the farthest a vertex moved). A settled drape
     stays where it is; a shape that is not one (a cut that never fell, a skinned garment on
     another pose) starts to fall or spring back (under gravity alone, 0.1 s falls at 1 m/s).
     """
-    model = _Model([scene], settings, os.environ.get("LGNPREP_DRAPE_DEVICE", "cpu"))
+    model = _Model(list(scenes), settings, os.environ.get("LGNPREP_DRAPE_DEVICE", "cpu"))
     for _ in range(frames):
         model.frame()
-    speed = model.speeds()[model.free]
-    moved = np.concatenate(model.positions()[0]) - np.concatenate([c.vertices for c in scene.cloths])
-    return {"rest_frames": int(frames),
-            "rest_fraction": float(np.mean(speed < settings.settle_speed)) if len(speed) else 1.0,
-            "rest_speed_p95_m_s": float(np.percentile(speed, 95)) if len(speed) else 0.0,
-            "rest_drift_max_m": float(np.linalg.norm(moved, axis=1).max())}
+    speeds, results = model.speeds(), []
+    for k, (scene, positions) in enumerate(zip(scenes, model.positions())):
+        speed = speeds[model.free & (model.owner == k)]
+        moved = np.concatenate(positions) - np.concatenate([c.vertices for c in scene.cloths])
+        results.append({"rest_frames": int(frames),
+                        "rest_fraction": float(np.mean(speed < settings.settle_speed)) if len(speed) else 1.0,
+                        "rest_speed_p95_m_s": float(np.percentile(speed, 95)) if len(speed) else 0.0,
+                        "rest_drift_max_m": float(np.linalg.norm(moved, axis=1).max())})
+    return results

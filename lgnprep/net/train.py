@@ -36,6 +36,7 @@ from lgnprep.net import losses
 from lgnprep.net.data import LayeredDataset, collate, prepare, split_outfits
 from lgnprep.net.model import LayeredGarmentNet
 from lgnprep.net.weights import check_state_dict, load_normal_weights
+from lgnprep.run.progress import Progress
 
 COLUMNS = ("step", "phase", "loss", "l_mask", "l_normal", "l_sdf", "l_gif", "l_igr", "l_cov", "seconds")
 PHASES = ("masks", "fields", "cov")
@@ -440,7 +441,8 @@ def train(shards, config, out, device=None, log=print, max_steps=None):
     stop = run.total if max_steps is None else min(run.total, max_steps)
     every = config.train.checkpoint_every
     batches = run.batches()
-    with open(run.metrics, "a", newline="") as handle:
+    with open(run.metrics, "a", newline="") as handle, \
+            Progress(max(0, stop - run.step), "steps", log, name="train") as progress:
         writer = csv.DictWriter(handle, COLUMNS)
         while run.step < stop:
             phase = _phase_at(run.schedule, run.step)
@@ -450,7 +452,8 @@ def train(shards, config, out, device=None, log=print, max_steps=None):
             handle.flush()
             if run.step % every == 0 or run.step == stop:
                 run.checkpoint()
-                log(f"step {run.step}/{run.total} {phase}: loss {loss.item():.4g} "
-                    + ", ".join(f"{k[2:]} {float(v):.4g}" for k, v in terms.items()))
+                progress.log(f"step {run.step}/{run.total} {phase}: loss {loss.item():.4g} "
+                             + ", ".join(f"{k[2:]} {float(v):.4g}" for k, v in terms.items()))
+            progress.advance()
     loss_figure(run.metrics, run.out / LOSS_PICTURE)
     return run.last

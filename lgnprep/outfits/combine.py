@@ -8,9 +8,9 @@ outfit folder, or a rejection record with its reason; then the summary
 (:mod:`lgnprep.outfits.summary`). See ``docs/outfits.md``.
 """
 
+import functools
 import json
 import time
-from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +36,7 @@ from lgnprep.outfits.layered import OUTFIT_LIMITS, check_layers, drape_layers, o
 from lgnprep.outfits.plan import parse_body_params, plan_specs
 from lgnprep.outfits.posing import Posing, pose_job
 from lgnprep.outfits.summary import format_table, summarise
-from lgnprep.run.executors import make_executor
+from lgnprep.run.executors import as_finished, make_executor
 from lgnprep.run.progress import Progress
 from lgnprep.run.stage import stage_seed
 
@@ -151,8 +151,9 @@ def _correct_layers(surfaces, pairs, clearance, max_iterations, rings, timings):
 def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
     """The layered drape (:mod:`lgnprep.outfits.layered`), inside out: layer ``j`` is pushed
     outside the layers it covers as they were draped (``correction``: the arguments of
-    :func:`correct_and_untangle` after the inners), then draped on the body with those layers
-    held, resting on them. ``surfaces`` are replaced by the draped layers, set off the body;
+    :func:`correct_and_untangle` after the inners), then draped on the body together with them
+    (all of them move: the inner ones take the outer one's weight). ``surfaces`` are replaced by
+    the draped layers, set off the body;
     returns ``(record of the drape, problems)``: every layer checked against the cloth limits,
     the whole outfit started again at rest (nothing held but the waists)."""
     layers = job.layers
@@ -171,7 +172,8 @@ def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
                               for k in range(1, j + 1)], patterns[:j], body)
         draped, simulation = drape_layers(scene, settings)
         _tick(timings, "layered drape", start)
-        surfaces[j] = surfaces[j].with_vertices(draped[-1])
+        for k in range(1, j + 1):  # every layer of the stage moved, not only the new one
+            surfaces[k] = surfaces[k].with_vertices(draped[k - 1])
         stages.append(simulation)
         if not simulation["settled"]:
             problems.append(f"{names[j - 1]}: not settled, {simulation['settled_fraction'] * 100:.1f}% of its vertices "
@@ -427,17 +429,15 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     options = dict(clearance=config.clearance, max_iterations=config.max_iterations, rings=config.rings,
                    preview=config.preview, reject_self_intersections=config.reject_self_intersections,
                    drape=outfit_drape_settings(config), verify=verify if config.covering_check else None)
-    progress = Progress(len(todo), "outfits")
-    with make_executor(workers, threads=threads) as executor:
-        # the largest outfits first (garment faces), so that no worker is left with a big one at the end
-        futures = [executor.submit(run_spec, job, out, **options)
-                   for job in sorted(todo, key=lambda j: -j.garment_faces)]
-        for future in as_completed(futures):
+    # the largest outfits first (garment faces), so that no worker is left with a big one at the end
+    tasks = [(job.id, functools.partial(run_spec, **options), (job, out))
+             for job in sorted(todo, key=lambda j: -j.garment_faces)]
+    with make_executor(workers, threads=threads) as executor, \
+            Progress(len(todo), "outfits", log, name="combine") as progress:
+        for _, future in as_finished(executor, tasks, progress):
             record = future.result()
             records[record["id"]] = record
-            log(_record_line(record, progress.done + 1, len(todo)))
-            progress.advance()
-    progress.close()
+            progress.advance(line=_record_line(record, progress.done + 1, len(todo)))
     ordered = [records[job.id] for job in jobs]
     summary = summarise(ordered)
     write_text(out / COMBINE_SUMMARY, json.dumps(summary, indent=1))

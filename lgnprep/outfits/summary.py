@@ -11,18 +11,9 @@ SHAPE_KEYS = ("displacement_mean_m", "displacement_max_m", "stretch_mean", "stre
 
 
 def summarise(records):
-    """Counts, rejection reasons and penetration before/after per category pair."""
-    pairs = {}
-    for record in records:
-        for p in record["pairs"]:
-            key = f"{p['categories'][0]} over {p['categories'][1]}"
-            row = pairs.setdefault(key, {"pairs": 0, "before_max_m": 0.0, "after_max_m": 0.0,
-                                         "crossings_before": 0, "crossings_after": 0})
-            row["pairs"] += 1
-            row["before_max_m"] = max(row["before_max_m"], p["before"]["penetration_m"])
-            row["after_max_m"] = max(row["after_max_m"], p["after"]["penetration_m"])
-            row["crossings_before"] += p["before"]["crossings"]
-            row["crossings_after"] += p["after"]["crossings"]
+    """Counts, rejection reasons and penetration before/after per category pair: over all
+    outfits (``pairs``) and over those written (``pairs_written``: what the data holds)."""
+    pairs = _pair_rows(records)
     reasons = {}
     for record in records:
         if record["status"] != "ok":
@@ -54,7 +45,23 @@ def summarise(records):
         "rejected": sum(r["status"] != "ok" for r in records),
         "rejected_by_reason": reasons,
         "pairs": pairs,
+        "pairs_written": _pair_rows([r for r in records if r["status"] == "ok"]),
     }
+
+
+def _pair_rows(records):
+    pairs = {}
+    for record in records:
+        for p in record["pairs"]:
+            key = f"{p['categories'][0]} over {p['categories'][1]}"
+            row = pairs.setdefault(key, {"pairs": 0, "before_max_m": 0.0, "after_max_m": 0.0,
+                                         "crossings_before": 0, "crossings_after": 0})
+            row["pairs"] += 1
+            row["before_max_m"] = max(row["before_max_m"], p["before"]["penetration_m"])
+            row["after_max_m"] = max(row["after_max_m"], p["after"]["penetration_m"])
+            row["crossings_before"] += p["before"]["crossings"]
+            row["crossings_after"] += p["after"]["crossings"]
+    return pairs
 
 
 def format_table(summary):

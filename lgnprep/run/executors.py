@@ -10,7 +10,7 @@
 
 import contextlib
 import os
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 
 from lgnprep.errors import LgnprepError
@@ -83,6 +83,7 @@ class SerialExecutor(Executor):
 
     def submit(self, fn, /, *args, **kwargs):
         future = Future()
+        future.set_running_or_notify_cancel()
         try:
             future.set_result(fn(*args, **kwargs))
         except BaseException as error:  # noqa: BLE001 - handed to the caller through the future
@@ -125,3 +126,33 @@ def make_executor(workers=1, scheduler=None, local_cluster=False, processes=Fals
     else:
         with _process_pool(workers, threads_per_worker(workers, threads)) as pool:
             yield pool
+
+
+def as_finished(executor, tasks, progress=None):
+    """Submit ``tasks`` (``[(label, fn, args), ...]``) and yield ``(label, future)`` as each
+    finishes; the caller takes ``future.result()``. With the serial executor each task runs as
+    it is submitted, so it is yielded at once and the next is submitted only then: a progress
+    line comes after every task, not after all of them. ``progress``: a
+    :class:`~lgnprep.run.progress.Progress`, told which labels are in hand."""
+    pending, submitting = {}, []
+    if progress is not None:
+        progress.working(lambda: submitting + [label for future, label in list(pending.items())
+                                               if _running(future)])
+    for label, fn, args in tasks:
+        submitting[:] = [label]
+        future = executor.submit(fn, *args)
+        submitting[:] = []
+        if future.done() and isinstance(executor, SerialExecutor):
+            yield label, future
+        else:
+            pending[future] = label
+    for future in as_completed(list(pending)):
+        label = pending.pop(future)
+        yield label, future
+
+
+def _running(future):
+    try:
+        return future.running()
+    except Exception:  # noqa: BLE001 - a Dask future may not tell
+        return False

@@ -13,7 +13,6 @@ import hashlib
 import json
 import math
 import time
-from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +21,7 @@ from lgnprep.io.atomic import write_text
 from lgnprep.io.safety import remove_stale_temps
 from lgnprep.io.shards import check_values, root_attributes, shard_is_complete, shard_name, write_shard
 from lgnprep.names import resolved_config
-from lgnprep.run.executors import make_executor
+from lgnprep.run.executors import as_finished, make_executor
 from lgnprep.run.progress import Progress
 from lgnprep.run.seeds import derive_seed
 
@@ -164,22 +163,20 @@ def run_stage(stage, folders, out, config, runner=RunnerOptions(), seed=0, sourc
     log(f"{len(folders)} outfits in {count} shards of {runner.outfits_per_shard}; "
         f"{len(todo)} to write, {planned - len(todo)} complete (skipped)")
     reports = []
-    progress = Progress(len(todo), "shards")
-    with make_executor(runner.workers, runner.scheduler, runner.local_cluster, threads=runner.threads) as executor:
-        # the largest shards first, so that no worker is left with a big one at the end
-        text = json.dumps(config, sort_keys=True)
-        futures = [executor.submit(build_shard, stage, str(path), chunk, section, text, seed, hash_, index, count)
-                   for path, chunk, index in sorted(todo, key=lambda t: -shard_cost(t[1]))]
-        for future in as_completed(futures):
+    text = json.dumps(config, sort_keys=True)
+    # the largest shards first, so that no worker is left with a big one at the end
+    tasks = [(Path(path).name, build_shard, (stage, str(path), chunk, section, text, seed, hash_, index, count))
+             for path, chunk, index in sorted(todo, key=lambda t: -shard_cost(t[1]))]
+    with make_executor(runner.workers, runner.scheduler, runner.local_cluster, threads=runner.threads) as executor, \
+            Progress(len(todo), "shards", log, name=stage.name) as progress:
+        for _, future in as_finished(executor, tasks, progress):
             report = future.result()
             reports.append(report)
             line = (f"[{progress.done + 1}/{len(todo)}] {Path(report['shard']).name}: {report['outfits']} outfits, "
                     f"{report['seconds']:.1f} s")
             for outfit_id, error in report["failed"].items():
                 line += f"\n  outfit {outfit_id} failed: {error}"
-            log(line)
-            progress.advance()
-    progress.close()
+            progress.advance(line=line)
     failed = sum(len(r["failed"]) for r in reports)
     if failed:
         log(f"{failed} outfits failed; their shards are incomplete and a rerun redoes them")

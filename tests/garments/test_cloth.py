@@ -152,11 +152,38 @@ def test_a_rerun_hits_the_drape_cache_and_skips(cloth_library):
                           variants=[("skirt", None), ("shirt", "short")])
     assert again == folders and all("skipped" in m for m in messages if m.strip().startswith(("skirt", "shirt")))
     fresh = synth_library(root / "lib2", seed=3, spacing=0.02, cloth=config, log=messages.append,
-                          variants=[("skirt", None)])
-    assert "(hit)" in " ".join(messages)
+                          variants=[("skirt", None), ("shirt", "short")])
+    assert "(hit, 2 draped together)" in " ".join(messages)
     assert cached_keys() == keys
-    assert (fresh[0] / "mesh.ply").read_bytes() == (folders[0] / "mesh.ply").read_bytes()
+    assert [(f / "mesh.ply").read_bytes() for f in fresh] == [(f / "mesh.ply").read_bytes() for f in folders]
     assert json.loads((root / "lib" / "rejected.json").read_text()) == {}
+
+
+def test_a_resumed_library_drapes_its_batch_whole_and_gives_the_same_garment(cloth_library, tmp_path, monkeypatch):
+    """The two garments share one model. With the shirt made and the skirt's folder gone, a
+    rerun (no cache) drapes the batch whole again: the skirt comes out byte for byte as in the
+    full run, and the shirt's files are not written again."""
+    import shutil
+
+    from lgnprep.garments.build import synth_library
+
+    root, folders, config, _ = cloth_library
+    library = tmp_path / "lib"
+    shutil.copytree(root / "lib", library)
+    shutil.rmtree(library / "skirt_00")
+    shirt = library / "shirt_short_00" / "mesh.ply"
+    written = shirt.stat().st_mtime_ns
+    monkeypatch.setenv("LGNPREP_CACHE_DIR", str(tmp_path / "empty-cache"))
+    (tmp_path / "empty-cache").mkdir()
+    if (root / "cache" / "anny").exists():  # the body model's cache, not the drapes'
+        (tmp_path / "empty-cache" / "anny").symlink_to((root / "cache" / "anny").resolve())
+    messages = []
+    again = synth_library(library, seed=3, spacing=0.02, cloth=config, log=messages.append,
+                          variants=[("skirt", None), ("shirt", "short")])
+    assert [f.name for f in again] == ["skirt_00", "shirt_short_00"]
+    assert "(miss, 2 draped together)" in " ".join(messages), messages
+    assert (library / "skirt_00" / "mesh.ply").read_bytes() == (folders[0] / "mesh.ply").read_bytes()
+    assert shirt.stat().st_mtime_ns == written
 
 
 def test_a_seed_drapes_to_the_same_garment_twice(cloth_library, making_body):
