@@ -12,6 +12,7 @@ kept in :attr:`Body.full_vertices` for clothes fitting.
 
 import os
 import sys
+import time
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -89,6 +90,18 @@ def anny_model():
         )
     path.mkdir(parents=True, exist_ok=True)
     return anny.Anny(topology=TOPOLOGY)
+
+
+def ensure_model_cache(log=print):
+    """Build anny's disk cache in this process when it is not there yet, before any worker
+    starts: each worker would otherwise build it itself, all at once, sharing the cores (a
+    fresh 2-core run spent 5 minutes so). Says how long it took."""
+    path = cache_dir() / "anny"
+    if path.exists() and any(path.iterdir()):
+        return
+    start = time.perf_counter()
+    anny_model()
+    log(f"  the anny body model was built and cached in {time.perf_counter() - start:.0f} s ({path})")
 
 
 def load_body_model():

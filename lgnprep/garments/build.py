@@ -8,7 +8,7 @@ import numpy as np
 import yaml
 
 from lgnprep.appearance.fabric import sample_fabric
-from lgnprep.body.anny_body import check_phenotype, make_body
+from lgnprep.body.anny_body import check_phenotype, ensure_model_cache, make_body
 from lgnprep.categories import EXPECTED_LOOPS, SLEEVED, VARIANTS, opening_counts
 from lgnprep.errors import LgnprepError
 from lgnprep.garments import makehuman
@@ -104,6 +104,8 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print, c
     tasks = [(_batch_label([g for g, *_ in batch if g in todo]), make_garments,
               (str(out), batch, [g for g, *_ in batch if g in todo], seed, spacing, phenotype, cloth))
              for batch in batches if any(g in todo for g, *_ in batch)]
+    if tasks:
+        ensure_model_cache(log)  # once, here, before the workers start
     with make_executor(workers, threads=threads) as executor, \
             Progress(len(todo), "garments", log, name="garments" + (" (cloth)" if cloth else "")) as progress:
         for _, future in as_finished(executor, tasks, progress):
@@ -160,7 +162,8 @@ def _making_body(phenotype_items, spacing):
 
 
 def _batch_label(ids):
-    return ids[0] if len(ids) == 1 else f"{ids[0]} and {len(ids) - 1} more"
+    """What a progress line names while a batch drapes: its garments."""
+    return ids[0] if len(ids) == 1 else "the batch of " + ", ".join(ids)
 
 
 def make_garments(out, batch, todo, seed, spacing, phenotype, cloth):

@@ -18,7 +18,7 @@ import yaml
 
 from lgnprep import __version__, conventions
 from lgnprep.appearance.fabric import face_colours
-from lgnprep.body.anny_body import load_body_model
+from lgnprep.body.anny_body import ensure_model_cache, load_body_model
 from lgnprep.categories import preview_rgb
 from lgnprep.config import CombineConfig
 from lgnprep.errors import LgnprepError
@@ -432,6 +432,8 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     # the largest outfits first (garment faces), so that no worker is left with a big one at the end
     tasks = [(job.id, functools.partial(run_spec, **options), (job, out))
              for job in sorted(todo, key=lambda j: -j.garment_faces)]
+    if tasks:
+        ensure_model_cache(log)  # once, here, before the workers start
     with make_executor(workers, threads=threads) as executor, \
             Progress(len(todo), "outfits", log, name="combine") as progress:
         for _, future in as_finished(executor, tasks, progress):

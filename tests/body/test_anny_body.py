@@ -78,3 +78,23 @@ def test_phenotype_sampling_and_errors(anny_available):
         check_phenotype({"age": 1.5})
     with pytest.raises(LgnprepError, match="unknown pose 'moonwalk'"):
         make_body(pose="moonwalk")
+
+
+def test_the_model_cache_is_built_once_before_the_workers_start(tmp_path, monkeypatch):
+    """An empty cache is built here, with a line saying how long it took; a cache that is
+    there is not built again (the workers of a stage would each build it at once)."""
+    from lgnprep.body import anny_body
+
+    built, lines = [], []
+    monkeypatch.setenv("LGNPREP_CACHE_DIR", str(tmp_path))
+
+    def build():
+        built.append(1)
+        (tmp_path / "anny").mkdir(exist_ok=True)
+        (tmp_path / "anny" / "model.pt").write_bytes(b"x")
+
+    monkeypatch.setattr(anny_body, "anny_model", build)
+    anny_body.ensure_model_cache(lines.append)
+    assert built == [1] and len(lines) == 1 and "built and cached in" in lines[0] and str(tmp_path) in lines[0]
+    anny_body.ensure_model_cache(lines.append)
+    assert built == [1] and len(lines) == 1
