@@ -181,27 +181,9 @@ def make_garments(out, batch, todo, seed, spacing, phenotype, cloth):
     while pending:
         cuts = []  # (item, params, cut)
         for item in pending:
-            garment_id, category, variant, item_seed, stratum = item
-            mine = state[garment_id]
-            try:
-                params, vertices, faces, topology = synthesize_garment(
-                    body, distance, category, variant, item_seed, garment_id, cloth=bool(cloth), first=mine["first"],
-                    stratum=stratum)
-            except LgnprepError as error:
-                mine["rejected"][garment_id] = str(error)
-                mine["lines"].append(f"  {garment_id}: not made: {error}")
-                continue
-            if not cloth:
-                _finish_garment(out, item, seed, spacing, body, params, vertices, faces, topology, None, None, cloth,
-                                mine, garment_id in todo)
-                continue
-            try:
-                cut = cut_cloth(vertices, faces, category, body, marks, cloth, garment_id,
-                                sleeved=not (category in SLEEVED and variant == "none"))
-            except LgnprepError as error:
-                _rejected_draw(mine, garment_id, params, error)
-                continue
-            cuts.append((item, params, cut))
+            cut = _next_cut(out, item, seed, spacing, body, distance, marks, cloth, state[item[0]], item[0] in todo)
+            if cut is not None:
+                cuts.append((item, *cut))
         pending = []
         if not cuts:
             break
@@ -220,6 +202,31 @@ def make_garments(out, batch, todo, seed, spacing, phenotype, cloth):
             _finish_garment(out, item, seed, spacing, body, params, vertices, faces,
                             mesh_topology(faces, len(vertices)), pattern, report, cloth, mine, garment_id in todo)
     return [(g, state[g]["folder"], state[g]["lines"], state[g]["rejected"]) for g, *_ in batch if g in todo]
+
+
+def _next_cut(out, item, seed, spacing, body, distance, marks, cloth, mine, write):
+    """The garment's next draw that cuts cleanly, ``(params, cut)``, or None (made already when
+    there is no cloth, or no draw left). A draw whose cut fails is rejected and the next tried."""
+    garment_id, category, variant, item_seed, stratum = item
+    while True:
+        try:
+            params, vertices, faces, topology = synthesize_garment(
+                body, distance, category, variant, item_seed, garment_id, cloth=bool(cloth), first=mine["first"],
+                stratum=stratum)
+        except LgnprepError as error:
+            mine["rejected"][garment_id] = str(error)
+            mine["lines"].append(f"  {garment_id}: not made: {error}")
+            return None
+        if not cloth:
+            _finish_garment(out, item, seed, spacing, body, params, vertices, faces, topology, None, None, cloth,
+                            mine, write)
+            return None
+        try:
+            return params, cut_cloth(vertices, faces, category, body, marks, cloth, garment_id,
+                                     sleeved=not (category in SLEEVED and variant == "none"))
+        except LgnprepError as error:
+            if not _rejected_draw(mine, garment_id, params, error):
+                return None
 
 
 def _rejected_draw(mine, garment_id, params, error):

@@ -96,3 +96,53 @@ def _hip_y(body):
     from lgnprep.garments.synth import Landmarks
 
     return float(Landmarks.from_body(body).hip[0, 1])
+
+
+def test_a_batch_retries_a_draw_whose_cut_fails_and_drapes_a_rejected_draw_again(monkeypatch):
+    """The rounds of a batch, the engine stubbed: draw 0 of the skirt does not cut (its next draw
+    is cut in the same round); draw 0 of the shirt is rejected after the drape, so its draw 1 is
+    draped in a second round, alone; the garment of the batch that is made already is draped
+    but not written."""
+    from types import SimpleNamespace
+
+    from lgnprep.errors import LgnprepError
+    from lgnprep.garments import build
+
+    monkeypatch.setattr(build, "_making_body", lambda *a: (SimpleNamespace(), SimpleNamespace(spacing=0.02)))
+    monkeypatch.setattr(build.Landmarks, "from_body", staticmethod(lambda body: None))
+    monkeypatch.setattr(build, "synthesize_garment",
+                        lambda body, distance, category, variant, seed, name, cloth, first, stratum:
+                        ({"attempt": first}, None, None, None))
+
+    def cut(vertices, faces, category, body, marks, config, name, sleeved):
+        if name == "skirt_00" and draws[name] == 0:
+            draws[name] += 1
+            raise LgnprepError(f"{name}: remeshing changed the cloth")
+        return SimpleNamespace(name=name, drape_item=lambda body: name, scene=lambda draped, body: name)
+
+    rounds, draws, written = [], {"skirt_00": 0}, []
+    monkeypatch.setattr(build, "cut_cloth", cut)
+    monkeypatch.setattr(build, "drape_batch", lambda items, settings: rounds.append(list(items)) or
+                        [(f"{item} draped", {}) for item in items])
+    monkeypatch.setattr(build, "at_rests", lambda scenes, settings: [{} for _ in scenes])
+    shirt_draws = []
+
+    def finish(cut, draped, report, rest, body, config, name):
+        if name == "shirt_short_00":
+            shirt_draws.append(1)
+            if len(shirt_draws) == 1:
+                raise LgnprepError(f"{name}: rejected after draping: not settled")
+        return draped, None, None, None, {}
+
+    monkeypatch.setattr(build, "finish_cloth", finish)
+    monkeypatch.setattr(build, "mesh_topology", lambda faces, count: None)
+    monkeypatch.setattr(build, "_finish_garment", lambda out, item, *a: written.append((item[0], a[-1])))
+    batch = [("skirt_00", "skirt", None, 1, None), ("shirt_short_00", "shirt", "short", 2, None),
+             ("pant_long_00", "pant", "long", 3, None)]
+    made = build.make_garments("/nowhere", batch, ["skirt_00", "shirt_short_00"], 0, 0.02, None, build.ClothConfig())
+    assert rounds == [["skirt_00", "shirt_short_00", "pant_long_00"], ["shirt_short_00"]]
+    assert written == [("skirt_00", True), ("pant_long_00", False), ("shirt_short_00", True)]
+    rejected = {g: r for g, _, _, r in made}
+    assert list(rejected["skirt_00"]) == ["skirt_00 (draw 0)"] and "remeshing" in rejected["skirt_00"]["skirt_00 (draw 0)"]
+    assert list(rejected["shirt_short_00"]) == ["shirt_short_00 (draw 0)"]
+    assert [g for g, *_ in made] == ["skirt_00", "shirt_short_00"]  # the made garment is not reported
