@@ -83,7 +83,7 @@ def anny_model():
     anny.paths.set_anny_cache_path(path)
     if not path.exists() or not any(path.iterdir()):
         print(
-            f"lgnprep: building the anny body model for the first time (about a minute; "
+            f"lgnprep: building the anny body model for the first time (a few minutes; "
             f"about 0.8 GB cached in {path}; set LGNPREP_CACHE_DIR to move it)",
             file=sys.stderr,
             flush=True,
@@ -94,13 +94,18 @@ def anny_model():
 
 def ensure_model_cache(log=print):
     """Build anny's disk cache in this process when it is not there yet, before any worker
-    starts: each worker would otherwise build it itself, all at once, sharing the cores (a
-    fresh 2-core run spent 5 minutes so). Says how long it took."""
+    starts: each worker would otherwise build it itself, all at once, without a word. Says, once
+    a minute, that it is still at it, and how long it took (288 s on this project's 2-core
+    machine, the same alone as with two workers building at once)."""
     path = cache_dir() / "anny"
     if path.exists() and any(path.iterdir()):
         return
+    from lgnprep.run.progress import Progress
+
     start = time.perf_counter()
-    anny_model()
+    with Progress(1, "body model", log, name="anny (its first build: about 5 minutes on 2 cores)") as progress:
+        progress.working(lambda: ["building the anny body model's cache"])
+        anny_model()
     log(f"  the anny body model was built and cached in {time.perf_counter() - start:.0f} s ({path})")
 
 
