@@ -81,7 +81,8 @@ def anny_model():
         )
     path = cache_dir() / "anny"
     anny.paths.set_anny_cache_path(path)
-    if not path.exists() or not any(path.iterdir()):
+    first = not path.exists() or not any(path.iterdir())
+    if first:
         print(
             f"lgnprep: building the anny body model for the first time (a few minutes; "
             f"about 0.8 GB cached in {path}; set LGNPREP_CACHE_DIR to move it)",
@@ -89,6 +90,15 @@ def anny_model():
             flush=True,
         )
     path.mkdir(parents=True, exist_ok=True)
+    if first:  # built on one thread: the same cache whoever builds it (on two, the body differed by 1e-14 m)
+        import torch
+
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            return anny.Anny(topology=TOPOLOGY)
+        finally:
+            torch.set_num_threads(threads)
     return anny.Anny(topology=TOPOLOGY)
 
 

@@ -98,3 +98,29 @@ def test_the_model_cache_is_built_once_before_the_workers_start(tmp_path, monkey
     assert built == [1] and len(lines) == 1 and "built and cached in" in lines[0] and str(tmp_path) in lines[0]
     anny_body.ensure_model_cache(lines.append)
     assert built == [1] and len(lines) == 1
+
+
+def test_the_first_build_runs_on_one_thread_and_gives_the_threads_back(tmp_path, monkeypatch, anny_available):
+    """On two torch threads the cache's body differed by 2e-14 m from one built on one, so the
+    first build runs on one thread (wherever it runs); a cache that is there loads as it is."""
+    import anny
+    import torch
+
+    from lgnprep.body import anny_body
+
+    monkeypatch.setenv("LGNPREP_CACHE_DIR", str(tmp_path))
+    seen = []
+    monkeypatch.setattr(anny, "Anny", lambda **kw: seen.append(torch.get_num_threads()) or "model")
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        anny_body.anny_model.cache_clear()
+        assert anny_body.anny_model() == "model"
+        assert torch.get_num_threads() == 2
+        (tmp_path / "anny" / "built").write_bytes(b"x")
+        anny_body.anny_model.cache_clear()
+        anny_body.anny_model()
+        assert seen == [1, 2]
+    finally:
+        torch.set_num_threads(before)
+        anny_body.anny_model.cache_clear()
