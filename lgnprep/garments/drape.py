@@ -187,6 +187,11 @@ def drape(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=
         except LgnprepError as error:
             say(f"{error}: simulated again and replaced")
     draped, report = simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings, log)
+    return draped, dict(report, cache=_store(path, key, draped, faces, report, say), cache_key=key)
+
+
+def _store(path, key, draped, faces, report, say):
+    """Write a cache entry: ``"miss"``, or ``"not written"`` (said once per folder) when it cannot be."""
     try:
         with atomic_path(path) as tmp, open(tmp, "wb") as handle:
             np.savez(handle, **entry_arrays(key, draped, faces, report))
@@ -195,8 +200,8 @@ def drape(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=
             _UNWRITABLE.add(path.parent)
             say(f"{path.parent}: the drape cache cannot be written ({error.strerror or error}): drapes are kept "
                 "but not cached (LGNPREP_CACHE_DIR names another folder)")
-        return draped, dict(report, cache="not written", cache_key=key)
-    return draped, dict(report, cache="miss", cache_key=key)
+        return "not written"
+    return "miss"
 
 
 def drape_batch(items, settings=DrapeSettings(), log=None):
@@ -219,9 +224,11 @@ def drape_batch(items, settings=DrapeSettings(), log=None):
     paths = [drape_cache_dir() / f"{key}.npz" for key in keys]
     if all(path.exists() for path in paths):
         try:
-            return [(lambda entry: (entry[0], dict(entry[1], cache="hit", cache_key=key)))(
-                check_entry(path, key, len(item[0]), item[1], item[2], settings))
-                for item, key, path in zip(items, keys, paths)]
+            hits = []
+            for item, key, path in zip(items, keys, paths):
+                draped, report = check_entry(path, key, len(item[0]), item[1], item[2], settings)
+                hits.append((draped, dict(report, cache="hit", cache_key=key)))
+            return hits
         except LgnprepError as error:
             say(f"{error}: the batch simulated again and replaced")
     scenes = [Scene((Cloth(v, f, p, n),), bv, bf) for v, f, p, n, bv, bf in items]
@@ -229,17 +236,7 @@ def drape_batch(items, settings=DrapeSettings(), log=None):
     results = []
     for (vertices,), report, item, key, path in zip(draped, reports, items, keys, paths):
         report = dict(report, batch=len(items))
-        try:
-            with atomic_path(path) as tmp, open(tmp, "wb") as handle:
-                np.savez(handle, **entry_arrays(key, vertices, item[1], report))
-            cache = "miss"
-        except OSError as error:
-            if path.parent not in _UNWRITABLE:
-                _UNWRITABLE.add(path.parent)
-                say(f"{path.parent}: the drape cache cannot be written ({error.strerror or error}): drapes are "
-                    "kept but not cached (LGNPREP_CACHE_DIR names another folder)")
-            cache = "not written"
-        results.append((vertices, dict(report, cache=cache, cache_key=key)))
+        results.append((vertices, dict(report, cache=_store(path, key, vertices, item[1], report, say), cache_key=key)))
     return results
 
 
