@@ -219,11 +219,11 @@ class Body:
         return self.vertex_weights[self.body_vertex_index]
 
 
-def _pose_tensors(model, pose):
+def _pose_tensors(model, pose, rotations=None):
     import roma
     import torch
 
-    rotations = get_pose(pose)
+    rotations = get_pose(pose) if rotations is None else rotations
     unknown = set(rotations) - set(model.bone_labels)
     if unknown:
         raise LgnprepError(f"pose {pose!r}: unknown bones {sorted(unknown)}")
@@ -238,8 +238,10 @@ def _pose_tensors(model, pose):
     return deltas
 
 
-def make_body(phenotype=None, pose="rest"):
-    """The anny body with ``phenotype`` (dict of :data:`PHENOTYPE_LABELS`) in a named pose.
+def make_body(phenotype=None, pose="rest", rotations=None):
+    """The anny body with ``phenotype`` (dict of :data:`PHENOTYPE_LABELS`) in a named pose, or
+    in ``rotations`` (``{bone: rotation vector in degrees}``, as a pose of ``poses.yaml``; then
+    ``pose`` only names it: a pose between two named ones, :func:`blend_rotations`).
 
     Returns
     -------
@@ -257,7 +259,7 @@ def make_body(phenotype=None, pose="rest"):
     torch.set_num_threads(1)
     try:
         with torch.no_grad():
-            posed = model(pose_parameters=_pose_tensors(model, pose), phenotype_kwargs=kwargs)
+            posed = model(pose_parameters=_pose_tensors(model, pose, rotations), phenotype_kwargs=kwargs)
     finally:
         torch.set_num_threads(threads)
     rest_bone_poses = posed["rest_bone_poses"][0].numpy()
@@ -281,6 +283,14 @@ def make_body(phenotype=None, pose="rest"):
         vertex_weights=model.vertex_bone_weights.cpu().numpy().astype(np.float64),
         metadata={"model": "anny", "topology": TOPOLOGY, "anny_version": _anny_version()},
     )
+
+
+def blend_rotations(start, end, t):
+    """The pose a fraction ``t`` of the way from pose ``start`` to pose ``end`` (named poses):
+    each bone's rotation vector interpolated (a bone missing from a pose is at 0 there)."""
+    a, b = get_pose(start), get_pose(end)
+    return {bone: [(1.0 - t) * x + t * y for x, y in zip(a.get(bone, (0.0, 0.0, 0.0)), b.get(bone, (0.0, 0.0, 0.0)))]
+            for bone in sorted(set(a) | set(b))}
 
 
 def _anny_version():

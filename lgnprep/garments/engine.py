@@ -43,11 +43,19 @@ class Cloth:
 
 @dataclass(frozen=True)
 class Scene:
-    """Cloth on one static body."""
+    """Cloth on one body: static, or moving for the first frames (``body_motion``)."""
 
     cloths: tuple  # of Cloth
-    body_vertices: np.ndarray  # (B, 3) float64
+    body_vertices: np.ndarray  # (B, 3) float64: where the body is (after its motion)
     body_faces: np.ndarray  # (G, 3) int64
+    #: ``(K, B, 3)``: the body's vertices in each of the first K frames (a kinematic body: a
+    #: mesh shape moved and refitted every frame, its velocity given to the contacts' friction;
+    #: pinned cloth vertices follow the body point under them), then ``body_vertices``. None: static.
+    body_motion: np.ndarray = None
+
+    @property
+    def motion_frames(self):
+        return 0 if self.body_motion is None else len(self.body_motion)
 
 
 def import_engine():
@@ -141,10 +149,14 @@ class _Model:
             panel_verts=np.concatenate(points).tolist(), panel_indices=panel_indices.tolist(),
             density=settings.density, scale=1.0, particle_radius=settings.particle_radius,
             tri_aniso_ke=wp.vec3(*settings.stretch_ke), edge_aniso_ke=wp.vec3(*settings.bend_ke))
+        self.body_meshes = []
         for scene, offset in zip(scenes, self.offsets):
-            builder.add_shape_mesh(body=-1, mesh=newton.Mesh(np.asarray(scene.body_vertices + offset, np.float32),
-                                                             np.asarray(scene.body_faces, np.int32).reshape(-1)))
+            first = scene.body_vertices if scene.body_motion is None else scene.body_motion[0]
+            mesh = newton.Mesh(np.asarray(first + offset, np.float32), np.asarray(scene.body_faces, np.int32).reshape(-1))
+            self.body_meshes.append(mesh)
+            builder.add_shape_mesh(body=-1, mesh=mesh)
         model = builder.finalize(device=device)
+        self._prepare_motion(model)
         # A seam is a hinge: Style3D's bending stencil takes its rest shape from the panels, and
         # across a seam the two triangles lie on different panels (their stencil mixes two flat
         # layouts), so seams bend freely. With them stiff, side seams stood out as fins.
@@ -173,12 +185,73 @@ class _Model:
         self.free[self.pinned] = False
         self.settings = settings
 
-    def frame(self, damping=None):
-        """One frame: collision detection once, then the substeps, then the air's damping
-        (``damping`` 1/s, default the settings' ``air_damping``)."""
+    def _prepare_motion(self, model):
+        """For scenes whose body moves: the shape's bounds widened to hold the body in every
+        frame (newton culls contacts by the bounds it computed from the first), and each pinned
+        vertex bound to its closest body point (face, barycentric, offset) to follow it."""
+        self.motion = {}
+        if not any(scene.body_motion is not None for scene in self.scenes):
+            return
+        import igl
+
+        from lgnprep.geometry.triangles import barycentric
+
+        lower = model.shape_collision_aabb_lower.numpy()
+        upper = model.shape_collision_aabb_upper.numpy()
+        for k, (scene, offset) in enumerate(zip(self.scenes, self.offsets)):
+            if scene.body_motion is None:
+                continue
+            path = np.concatenate([np.asarray(scene.body_motion, np.float64), scene.body_vertices[None]]) + offset
+            margin = lower[k] - path[0].min(axis=0)  # newton's own margin about the first frame
+            lower[k] = path.min(axis=(0, 1)) + margin
+            upper[k] = path.max(axis=(0, 1)) - margin
+            held = self.pinned[self.owner[self.pinned] == k]
+            binding = None
+            if len(held):
+                points = self.vertices[held]
+                _, face, closest = igl.point_mesh_squared_distance(points, path[0], scene.body_faces)
+                corners = scene.body_faces[face]
+                binding = (held, corners, barycentric(closest, path[0][corners]), points - closest)
+            self.motion[k] = (path, binding)
+        model.shape_collision_aabb_lower.assign(lower)
+        model.shape_collision_aabb_upper.assign(upper)
+
+    def move_bodies(self, frame):
+        """Put every moving body where it is in ``frame`` (from 0; its path's last entry is where
+        it stays), with the velocity it moved at to get there, and its pinned cloth vertices on it."""
+        fps = self.settings.fps
+        for k, (path, binding) in self.motion.items():
+            last = len(path) - 1
+            if frame > last + 1:
+                continue
+            now = path[min(frame, last)]
+            if 1 <= frame <= last:
+                velocity = (now - path[frame - 1]) * fps
+            else:
+                velocity = np.zeros_like(now)
+            mesh = self.body_meshes[k].mesh
+            mesh.points.assign(now.astype(np.float32))
+            mesh.velocities.assign(velocity.astype(np.float32))
+            mesh.refit()
+            if binding is not None:
+                held, corners, weights, offset = binding
+                q, qd = self.state.particle_q.numpy(), self.state.particle_qd.numpy()
+                q[held] = np.einsum("nk,nkd->nd", weights, now[corners]) + offset
+                qd[held] = np.einsum("nk,nkd->nd", weights, velocity[corners])
+                self.state.particle_q.assign(q)
+                self.state.particle_qd.assign(qd)
+
+    def frame(self, damping=None, number=None):
+        """One frame: the moving bodies moved (``number``: this frame's, from 0), collision
+        detection once, then the substeps, then the air's damping (``damping`` 1/s, default the
+        settings' ``air_damping``). (Moved and collided a substep at a time instead, a long
+        sleeve's drape into the rest pose cost 3x as much and still ended with a vertex 20 mm in
+        the body.)"""
         settings = self.settings
         damping = settings.air_damping if damping is None else damping
         dt = 1.0 / settings.fps / settings.substeps
+        if number is not None and self.motion:
+            self.move_bodies(number)
         self.pipeline.collide(self.state, self.contacts)
         for _ in range(settings.substeps):
             self.state.clear_forces()
@@ -263,9 +336,14 @@ def simulate_scenes(scenes, settings, log=None, relax=NO_RELAX):
     max_frames = int(round(settings.max_seconds * settings.fps))
     min_frames = int(round(settings.min_seconds * settings.fps))
     relax_frames = int(round(relax[0] * settings.fps))
+    # a moving body's scene settles only after its motion (and a tenth of a second more)
+    moving = max(scene.motion_frames for scene in scenes)
+    if moving:
+        min_frames = max(min_frames, moving + settings.fps // 10)
+        max_frames += moving
     stopped = [None] * len(scenes)  # per scene: (frame it settled at, its speeds then)
     while frames < max_frames:
-        model.frame(relax[1] if frames < relax_frames else None)
+        model.frame(relax[1] if frames < relax_frames else None, number=frames)
         frames += 1
         if frames >= min_frames and frames % 5 == 0:
             speed = model.speeds()
@@ -305,6 +383,7 @@ def simulate_scenes(scenes, settings, log=None, relax=NO_RELAX):
             "seconds_per_simulated_second": (seconds - setup) / max(frames / settings.fps, 1e-9),
             "scenes_in_model": len(scenes),
             "relax": {"seconds": float(relax[0]), "damping_per_s": float(relax[1])},
+            "body_motion_seconds": scenes[k].motion_frames / settings.fps,
             "pinned_vertices": int(sum(len(c.pinned) for c in scenes[k].cloths)),
             "seam_edges": int(model.seams[np.isin(model.model.edge_indices.numpy()[:, 2],
                                                   np.flatnonzero(model.owner == k))].sum()),

@@ -22,7 +22,7 @@ from lgnprep.body.anny_body import ensure_model_cache, load_body_model
 from lgnprep.categories import preview_rgb
 from lgnprep.config import CombineConfig
 from lgnprep.errors import LgnprepError
-from lgnprep.garments.cloth import stretch_problems
+from lgnprep.garments.cloth import BODY_CLEARANCE, stretch_problems
 from lgnprep.garments.drape import DrapeSettings
 from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration, shared_work
 from lgnprep.geometry.untangle import untangle
@@ -34,7 +34,9 @@ from lgnprep.outfits.correct import correct_layer
 from lgnprep.outfits.folder import HAIR, META, Layer, mesh_name, pattern_name, uv_name, write_outfit
 from lgnprep.outfits.layered import OUTFIT_LIMITS, check_layers, drape_layers, outfit_scene, stretch_figures
 from lgnprep.outfits.plan import parse_body_params, plan_specs
-from lgnprep.outfits.posing import Posing, pose_job
+from lgnprep.garments.engine import simulate_scenes
+from lgnprep.garments.synth import MAKING_POSE
+from lgnprep.outfits.posing import Posing, body_motion, making_spec, pose_job
 from lgnprep.outfits.summary import format_table, summarise
 from lgnprep.run.executors import as_finished, make_executor
 from lgnprep.run.progress import Progress
@@ -118,7 +120,7 @@ def shape_change(vertices, skinned, edges):
 
 
 def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_self_intersections=True,
-                   timings=None, drape=None):
+                   timings=None, drape=None, making=None, keep=None):
     """Correct one outfit inside out, untangle every layer, measure every covering pair.
 
     ``drape``: the :class:`~lgnprep.garments.drape.DrapeSettings` of the layered drape
@@ -130,18 +132,28 @@ def correct_outfit(job, clearance=CLEARANCE, max_iterations=60, rings=6, reject_
     ``"rejected"`` with ``record["reason"]``: a covering pair still penetrating, a draped layer
     outside the cloth limits, or (with ``reject_self_intersections``) a garment still
     intersecting itself. ``timings``: seconds per step are added to it.
+
+    ``making``: the same outfit draped in the making pose (``{"vertices": per layer, "record":
+    its drape record, "problems": its problems}``): the outfit is then draped by moving the body
+    from there into the job's pose (:func:`_drape_into_pose`), or rejected if that drape failed.
+    None: draped from the job's own (skinned, corrected) start. ``keep``: a dict that is given
+    the draped vertices per layer (``"draped"``, before the guard).
     """
     with shared_work():  # the verification reads what the correction computed on the same bytes
-        return _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, timings, drape)
+        return _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, timings, drape,
+                               making, keep)
 
 
-def _correct_layers(surfaces, pairs, clearance, max_iterations, rings, timings):
+def _correct_layers(surfaces, pairs, clearance, max_iterations, rings, timings, body_clearance=None):
     """Every garment pushed outside the layers it covers, inside out (``surfaces`` replaced);
-    returns ``(corrections, folds after)`` per layer (None for the body)."""
+    returns ``(corrections, folds after)`` per layer (None for the body). ``body_clearance``: the
+    clearance from the body (layer 0) where it differs from ``clearance``."""
     corrections, folds_after = [None], [None]
     for j in range(1, len(surfaces)):
-        inners = [surfaces[i] for (outer, i) in pairs if outer == j]
-        surfaces[j], result, rounds, folds, left = correct_and_untangle(surfaces[j], inners, clearance,
+        covered = [i for (outer, i) in pairs if outer == j]
+        inners = [surfaces[i] for i in covered]
+        wanted = clearance if body_clearance is None else [body_clearance if i == 0 else clearance for i in covered]
+        surfaces[j], result, rounds, folds, left = correct_and_untangle(surfaces[j], inners, wanted,
                                                                        max_iterations, rings, timings)
         corrections.append((result, rounds, folds))
         folds_after.append(left)
@@ -179,6 +191,18 @@ def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
             problems.append(f"{names[j - 1]}: not settled, {simulation['settled_fraction'] * 100:.1f}% of its vertices "
                             f"slower than {settings.settle_speed * 100:.0f} cm/s after "
                             f"{simulation['simulated_seconds']:.1f} s")
+    record, checked = _check_drape(job, surfaces, settings, timings)
+    record["stages"] = stages
+    return record, problems + checked
+
+
+def _check_drape(job, surfaces, settings, timings):
+    """Every draped layer of ``surfaces`` checked on the job's body (:func:`check_layers`) and set
+    off it (``surfaces`` replaced); returns ``(record, problems)``."""
+    layers = job.layers
+    body = (layers[0]["vertices"], layers[0]["faces"])
+    patterns = [layers[k]["pattern"][0] for k in range(1, len(layers))]
+    names = [f"layer {k} ({layers[k]['name']})" for k in range(1, len(layers))]
     start = time.perf_counter()
     scene = outfit_scene([(surfaces[k].vertices, layers[k]["faces"], layers[k]["category"])
                           for k in range(1, len(layers))], patterns, body)
@@ -186,13 +210,117 @@ def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
     _tick(timings, "drape checks", start)
     for k, vertices in enumerate(cleared, start=1):
         surfaces[k] = surfaces[k].with_vertices(vertices)
-    record = {"stages": stages,
-              "layers": [None] + [dict(report, pattern_graded=bool(layers[k]["pattern"][1]))
+    record = {"layers": [None] + [dict(report, pattern_graded=bool(layers[k]["pattern"][1]))
                                   for k, report in enumerate(reports, start=1)]}
+    return record, checked
+
+
+#: How much farther out than the correction's push a held waist is widened (m): none. Widened
+#: by the cloth's contact thickness too (8 mm), the walk's skirt stretched to a p95 of 1.14.
+RING_MARGIN = 0.0
+
+#: Simulated seconds the body takes to move from the making pose into the outfit's pose.
+MOTION_SECONDS = 1.0
+
+
+def _circular(values, window, reduce):
+    """``reduce`` (np.max or np.mean) over a window of ``window`` neighbours either side, around
+    a closed loop."""
+    shifted = np.stack([np.roll(values, k) for k in range(-window, window + 1)])
+    return reduce(shifted, axis=0)
+
+
+def widen_ring(ring, corrected, margin, window=3):
+    """A held waist ``ring (W, 3)`` that the correction pushed out to ``corrected``, pushed out
+    instead as a smooth bulge: each vertex moved out from the ring's centre, in the horizontal
+    plane, at least as far as the correction moved it plus ``margin`` (the cloth's contact
+    thickness, so that the layer under it does not rub on held vertices, whose contact never
+    settles), the pushes spread over ``window`` neighbours either side along the ring and
+    smoothed. A held ring the correction kinked stretched the faces beside it 3-5 times; one
+    widened as a whole (by its largest push) stretched the skirt's p95 to 1.14-1.22."""
+    centre = ring.mean(axis=0)
+    radial = ring[:, [0, 2]] - centre[[0, 2]]
+    radius = np.maximum(np.linalg.norm(radial, axis=1), 1e-9)
+    unit = radial / radius[:, None]
+    pushed = np.einsum("ij,ij->i", corrected[:, [0, 2]] - ring[:, [0, 2]], unit)
+    if pushed.max() <= 0.0:
+        return ring
+    order = np.argsort(np.arctan2(unit[:, 1], unit[:, 0]))  # a waist ring goes once round its centre
+    need = np.where(pushed > 0.0, pushed + margin, 0.0)[order]
+    spread = _circular(_circular(_circular(need, window, np.max), window, np.mean), window, np.mean)
+    out = np.empty_like(spread)
+    out[order] = np.maximum(spread, need)
+    widened = ring.copy()
+    widened[:, [0, 2]] = ring[:, [0, 2]] + unit * out[:, None]
+    return widened
+
+
+def _drape_into_pose(job, surfaces, pairs, making, settings, correction, timings, motion_seconds=MOTION_SECONDS):
+    """The layered drape in the job's pose, from the outfit as draped in the making pose
+    (``making``: vertices per layer, the body first and None) on the same body:
+
+    1. each garment alone carried into the pose by its body, moved there over ``motion_seconds``
+       (:func:`~lgnprep.outfits.posing.body_motion`: contact and friction carry the cloth, a
+       waist held to the body point under it), and left to settle; the garments in one model,
+       laid apart. (Moved together, a shirt sliding down as the arms came down rubbed through the
+       held waist of the skirt over it, and the contact against held vertices never settled.)
+    2. inside out, each garment pushed outside the ones it covers (``correction``: the arguments
+       of :func:`correct_and_untangle` after the inners);
+    3. the whole outfit draped together on the posed body, every layer resting on those under it.
+
+    ``surfaces`` are replaced; returns ``(record, problems)``."""
+    layers = job.layers
+    names = [f"layer {k} ({layers[k]['name']})" for k in range(1, len(layers))]
+    patterns = [layers[k]["pattern"][0] for k in range(1, len(layers))]
+    body = (layers[0]["vertices"], layers[0]["faces"])
+    start = time.perf_counter()
+    frames = max(1, int(round(motion_seconds * settings.fps)))
+    motion = body_motion(job.body["phenotype"], MAKING_POSE, job.pose, frames)
+    _tick(timings, "body motion", start)
+    start = time.perf_counter()
+    scenes = [outfit_scene([(making[k], layers[k]["faces"], layers[k]["category"])], [patterns[k - 1]], body,
+                           motion=motion) for k in range(1, len(layers))]
+    moved, reports = simulate_scenes(scenes, settings)
+    _tick(timings, "layered drape", start)
+    problems = []
+    for k, (pieces, report) in enumerate(zip(moved, reports), start=1):
+        surfaces[k] = surfaces[k].with_vertices(pieces[0])
+        if not report["settled"]:
+            problems.append(f"{names[k - 1]}: not settled in the pose, {report['settled_fraction'] * 100:.1f}% of its "
+                            f"vertices slower than {settings.settle_speed * 100:.0f} cm/s after "
+                            f"{report['simulated_seconds']:.1f} s")
+    start = time.perf_counter()
+    for j in range(2, len(layers)):
+        inners = [surfaces[i] for (outer, i) in pairs if outer == j]
+        held = scenes[j - 1].cloths[0].pinned
+        ring = surfaces[j].vertices[held]
+        surfaces[j] = correct_and_untangle(surfaces[j], inners, *correction, timings)[0]
+        if len(held):  # the held waist widened smoothly, not kinked by the correction's bumps
+            vertices = surfaces[j].vertices.copy()
+            vertices[held] = widen_ring(ring, vertices[held], RING_MARGIN)
+            surfaces[j] = surfaces[j].with_vertices(vertices)
+    _tick(timings, "correction", start)
+    start = time.perf_counter()
+    together = None
+    if len(layers) > 2:
+        scene = outfit_scene([(surfaces[k].vertices, layers[k]["faces"], layers[k]["category"])
+                              for k in range(1, len(layers))], patterns, body)
+        draped, together = drape_layers(scene, settings)
+        for k in range(1, len(layers)):
+            surfaces[k] = surfaces[k].with_vertices(draped[k - 1])
+        if not together["settled"]:
+            problems.append(f"not settled together in the pose, {together['settled_fraction'] * 100:.1f}% of the "
+                            f"vertices slower than {settings.settle_speed * 100:.0f} cm/s after "
+                            f"{together['simulated_seconds']:.1f} s")
+    _tick(timings, "layered drape", start)
+    record, checked = _check_drape(job, surfaces, settings, timings)
+    record["stages"] = reports + ([together] if together else [])
+    record["from_pose"] = MAKING_POSE
     return record, problems + checked
 
 
-def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, timings, drape):
+def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, timings, drape, making=None,
+                    keep=None):
     layers = job.layers
     for layer in layers[1:]:
         problem = _orientation_problem(layer, layers[0])
@@ -206,15 +334,28 @@ def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersect
     corrections, folds_after = _correct_layers(surfaces, pairs, clearance, max_iterations, rings, timings)
     reasons, draping = [], None
     references = [layer.get("skinned") for layer in layers]
-    if drape is not None and all(layer["pattern"][0] is not None for layer in layers[1:]):
+    if drape is not None and making is not None and making["problems"]:
+        reasons.extend(f"in the making pose ({MAKING_POSE}): {problem}" for problem in making["problems"])
+    elif drape is not None and all(layer["pattern"][0] is not None for layer in layers[1:]):
         start_shapes = [s.vertices for s in surfaces]
-        draping, problems = _drape_outfit(job, surfaces, pairs, drape, (clearance, max_iterations, rings), timings)
+        if making is None:
+            draping, problems = _drape_outfit(job, surfaces, pairs, drape, (clearance, max_iterations, rings), timings)
+        else:
+            draping, problems = _drape_into_pose(job, surfaces, pairs, making["vertices"], drape,
+                                                 (clearance, max_iterations, rings), timings)
+            draping["making_pose"] = making["record"]
+        if keep is not None:
+            keep["draped"] = [None] + [s.vertices for s in surfaces[1:]]
         reasons.extend(problems)
         draping["start_correction"] = [None] + [
             shape_change(start_shapes[k], layers[k]["skinned"], surfaces[k].edges)
             for k in range(1, len(layers))]
         references = [s.vertices for s in surfaces]  # the guard's displacement is measured from the drape
-        corrections, folds_after = _correct_layers(surfaces, pairs, clearance, max_iterations, rings, timings)
+        # the draped layers are checked for the body and set off it (BODY_CLEARANCE): the guard
+        # keeps that set-off from the body (at 3 mm it bridged the armpit's crease, stretching a
+        # short sleeve's faces 2.3-2.6 times) and the clearance between garments
+        corrections, folds_after = _correct_layers(surfaces, pairs, clearance, max_iterations, rings, timings,
+                                                   body_clearance=min(clearance, BODY_CLEARANCE))
         draping["problems"] = problems
         for k in range(1, len(layers)):  # what is written, after the guard, against the pattern it was draped from
             written = stretch_figures(surfaces[k].vertices, layers[k]["faces"], layers[k]["pattern"][0])
@@ -302,15 +443,16 @@ SECONDS_FILE = COMBINE_SECONDS
 
 
 def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=True,
-            reject_self_intersections=True, drape=None, verify=None):
+            reject_self_intersections=True, drape=None, verify=None, making=None, keep=None):
     """Worker: correct (and with ``drape``, drape), verify and write one outfit (folder, or a
     rejection record). ``verify``: the covering check of the written layers,
     ``verify(meta, layers, seed) -> (rows, problems)`` (:func:`lgnprep.fields.inspect.outfit_covering`,
     which the caller gives: the outfits know nothing of the field stage), an outfit with a
-    problem rejected; None for none."""
+    problem rejected; None for none. ``making``, ``keep``: as :func:`correct_outfit`'s."""
     start = time.perf_counter()
     out = Path(out)
-    vertices, record = correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, drape=drape)
+    vertices, record = correct_outfit(job, clearance, max_iterations, rings, reject_self_intersections, drape=drape,
+                                      making=making, keep=keep)
     if record["status"] == "ok" and verify is not None:
         layers = [Layer(layer["name"], layer["category"], v, layer["faces"]) for layer, v in zip(job.layers, vertices)]
         record["covering_check"], problems = verify(_outfit_json(job, record, clearance), layers,
@@ -337,23 +479,72 @@ def run_job(job, out, clearance=CLEARANCE, max_iterations=60, rings=6, preview=T
 _POSING = None
 
 
-def run_spec(spec, out, **options):
+def _load_posing():
+    """This process's posing caches, made (and the body model loaded) on first use; returns
+    ``(posing, seconds it took now)``."""
+    global _POSING
+    if _POSING is not None:
+        return _POSING, 0.0
+    begin = time.perf_counter()
+    _POSING = Posing()
+    load_body_model()
+    return _POSING, time.perf_counter() - begin
+
+
+def run_spec(spec, out, making=None, keep=None, **options):
     """Worker: pose one outfit (:func:`pose_job`, with this process's caches), then
     :func:`run_job`; its seconds include the posing. The first outfit of a process also loads
     the body model (its caches, the anny model and its topology): those seconds are returned
     apart, as ``setup_seconds``, since a process pays them once however many outfits it makes."""
-    global _POSING
-    setup = 0.0
-    if _POSING is None:
-        begin = time.perf_counter()
-        _POSING = Posing()
-        load_body_model()
-        setup = time.perf_counter() - begin
+    posing, setup = _load_posing()
     start = time.perf_counter()
-    job = pose_job(spec, _POSING)
+    job = pose_job(spec, posing)
     posed = time.perf_counter() - start
-    record = run_job(job, out, **options)
+    record = run_job(job, out, making=making, keep=keep, **options)
     return dict(record, seconds=record["seconds"] + posed, setup_seconds=setup)
+
+
+def making_drape(spec, **options):
+    """The layered drape of ``spec``'s outfit in the making pose (not written): ``({"vertices",
+    "record", "problems"}, seconds, seconds of loading the body model)``; the first is None when its
+    garments cannot be draped."""
+    posing, setup = _load_posing()
+    start = time.perf_counter()
+    job = pose_job(making_spec(spec), posing)
+    keep = {}
+    options = {k: options[k] for k in ("clearance", "max_iterations", "rings", "reject_self_intersections", "drape")}
+    _, record = correct_outfit(job, keep=keep, **options)
+    seconds = time.perf_counter() - start
+    return (_making(record, keep) if "draped" in keep else None), seconds, setup
+
+
+def _making(record, keep):
+    return {"vertices": keep["draped"], "record": {"id": record["id"], "stages": record["drape"]["stages"]},
+            "problems": record["drape"]["problems"]}
+
+
+def run_specs(specs, out, **options):
+    """Worker: every pose of one outfit (``specs``, one combination on one body). With the
+    layered drape, the outfit is draped once in the making pose (the pose among ``specs``, or
+    apart) and every other pose is draped from it by moving the body (:func:`_drape_into_pose`);
+    the making drape's seconds are shared out over the poses. Returns a record per spec."""
+    drape = options.get("drape")
+    making, shared, setup, records = None, 0.0, 0.0, {}
+    ordered = sorted(specs, key=lambda spec: spec.pose != MAKING_POSE)  # the making pose's own outfit first
+    for spec in ordered:
+        if drape is not None and spec.pose != MAKING_POSE and making is None:
+            making, shared, setup = making_drape(spec, **options)
+        keep = {} if drape is not None and spec.pose == MAKING_POSE else None
+        record = run_spec(spec, out, making=making if spec.pose != MAKING_POSE else None, keep=keep, **options)
+        if keep and "draped" in keep and record.get("drape"):
+            making = _making(record, keep)
+        records[spec.id] = record
+    posed = [spec.id for spec in specs if spec.pose != MAKING_POSE]
+    for key in posed:
+        records[key]["seconds"] += shared / len(posed)
+    first = records[ordered[0].id]
+    first["setup_seconds"] = first.get("setup_seconds", 0.0) + setup
+    return [records[spec.id] for spec in specs]
 
 
 def write_preview(path, job, vertices):
@@ -429,17 +620,22 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     options = dict(clearance=config.clearance, max_iterations=config.max_iterations, rings=config.rings,
                    preview=config.preview, reject_self_intersections=config.reject_self_intersections,
                    drape=outfit_drape_settings(config), verify=verify if config.covering_check else None)
-    # the largest outfits first (garment faces), so that no worker is left with a big one at the end
-    tasks = [(job.id, functools.partial(run_spec, **options), (job, out))
-             for job in sorted(todo, key=lambda j: -j.garment_faces)]
+    # one task per outfit (its poses, which share the making-pose drape), the largest first
+    # (garment faces), so that no worker is left with a big one at the end
+    groups = {}
+    for job in todo:
+        groups.setdefault(making_spec(job).id, []).append(job)
+    tasks = [(f"{key[:-len(MAKING_POSE) - 1]} ({len(group)} pose{'s' if len(group) > 1 else ''})",
+              functools.partial(run_specs, **options), (group, out))
+             for key, group in sorted(groups.items(), key=lambda item: -item[1][0].garment_faces)]
     if tasks:
         ensure_model_cache(log)  # once, here, before the workers start
     with make_executor(workers, threads=threads) as executor, \
             Progress(len(todo), "outfits", log, name="combine") as progress:
         for _, future in as_finished(executor, tasks, progress):
-            record = future.result()
-            records[record["id"]] = record
-            progress.advance(line=_record_line(record, progress.done + 1, len(todo)))
+            for record in future.result():
+                records[record["id"]] = record
+                progress.advance(line=_record_line(record, progress.done + 1, len(todo)))
     ordered = [records[job.id] for job in jobs]
     summary = summarise(ordered)
     write_text(out / COMBINE_SUMMARY, json.dumps(summary, indent=1))

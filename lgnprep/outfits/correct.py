@@ -77,7 +77,8 @@ class Correction:
 
 def correct_layer(outer, inners, clearance, max_iterations=60, rings=6, max_step=0.01, max_total=0.08,
                   gradient_step=0.01):
-    """Push garment ``outer`` (Surface) outside each Surface in ``inners`` by ``clearance``.
+    """Push garment ``outer`` (Surface) outside each Surface in ``inners`` by ``clearance`` (one
+    for all, or one per inner layer).
 
     Only the outer layer moves, by at most ``max_step`` per iteration; a vertex that would
     move more than ``max_total`` in all stops the correction (it is fighting an inner layer
@@ -91,11 +92,12 @@ def correct_layer(outer, inners, clearance, max_iterations=60, rings=6, max_step
     converged = False
     iterations = 0
     distances = [RememberedDistance(inner) for inner in inners]
+    clearances = list(clearance) if np.ndim(clearance) else [clearance] * len(inners)
     for iterations in range(1, max_iterations + 1):
         current = outer.with_vertices(vertices)
         amount = np.zeros(n)
         direction = np.zeros((n, 3))
-        for inner, distance in zip(inners, distances):
+        for inner, distance, clearance in zip(inners, distances, clearances):
             d, covered, normal = distance(vertices)
             near = covered & (d < CLEAR_FRACTION * clearance)
             near &= (d >= 0) | truly_inside(inner, vertices, d)

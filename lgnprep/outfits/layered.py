@@ -95,11 +95,13 @@ def stretch_figures(vertices, faces, pattern):
     return {"median": float(median), "p05": float(p05), "p95": float(p95), "max": float(ratio.max())}
 
 
-def outfit_scene(layers, patterns, body, fixed=()):
+def outfit_scene(layers, patterns, body, fixed=(), motion=None):
     """The :class:`~lgnprep.garments.engine.Scene` of an outfit: ``layers`` ``[(vertices, faces,
     category), ...]`` of its garments (inside out, from their start), ``patterns`` their rest
     shapes, on ``body`` (vertices, faces). Skirts and pants are held at their waist; the layers
-    numbered in ``fixed`` (0-based, in ``layers``) are held whole (cloth that others rest on)."""
+    numbered in ``fixed`` (0-based, in ``layers``) are held whole (cloth that others rest on).
+    ``motion``: the body's vertices per frame as it moves into ``body`` (the layers start on its
+    first frame; held vertices follow the body), or None for a body that stays."""
     cloths = []
     for k, ((vertices, faces, category), pattern) in enumerate(zip(layers, patterns)):
         if k in fixed:
@@ -110,7 +112,8 @@ def outfit_scene(layers, patterns, body, fixed=()):
             pinned = np.zeros(0, np.int64)
         cloths.append(Cloth(np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
                             np.asarray(pattern, np.float64), pinned))
-    return Scene(tuple(cloths), np.asarray(body[0], np.float64), np.asarray(body[1], np.int64))
+    return Scene(tuple(cloths), np.asarray(body[0], np.float64), np.asarray(body[1], np.int64),
+                 None if motion is None else np.asarray(motion, np.float64))
 
 
 class _BodyProxy:

@@ -3,17 +3,18 @@ onto it (MakeHuman garments refitted from their ``.mhclo`` rows, others carried 
 shape change, then posed by their skinning weights, untangled), the
 hair, as a frozen :class:`OutfitJob`. Bodies, posed garments and hair are cached per process."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import igl
 import numpy as np
 
 from lgnprep.appearance.fabric import fabric_for_skin
 from lgnprep.appearance.hair import hair_mesh, pose_hair
-from lgnprep.body.anny_body import check_phenotype, make_body
+from lgnprep.body.anny_body import blend_rotations, check_phenotype, make_body
 from lgnprep.categories import BODY, variant_of
 from lgnprep.garments import makehuman
 from lgnprep.garments.library import check_bone_labels
+from lgnprep.garments.synth import MAKING_POSE
 from lgnprep.garments.skinning import pose_garment
 from lgnprep.geometry.triangles import barycentric
 from lgnprep.geometry.untangle import untangle
@@ -174,3 +175,25 @@ def pose_job(spec, posing):
         layers=layers, appearance=appearance, hair=(pose_hair(hair[0], bodies.get(phenotype, "rest"), body), hair[1]))
 
 
+
+
+def making_spec(spec):
+    """The spec of ``spec``'s outfit in the making pose (:data:`~lgnprep.garments.synth.MAKING_POSE`,
+    where the library's garments were draped): the layered drape dresses the body there first,
+    then moves it into each pose (:func:`body_motion`)."""
+    base = spec.id[:-len(spec.pose) - 1] if spec.id.endswith("_" + spec.pose) else spec.id
+    return replace(spec, pose=MAKING_POSE, id=f"{base}_{MAKING_POSE}")
+
+
+def smoothstep(t):
+    """``3t^2 - 2t^3``: from 0 to 1 with no speed at either end."""
+    return t * t * (3.0 - 2.0 * t)
+
+
+def body_motion(phenotype, start, end, frames):
+    """``(frames, V, 3)``: the body of ``phenotype`` moving from pose ``start`` to pose ``end``,
+    one body per frame (frame k a ``smoothstep(k / frames)`` of the way, every bone's rotation
+    interpolated and the body posed by anny, so that limbs swing on arcs and keep their length);
+    the body in ``end`` itself comes after the last."""
+    return np.stack([make_body(phenotype, f"{start}->{end}", rotations=blend_rotations(start, end, smoothstep(k / frames))).vertices
+                     for k in range(frames)])

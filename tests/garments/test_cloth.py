@@ -323,3 +323,78 @@ def test_a_drape_that_returns_its_start_is_rejected(shirt_job, monkeypatch):
     _, record = combine.correct_outfit(shirt_job, drape=DrapeSettings(max_seconds=1.5))
     assert record["status"] == "rejected"
     assert "not at rest" in record["reason"], record["reason"]
+
+
+@pytest.fixture(scope="module")
+def walk_spec(cloth_library, tmp_path_factory):
+    """The shirt alone on a heavier, taller body than the one it was made on, in the walk pose
+    (not yet posed)."""
+    from lgnprep.outfits.plan import parse_body_params, plan_specs
+
+    root, _, _, _ = cloth_library
+    rules = tmp_path_factory.mktemp("walk") / "rules.yaml"
+    rules.write_text(SHIRT_ALONE)
+    return plan_specs(root / "lib", ["walk"], 1, 2, parse_body_params("weight=0.65,height=0.6"), rules,
+                      log=lambda message: None)[0]
+
+
+@pytest.fixture(scope="module")
+def walk_making(walk_spec):
+    """That outfit draped in the making pose (the T-pose) on its body."""
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.outfits.combine import making_drape
+
+    making, _, _ = making_drape(walk_spec, clearance=0.003, max_iterations=60, rings=6,
+                                reject_self_intersections=True, drape=DrapeSettings(max_seconds=2.5))
+    return making
+
+
+def test_an_outfit_is_draped_into_its_pose_by_moving_its_body(walk_spec, walk_making):
+    """The shirt draped in the T-pose, then carried into the walk by its body moving there over a
+    simulated second, settled, and checked on the posed body: within the cloth limits against its
+    graded pattern (the drape; as written, after the guard, the median and p95 by hand), nothing
+    in the body before the set-off, at rest when started again; far from the skinned start (the
+    drape made it, not the skinning) and from the T-pose drape."""
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.outfits.combine import MOTION_SECONDS, correct_outfit
+    from lgnprep.outfits.layered import OUTFIT_LIMITS
+    from lgnprep.outfits.posing import Posing, pose_job
+
+    assert walk_making is not None and walk_making["problems"] == [], walk_making["problems"]
+    job = pose_job(walk_spec, Posing())
+    vertices, record = correct_outfit(job, drape=DrapeSettings(max_seconds=2.5), making=walk_making)
+    drape = record["drape"]
+    assert drape["from_pose"] == "t_pose" and drape["stages"][0]["body_motion_seconds"] == MOTION_SECONDS
+    assert drape["problems"] == [], drape["problems"]  # every cloth check of the drape passes
+    # what keeps it from being written at these 4.5 cm faces is the last guard: it lifts the faces
+    # the body's arm pokes through (the cloth's vertices are all outside it) and stretches a face
+    # past twice its length (issue 39: open)
+    assert record["status"] == "ok" or all("as written" in reason for reason in record["reason"].split("; "))
+    layer = job.layers[1]
+    ratio = _stretch_by_hand(vertices[1], layer["faces"], layer["pattern"][0])  # as written
+    low, high = OUTFIT_LIMITS["stretch_median"]
+    assert low <= np.median(ratio) <= high and np.percentile(ratio, 95) <= OUTFIT_LIMITS["stretch_p95"]
+    assert drape["layers"][1]["stretch"]["max"] <= OUTFIT_LIMITS["stretch_max"]
+    checked = drape["layers"][1]
+    assert checked["penetration_before_set_off_m"] <= OUTFIT_LIMITS["penetration_before_set_off_m"]
+    assert checked["rest_check"]["rest_fraction"] >= OUTFIT_LIMITS["rest_fraction"]
+    assert np.abs(vertices[1] - layer["skinned"]).max() > 0.01
+    assert np.abs(vertices[1] - walk_making["vertices"][1]).max() > 0.05  # it moved with the arms
+
+
+def test_a_drape_into_the_pose_that_returns_its_start_is_rejected(walk_spec, walk_making, monkeypatch):
+    """The motion's simulation replaced by one that hands back its start (the T-pose drape) and
+    reports it settled: the checks on the posed body reject it."""
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.outfits import combine
+    from lgnprep.outfits.posing import Posing, pose_job
+
+    def no_op(scenes, settings, log=None, relax=None):
+        report = {"settled": True, "settled_fraction": 1.0, "simulated_seconds": 1.0}
+        return [[c.vertices.copy() for c in scene.cloths] for scene in scenes], [dict(report) for _ in scenes]
+
+    monkeypatch.setattr(combine, "simulate_scenes", no_op)
+    _, record = combine.correct_outfit(pose_job(walk_spec, Posing()), drape=DrapeSettings(max_seconds=1.5),
+                                       making=walk_making)
+    assert record["status"] == "rejected"
+    assert "not at rest" in record["reason"] or "inside the body" in record["reason"], record["reason"]

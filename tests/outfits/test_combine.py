@@ -231,3 +231,56 @@ def test_cli_combine_prints_the_table(library, rules, tmp_path, capsys):
     assert "coat over shirt" in printed and "max before mm" in printed
     assert main(["combine", str(library), "--out", str(tmp_path / "o"), "--poses", "9"]) == 2
     assert "--poses 9" in capsys.readouterr().err
+
+
+def test_the_poses_of_an_outfit_share_one_making_pose_drape(monkeypatch, tmp_path):
+    """``run_specs`` (the worker of one outfit): with the layered drape, the outfit is draped once
+    in the making pose and every other pose starts from that drape; when the making pose is one of
+    the outfit's own poses, its drape is the one shared (no second drape); with ``posing: skin``
+    nothing is draped first."""
+    from types import SimpleNamespace
+
+    from lgnprep.outfits import combine
+
+    calls, given = [], {}
+
+    def making_drape(spec, **options):
+        calls.append(spec.id)
+        return {"vertices": ["made apart"], "record": {}, "problems": []}, 2.0, 0.0
+
+    def run_spec(spec, out, making=None, keep=None, **options):
+        given[spec.id] = making
+        if keep is not None:
+            keep["draped"] = ["made in its own run"]
+        return {"id": spec.id, "seconds": 1.0, "drape": {"stages": [], "problems": []}}
+
+    monkeypatch.setattr(combine, "making_drape", making_drape)
+    monkeypatch.setattr(combine, "run_spec", run_spec)
+    specs = [SimpleNamespace(id=f"o0001_{pose}", pose=pose) for pose in ("rest", "walk")]
+    records = combine.run_specs(specs, tmp_path, drape=object())
+    assert calls == ["o0001_rest"] and [r["id"] for r in records] == ["o0001_rest", "o0001_walk"]
+    assert given["o0001_rest"]["vertices"] == given["o0001_walk"]["vertices"] == ["made apart"]
+    assert [r["seconds"] for r in records] == [2.0, 2.0]  # the making drape's 2 s shared out
+    calls.clear()
+    given.clear()
+    specs.append(SimpleNamespace(id="o0001_t_pose", pose="t_pose"))
+    combine.run_specs(specs, tmp_path, drape=object())
+    assert calls == [] and given["o0001_t_pose"] is None
+    assert given["o0001_rest"]["vertices"] == ["made in its own run"]
+    given.clear()
+    combine.run_specs(specs[:2], tmp_path, drape=None)
+    assert calls == [] and given == {"o0001_rest": None, "o0001_walk": None}
+
+
+def test_a_spec_in_the_making_pose_keeps_its_outfit_name():
+    import dataclasses
+
+    from lgnprep.outfits.posing import making_spec
+
+    @dataclasses.dataclass(frozen=True)
+    class Spec:
+        id: str
+        pose: str
+
+    made = making_spec(Spec("o0004_knee_bent", "knee_bent"))
+    assert (made.id, made.pose) == ("o0004_t_pose", "t_pose")
