@@ -1,6 +1,7 @@
-"""newton's ``SolverStyle3D`` run on one or more scenes: cloth pieces on a static body.
+"""newton's ``SolverStyle3D`` run on one or more scenes: cloth pieces on a body.
 
-A scene is a body (a static triangle mesh) with the cloth that hangs on it: one garment (the
+A scene is a body (a triangle mesh: static, or moving through given frames first, as a body
+moves from one pose into another: :attr:`Scene.body_motion`) with the cloth that hangs on it: one garment (the
 library's drape, :mod:`lgnprep.garments.drape`) or every garment of an outfit
 (:mod:`lgnprep.outfits.layered`). All the cloth of one newton model collides with itself
 (Style3D's vertex-face and edge-edge contacts), so the garments of one scene rest on one another

@@ -1,19 +1,18 @@
-"""Outfits draped as outfits: every garment of an outfit simulated together on that outfit's
-body, in its pose, each resting on the ones it covers (``combine.posing: drape``; see
-``docs/outfits.md``).
+"""Outfits draped as outfits: every garment of an outfit simulated on that outfit's body, in
+its pose, each resting on the ones it covers (``combine.posing: drape``; see ``docs/outfits.md``).
 
-The start is the outfit as the paper's path makes it: each library drape carried to the
-outfit's phenotype, skinned to the pose, untangled, and pushed outside the layers it covers by
-the geometric correction (:mod:`lgnprep.outfits.correct`), so that no layer starts through
-another (cloth contact keeps layers apart; it cannot undo a start that is already tangled). The
-rest shape of each garment is its pattern, *graded* for the outfit's body
-(:func:`grade_pattern`), not the skinned shape: the simulation lets the cloth hang from the
-body and from the layers under it as cloth does, removing the stretch that skinning to another
-pose and the correction's bumps put in. Skirts and pants are held at their waist, where the
-start put them (outside any tucked garment). Then every layer is checked with the library's
-cloth limits (:func:`check_layers`), penetration into the body counted on the simulator's result
-before any vertex is set off it, and whether the result is at rest is measured by starting it
-again (:func:`lgnprep.garments.engine.at_rest`).
+The outfit is first draped in the making pose (the T-pose of the library's drapes), inside out
+(:func:`lgnprep.outfits.combine._drape_outfit`), from each library drape carried to the
+outfit's phenotype and pushed outside the layers it covers by the geometric correction
+(:mod:`lgnprep.outfits.correct`; cloth contact keeps layers apart, it cannot undo a start that
+is already tangled). Then the body moves into each of the outfit's poses and carries the cloth
+there (:func:`lgnprep.outfits.combine._drape_into_pose`; a scene with a ``motion``). The rest
+shape of each garment is its pattern, *graded* for the outfit's body (:func:`grade_pattern`),
+not its start: the cloth hangs from the body and from the layers under it as cloth does. Skirts
+and pants are held at their waist. Then every layer is checked with the library's cloth limits
+(:func:`check_layers`), penetration into the body counted on the simulator's result before any
+vertex is set off it, and whether the result is at rest is measured by starting it again
+(:func:`lgnprep.garments.engine.at_rest`).
 """
 
 import numpy as np
