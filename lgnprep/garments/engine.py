@@ -245,9 +245,9 @@ class _Model:
     def frame(self, damping=None, number=None):
         """One frame: the moving bodies moved (``number``: this frame's, from 0), collision
         detection once, then the substeps, then the air's damping (``damping`` 1/s, default the
-        settings' ``air_damping``). (Moved and collided a substep at a time instead, a long
-        sleeve's drape into the rest pose cost 3x as much and still ended with a vertex 20 mm in
-        the body.)"""
+        settings' ``air_damping``). (Moved and collided a substep at a time instead, the garments'
+        carry into the rest pose cost 3x as much, the whole pose 1.4x, and a long sleeve still
+        ended 20 mm in the forearm.)"""
         settings = self.settings
         damping = settings.air_damping if damping is None else damping
         dt = 1.0 / settings.fps / settings.substeps
