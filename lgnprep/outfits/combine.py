@@ -233,10 +233,9 @@ def _circular(values, window, reduce):
 def widen_ring(ring, corrected, margin, window=3):
     """A held waist ``ring (W, 3)`` that the correction pushed out to ``corrected``, pushed out
     instead as a smooth bulge: each vertex moved out from the ring's centre, in the horizontal
-    plane, at least as far as the correction moved it plus ``margin`` (the cloth's contact
-    thickness, so that the layer under it does not rub on held vertices, whose contact never
-    settles), the pushes spread over ``window`` neighbours either side along the ring and
-    smoothed. A held ring the correction kinked stretched the faces beside it 3-5 times; one
+    plane, at least as far as the correction moved it plus ``margin`` (in use: none,
+    :data:`RING_MARGIN`), the pushes spread over ``window`` neighbours either side along the ring
+    and smoothed. A held ring the correction kinked stretched the faces beside it 3-5 times; one
     widened as a whole (by its largest push) stretched the skirt's p95 to 1.14-1.22."""
     centre = ring.mean(axis=0)
     radial = ring[:, [0, 2]] - centre[[0, 2]]
@@ -529,11 +528,12 @@ def run_specs(specs, out, **options):
     apart) and every other pose is draped from it by moving the body (:func:`_drape_into_pose`);
     the making drape's seconds are shared out over the poses. Returns a record per spec."""
     drape = options.get("drape")
-    making, shared, setup, records = None, 0.0, 0.0, {}
+    making, shared, setup, records, tried = None, 0.0, 0.0, {}, False
     ordered = sorted(specs, key=lambda spec: spec.pose != MAKING_POSE)  # the making pose's own outfit first
     for spec in ordered:
-        if drape is not None and spec.pose != MAKING_POSE and making is None:
-            making, shared, setup = making_drape(spec, **options)
+        if drape is not None and spec.pose != MAKING_POSE and making is None and not tried:
+            making, shared, setup = making_drape(spec, **options)  # None: not drapeable, tried once
+            tried = True
         keep = {} if drape is not None and spec.pose == MAKING_POSE else None
         record = run_spec(spec, out, making=making if spec.pose != MAKING_POSE else None, keep=keep, **options)
         if keep and "draped" in keep and record.get("drape"):

@@ -270,6 +270,10 @@ def test_the_poses_of_an_outfit_share_one_making_pose_drape(monkeypatch, tmp_pat
     given.clear()
     combine.run_specs(specs[:2], tmp_path, drape=None)
     assert calls == [] and given == {"o0001_rest": None, "o0001_walk": None}
+    # an outfit whose garments cannot be draped (no patterns) is tried once, not once per pose
+    monkeypatch.setattr(combine, "making_drape", lambda spec, **options: (calls.append(spec.id), None, 0.0, 0.0)[1:])
+    combine.run_specs(specs[:2], tmp_path, drape=object())
+    assert calls == ["o0001_rest"] and given == {"o0001_rest": None, "o0001_walk": None}
 
 
 def test_a_spec_in_the_making_pose_keeps_its_outfit_name():
