@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lgnprep.body.anny_targets import fast_targets
 from lgnprep.body.poses import get_pose
 from lgnprep.errors import LgnprepError
 from lgnprep.geometry.topology import face_components
@@ -84,7 +85,7 @@ def anny_model():
     first = not path.exists() or not any(path.iterdir())
     if first:
         print(
-            f"lgnprep: building the anny body model for the first time (a few minutes; "
+            f"lgnprep: building the anny body model for the first time (under a minute; "
             f"about 0.8 GB cached in {path}; set LGNPREP_CACHE_DIR to move it)",
             file=sys.stderr,
             flush=True,
@@ -96,7 +97,8 @@ def anny_model():
         threads = torch.get_num_threads()
         torch.set_num_threads(1)
         try:
-            return anny.Anny(topology=TOPOLOGY)
+            with fast_targets():  # anny's own target reader was 93% of the build (anny_targets)
+                return anny.Anny(topology=TOPOLOGY)
         finally:
             torch.set_num_threads(threads)
     return anny.Anny(topology=TOPOLOGY)
@@ -105,15 +107,15 @@ def anny_model():
 def ensure_model_cache(log=print):
     """Build anny's disk cache in this process when it is not there yet, before any worker
     starts: each worker would otherwise build it itself, all at once, without a word. Says, once
-    a minute, that it is still at it, and how long it took (288 s on this project's 2-core
-    machine, the same alone as with two workers building at once)."""
+    a minute, that it is still at it, and how long it took (38 s on this project's 2-core
+    machine with :mod:`lgnprep.body.anny_targets`' reader; 288-407 s with anny's own)."""
     path = cache_dir() / "anny"
     if path.exists() and any(path.iterdir()):
         return
     from lgnprep.run.progress import Progress
 
     start = time.perf_counter()
-    with Progress(1, "body model", log, name="anny (its first build: about 5 minutes on 2 cores)") as progress:
+    with Progress(1, "body model", log, name="anny (its first build: under a minute on 2 cores)") as progress:
         progress.working(lambda: ["building the anny body model's cache"])
         anny_model()
     log(f"  the anny body model was built and cached in {time.perf_counter() - start:.0f} s ({path})")
