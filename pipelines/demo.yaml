@@ -60,10 +60,14 @@ train:
   # no exp(-100 |s|) term at the SDF samples (theirs 0.1): near a thin arm every sample is within
   # 3 cm of the surface, and the term pushed the tiny network's arms away (docs/speed.md)
   igr_zero: 0.0
+  # 910 steps (was 1,350) for the 15-minute bound of issue 41: on the same shards (2026-12-20's
+  # fresh-clone run), (body, shirt, skirt) Chamfer 4.83 / 4.47 / 3.65 cm (seed 0) and
+  # 4.45 / 3.76 / 2.73 cm (seed 1), against 4.93 / 3.27 / 3.48 cm at 1,350 (seed 0): within what
+  # two fresh clones gave at 1,350 (shirt 3.27-5.59 cm); 403 s at 0.44 s a step here
   phases:
-    - {name: masks, steps: 450}
-    - {name: fields, steps: 800}
-    - {name: cov, steps: 100}
+    - {name: masks, steps: 300}
+    - {name: fields, steps: 540}
+    - {name: cov, steps: 70}
 infer:
   resolution: 128   # 1.6 cm cells: the arms are a few cm across (64^3: body 4.15 cm mean over 3 seeds, 128^3: 3.93)
   epsilon: 0.001

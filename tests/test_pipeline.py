@@ -181,6 +181,7 @@ def _chromium():
 #: Opens every section, then records each image's natural width and the page's width.
 CHECK = """<script>
 addEventListener('load', () => {
+  const height = document.documentElement.scrollHeight;  // as a reader first sees it, sections closed
   document.querySelectorAll('details').forEach(d => d.open = true);
   const images = [...document.images].map(i => [i.getAttribute('src'), i.naturalWidth]);
   const pre = document.createElement('pre');
@@ -188,7 +189,7 @@ addEventListener('load', () => {
   const sideways = [...document.querySelectorAll('body *')].filter(e => e.scrollWidth > e.clientWidth + 1
       && ['auto', 'scroll'].includes(getComputedStyle(e).overflowX)).map(e => e.tagName + '.' + e.className);
   pre.textContent = JSON.stringify({images, sideways, scroll: document.documentElement.scrollWidth,
-                                    window: window.innerWidth});
+                                    window: window.innerWidth, height});
   document.body.appendChild(pre);
 });
 </script>"""
@@ -196,7 +197,8 @@ addEventListener('load', () => {
 
 def test_report_renders_in_headless_chromium(demo, tmp_path):
     """Every <img> loads, nothing is wider than a 1280 px window and nothing in it scrolls
-    sideways (all sections open), and a screenshot is written beside the report."""
+    sideways (all sections open), the page is at most 5,000 px tall as it opens (issue 41; the
+    fresh demo's: 3,470 px), and a screenshot is written beside the report."""
     import re
     import subprocess
 
@@ -223,6 +225,7 @@ def test_report_renders_in_headless_chromium(demo, tmp_path):
     assert [src for src, width in check["images"] if width == 0] == []
     assert check["scroll"] <= check["window"] == 1280
     assert check["sideways"] == []
+    assert 0 < check["height"] <= 5000
     shot = out / "report.png"
     subprocess.run(flags[:-1] + ["--window-size=1280,2600", f"--screenshot={shot}", (out / "report.html").as_uri()],
                    capture_output=True, timeout=180, check=True)

@@ -30,13 +30,14 @@ from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.triangles import self_intersecting_faces
 
 #: What a draped garment must satisfy (docs/garments.md): stretch of its 3-D edges against the
-#: pattern; on the simulator's result, before any vertex is set off the body, the depth of the
+#: pattern (the median, the 95th percentile, and the worst edge: no face twice its pattern's
+#: size, which an outfit's layers must meet too); on the simulator's result, before any vertex is set off the body, the depth of the
 #: deepest vertex inside the body (m) and the share of vertices inside; the share set off; after
 #: the set-off, no vertex inside; the share of vertices that had come to rest; and the share still
 #: at rest when the result is started again (:func:`lgnprep.garments.engine.at_rest`).
-LIMITS = {"stretch_median": (0.97, 1.04), "stretch_p95": 1.10, "penetration_before_set_off_m": 0.004,
-          "inside_before_set_off": 0.01, "set_off_fraction": 0.05, "penetration_m": 0.0,
-          "settled_fraction": 0.985, "rest_fraction": 0.95}
+LIMITS = {"stretch_median": (0.97, 1.04), "stretch_p95": 1.10, "stretch_max": 2.0,
+          "penetration_before_set_off_m": 0.004, "inside_before_set_off": 0.01, "set_off_fraction": 0.05,
+          "penetration_m": 0.0, "settled_fraction": 0.985, "rest_fraction": 0.95}
 #: After the drape, cloth vertices closer to the body than this (the cloth's contact radius
 #: lets a few dip in by a millimetre) are set this far out along the body's normal.
 BODY_CLEARANCE = 0.002
@@ -60,13 +61,27 @@ class ClothConfig:
                    batch=section.drape_batch)
 
 
+#: After the remesh, vertices closer than this share of the edge are merged (then remeshed again).
+SHORT_EDGE = 0.25
+
+
 def remesh(vertices, faces, edge):
-    """Even triangles of about ``edge`` metres (pymeshlab isotropic remeshing, boundaries kept)."""
+    """Even triangles of about ``edge`` metres (pymeshlab isotropic remeshing, boundaries kept),
+    without slivers: the isotropic remesh keeps the corners of the shell's openings, where the
+    cut left edges of 0.1-1 mm (5-15 per top at 3 cm edges, angles down to 0.3 degrees; one such
+    face of the demo's short-sleeved shirt stood at 12 times its pattern's size after the drape).
+    So vertices closer than :data:`SHORT_EDGE` of the edge are merged and the mesh is remeshed
+    twice more (tested: no edge below it, every angle above 10 degrees on the demo's cuts)."""
     import pymeshlab
 
     meshes = pymeshlab.MeshSet()
     meshes.add_mesh(pymeshlab.Mesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int32)))
     meshes.meshing_isotropic_explicit_remeshing(targetlen=pymeshlab.PureValue(edge), iterations=6, featuredeg=180)
+    meshes.meshing_merge_close_vertices(threshold=pymeshlab.PureValue(SHORT_EDGE * edge))
+    meshes.meshing_remove_null_faces()
+    meshes.meshing_remove_duplicate_faces()
+    meshes.meshing_remove_unreferenced_vertices()
+    meshes.meshing_isotropic_explicit_remeshing(targetlen=pymeshlab.PureValue(edge), iterations=2, featuredeg=180)
     mesh = meshes.current_mesh()
     return np.asarray(mesh.vertex_matrix(), np.float64), np.asarray(mesh.face_matrix(), np.int64)
 

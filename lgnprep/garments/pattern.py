@@ -213,7 +213,8 @@ def edge_stretch(vertices, faces, pattern):
 
 
 def stretch_summary(vertices, faces, pattern):
-    """``{"median", "p05", "p95"}`` of :func:`edge_stretch`."""
+    """``{"median", "p05", "p95", "max"}`` of :func:`edge_stretch` (each face edge's length over
+    its pattern length)."""
     ratio = edge_stretch(vertices, faces, pattern)
     p05, median, p95 = np.percentile(ratio, [5, 50, 95])
-    return {"median": float(median), "p05": float(p05), "p95": float(p95)}
+    return {"median": float(median), "p05": float(p05), "p95": float(p95), "max": float(ratio.max())}

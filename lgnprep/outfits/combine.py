@@ -32,9 +32,10 @@ from lgnprep.io.safety import remove_stale_temps
 from lgnprep.names import COMBINE_RECORD, COMBINE_SECONDS, COMBINE_SUMMARY, REJECTED_DIR, resolved_config
 from lgnprep.outfits.correct import correct_layer
 from lgnprep.outfits.folder import HAIR, META, Layer, mesh_name, pattern_name, uv_name, write_outfit
-from lgnprep.outfits.layered import OUTFIT_LIMITS, check_layers, drape_layers, outfit_scene, stretch_figures
+from lgnprep.outfits.layered import OUTFIT_LIMITS, check_layers, drape_layers, held_vertices, outfit_scene
 from lgnprep.outfits.plan import parse_body_params, plan_specs
 from lgnprep.garments.engine import simulate_scenes
+from lgnprep.garments.pattern import stretch_summary
 from lgnprep.garments.synth import MAKING_POSE
 from lgnprep.outfits.posing import Posing, body_motion, making_spec, pose_job
 from lgnprep.outfits.summary import format_table, summarise
@@ -177,7 +178,8 @@ def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
         start = time.perf_counter()
         if j > 1:  # the layers under it moved: push it outside them as they now lie
             inners = [surfaces[i] for (outer, i) in pairs if outer == j]
-            surfaces[j] = correct_and_untangle(surfaces[j], inners, *correction, timings)[0]
+            held = held_vertices(surfaces[j].vertices, layers[j]["faces"], layers[j]["category"])
+            surfaces[j] = _correct_held(surfaces[j], inners, held, correction, timings)
         _tick(timings, "correction", start)
         start = time.perf_counter()
         scene = outfit_scene([(surfaces[k].vertices, layers[k]["faces"], layers[k]["category"])
@@ -254,6 +256,19 @@ def widen_ring(ring, corrected, margin, window=3):
     return widened
 
 
+def _correct_held(surface, inners, held, correction, timings):
+    """``surface`` pushed outside ``inners`` (:func:`correct_and_untangle` with ``correction``),
+    its ``held`` vertices (a waist loop) widened as one smooth bulge (:func:`widen_ring`) instead
+    of kinked by the correction's bumps."""
+    ring = surface.vertices[held]
+    surface = correct_and_untangle(surface, inners, *correction, timings)[0]
+    if len(held):
+        vertices = surface.vertices.copy()
+        vertices[held] = widen_ring(ring, vertices[held], RING_MARGIN)
+        surface = surface.with_vertices(vertices)
+    return surface
+
+
 def _drape_into_pose(job, surfaces, pairs, making, settings, correction, timings, motion_seconds=MOTION_SECONDS):
     """The layered drape in the job's pose, from the outfit as draped in the making pose
     (``making``: vertices per layer, the body first and None) on the same body:
@@ -291,13 +306,7 @@ def _drape_into_pose(job, surfaces, pairs, making, settings, correction, timings
     start = time.perf_counter()
     for j in range(2, len(layers)):
         inners = [surfaces[i] for (outer, i) in pairs if outer == j]
-        held = scenes[j - 1].cloths[0].pinned
-        ring = surfaces[j].vertices[held]
-        surfaces[j] = correct_and_untangle(surfaces[j], inners, *correction, timings)[0]
-        if len(held):  # the held waist widened smoothly, not kinked by the correction's bumps
-            vertices = surfaces[j].vertices.copy()
-            vertices[held] = widen_ring(ring, vertices[held], RING_MARGIN)
-            surfaces[j] = surfaces[j].with_vertices(vertices)
+        surfaces[j] = _correct_held(surfaces[j], inners, scenes[j - 1].cloths[0].pinned, correction, timings)
     _tick(timings, "correction", start)
     start = time.perf_counter()
     together = None
@@ -357,7 +366,7 @@ def _correct_outfit(job, clearance, max_iterations, rings, reject_self_intersect
                                                    body_clearance=min(clearance, BODY_CLEARANCE))
         draping["problems"] = problems
         for k in range(1, len(layers)):  # what is written, after the guard, against the pattern it was draped from
-            written = stretch_figures(surfaces[k].vertices, layers[k]["faces"], layers[k]["pattern"][0])
+            written = stretch_summary(surfaces[k].vertices, layers[k]["faces"], layers[k]["pattern"][0])
             draping["layers"][k]["written_stretch"] = written
             reasons.extend(f"layer {k} ({layers[k]['name']}) as written: {problem}"
                            for problem in stretch_problems(written, OUTFIT_LIMITS))

@@ -21,15 +21,15 @@ import scipy.sparse.csgraph
 
 from lgnprep.garments.cloth import BODY_CLEARANCE, LIMITS, clear_body, stretch_problems, waist_loop
 from lgnprep.garments.engine import Cloth, Scene, at_rest, panel_points, simulate_scenes
-from lgnprep.garments.pattern import edge_stretch
+from lgnprep.garments.pattern import stretch_summary
 from lgnprep.geometry import signed_distance
 from lgnprep.geometry.triangles import self_intersecting_faces
 
 #: What every layer of a draped outfit must satisfy: the library's limits
-#: (:data:`lgnprep.garments.cloth.LIMITS`: stretch, the body contact measured before any vertex is
-#: set off the body, the rest check), and no face stretched more than twice its pattern's size
-#: (skinning a T-pose drape to the rest pose stretched faces 40-fold at the armpits).
-OUTFIT_LIMITS = {**LIMITS, "stretch_max": 2.0}
+#: (:data:`lgnprep.garments.cloth.LIMITS`: stretch, no face stretched more than twice its
+#: pattern's size, the body contact measured before any vertex is set off the body, the rest
+#: check). Skinning a T-pose drape to the rest pose stretched faces 40-fold at the armpits.
+OUTFIT_LIMITS = dict(LIMITS)
 
 
 def pattern_panels(pattern):
@@ -87,11 +87,11 @@ def grade_pattern(pattern, faces, made_on, moved_to):
     return graded
 
 
-def stretch_figures(vertices, faces, pattern):
-    """``{"median", "p05", "p95", "max"}`` of each face edge's length over its pattern length."""
-    ratio = edge_stretch(vertices, faces, pattern)
-    p05, median, p95 = np.percentile(ratio, [5, 50, 95])
-    return {"median": float(median), "p05": float(p05), "p95": float(p95), "max": float(ratio.max())}
+def held_vertices(vertices, faces, category):
+    """The vertices of a garment that a drape holds: a skirt's or pants' waist loop, else none."""
+    if category in ("skirt", "pant"):
+        return waist_loop(vertices, faces)
+    return np.zeros(0, np.int64)
 
 
 def outfit_scene(layers, patterns, body, fixed=(), motion=None):
@@ -103,12 +103,7 @@ def outfit_scene(layers, patterns, body, fixed=(), motion=None):
     first frame; held vertices follow the body), or None for a body that stays."""
     cloths = []
     for k, ((vertices, faces, category), pattern) in enumerate(zip(layers, patterns)):
-        if k in fixed:
-            pinned = np.arange(len(vertices), dtype=np.int64)
-        elif category in ("skirt", "pant"):
-            pinned = waist_loop(vertices, faces)
-        else:
-            pinned = np.zeros(0, np.int64)
+        pinned = np.arange(len(vertices), dtype=np.int64) if k in fixed else held_vertices(vertices, faces, category)
         cloths.append(Cloth(np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
                             np.asarray(pattern, np.float64), pinned))
     return Scene(tuple(cloths), np.asarray(body[0], np.float64), np.asarray(body[1], np.int64),
@@ -136,7 +131,7 @@ def check_layers(scene, draped, settings, names, limits=OUTFIT_LIMITS):
         inside = depth < 0
         cleared, nudged = clear_body(vertices, body)
         report = {
-            "stretch": stretch_figures(cleared, cloth.faces, cloth.pattern),
+            "stretch": stretch_summary(cleared, cloth.faces, cloth.pattern),
             "penetration_before_set_off_m": float(max(0.0, -depth.min())),
             "inside_before_set_off": int(inside.sum()),
             "vertices_set_off_the_body": int(nudged),

@@ -48,9 +48,21 @@ def test_a_cylinder_lies_flat_without_stretch():
     assert np.corrcoef(pattern[..., 1].ravel(), vertices[faces][..., 1].ravel())[0, 1] > 0.999
 
 
+def _smallest_angles(vertices, faces):
+    corners = vertices[faces]
+    angles = []
+    for k in range(3):
+        u, w = corners[:, (k + 1) % 3] - corners[:, k], corners[:, (k + 2) % 3] - corners[:, k]
+        cosine = np.einsum("ij,ij->i", u, w) / np.linalg.norm(u, axis=1) / np.linalg.norm(w, axis=1)
+        angles.append(np.degrees(np.arccos(np.clip(cosine, -1, 1))))
+    return np.min(angles, axis=0)
+
+
 def test_panels_are_discs_without_slivers(making_body):
+    """The remesh leaves no sliver: the shells' cut openings have corners with edges of 0.1-1 mm,
+    which the isotropic remesh alone keeps (angles down to 0.3 degrees)."""
     from lgnprep.garments.build import garment_parameters
-    from lgnprep.garments.cloth import remesh
+    from lgnprep.garments.cloth import SHORT_EDGE, remesh
     from lgnprep.garments.pattern import MIN_PANEL_FACES, _is_disc, _submesh, panel_labels
     from lgnprep.garments.synth import BodyDistance, Landmarks, synthesize
 
@@ -58,7 +70,11 @@ def test_panels_are_discs_without_slivers(making_body):
     marks = Landmarks.from_body(making_body)
     for category, variant, count in (("skirt", None, 4), ("pant", "long", 4), ("shirt", "long", 6)):
         params = garment_parameters(category, variant, 11, 0, distance.spacing, cloth=True)
-        vertices, faces = remesh(*synthesize(making_body, distance, params), EDGE)
+        shell = synthesize(making_body, distance, params)
+        vertices, faces = remesh(*shell, EDGE)
+        edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+        lengths = np.linalg.norm(vertices[edges[:, 0]] - vertices[edges[:, 1]], axis=1)
+        assert lengths.min() >= SHORT_EDGE * EDGE and _smallest_angles(vertices, faces).min() > 10.0, category
         panels = panel_labels(vertices, faces, category, marks)
         assert panels.max() + 1 >= count, (category, np.bincount(panels))
         for panel in range(panels.max() + 1):
@@ -118,6 +134,7 @@ def test_library_garments_are_settled_cloth_within_the_limits(cloth_library):
         ratio = _stretch_by_hand(garment.vertices, garment.faces, garment.pattern)
         assert cloth["stretch"]["median"] == pytest.approx(np.median(ratio), abs=1e-9)
         assert cloth["stretch"]["p95"] == pytest.approx(np.percentile(ratio, 95), abs=1e-9)
+        assert cloth["stretch"]["max"] == pytest.approx(ratio.max(), abs=1e-9) and ratio.max() <= LIMITS["stretch_max"]
         assert LIMITS["stretch_median"][0] <= np.median(ratio) <= LIMITS["stretch_median"][1]
         assert np.percentile(ratio, 95) <= LIMITS["stretch_p95"]
         body = make_body(garment.meta["body"]["phenotype"], garment.meta["body"]["pose"])

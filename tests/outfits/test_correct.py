@@ -157,3 +157,48 @@ def _check_sharing(outer, twin, inner):
     assert len(_RESULTS.items) == kept
     # and another surface's query is not mistaken for it
     assert len(crossing_edges(inner, _tube(0.15))[0]) == 0
+
+
+def test_a_held_waist_pushed_over_a_bump_is_widened_smoothly_and_nothing_else_changes():
+    """A skirt-like tube whose top ring a drape holds, over an inner tube with a bump that pokes
+    through it below the ring: the correction alone kinks the held ring where the bump is; as held
+    (combine._correct_held) the ring moves out at least as far, as one smooth bulge, and every
+    vertex that is not held ends where the correction alone put it."""
+    from lgnprep.geometry.contact import Surface
+    from lgnprep.geometry.shapes import open_tube
+    from lgnprep.outfits.combine import _correct_held, correct_and_untangle
+
+    sections = 48
+    inner_vertices, inner_faces = open_tube(radius=0.10, height=0.40, sections=sections, rings=21)
+    angle = np.arctan2(inner_vertices[:, 2], inner_vertices[:, 0])
+    bump = 0.05 * np.exp(-(angle / 0.35) ** 2 - ((inner_vertices[:, 1] - 0.14) / 0.05) ** 2)
+    radial = inner_vertices[:, [0, 2]] / np.linalg.norm(inner_vertices[:, [0, 2]], axis=1)[:, None]
+    inner_vertices[:, [0, 2]] += radial * bump[:, None]
+    outer_vertices, outer_faces = open_tube(radius=0.12, height=0.30, sections=sections, rings=16)
+    held = np.flatnonzero(np.isclose(outer_vertices[:, 1], 0.15))
+    assert len(held) == sections
+    inner = Surface(inner_vertices, inner_faces, closed=False)
+    outer = Surface(outer_vertices, outer_faces, closed=False)
+    correction = (0.003, 60, 6)
+
+    alone = correct_and_untangle(outer, [inner], *correction)[0].vertices
+    widened = _correct_held(outer, [inner], held, correction, None).vertices
+
+    unit = outer_vertices[held][:, [0, 2]] / 0.12
+
+    def out(vertices):  # how far each held vertex moved out from the axis, in the horizontal plane
+        return np.einsum("ij,ij->i", vertices[held][:, [0, 2]] - outer_vertices[held][:, [0, 2]], unit)
+
+    pushed, smooth = out(alone), out(widened)
+    assert pushed.max() > 0.01  # the bump pushed the held ring out (the check can fail)
+    assert np.all(smooth >= pushed - 1e-12)
+    order = np.argsort(np.arctan2(outer_vertices[held, 2], outer_vertices[held, 0]))
+
+    def worst_step(values):
+        ordered = values[order]
+        return np.abs(np.diff(np.append(ordered, ordered[0]))).max()
+
+    assert worst_step(smooth) < 0.5 * worst_step(pushed), (worst_step(smooth), worst_step(pushed))
+    free = np.setdiff1d(np.arange(len(outer_vertices)), held)
+    assert np.array_equal(widened[free], alone[free])
+    assert np.array_equal(widened[held][:, 1], outer_vertices[held][:, 1])  # a held ring keeps its height

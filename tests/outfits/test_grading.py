@@ -5,7 +5,8 @@ import pytest
 
 from lgnprep.garments.pattern import edge_stretch, flatten
 from lgnprep.geometry.shapes import open_tube
-from lgnprep.outfits.layered import grade_pattern, pattern_panels, stretch_figures
+from lgnprep.garments.pattern import stretch_summary
+from lgnprep.outfits.layered import grade_pattern, pattern_panels
 
 
 def _tube_pattern(radius=0.15, height=0.4):
@@ -37,7 +38,7 @@ def test_a_tube_graded_for_a_wider_and_taller_body_is_cut_wider_and_longer(girth
         before, after = pattern[panels == panel].reshape(-1, 2), graded[panels == panel].reshape(-1, 2)
         width, height = np.ptp(before, axis=0)
         assert np.ptp(after, axis=0) == pytest.approx([girth * width, rise * height], rel=1e-3)
-    ungraded = stretch_figures(moved, faces, pattern)  # the tube on its old pattern: stretched or squeezed
+    ungraded = stretch_summary(moved, faces, pattern)  # the tube on its old pattern: stretched or squeezed
     assert max(ungraded["max"] - 1, 1 - ungraded["p05"]) > 0.09
 
 
