@@ -1,10 +1,11 @@
 # The README demo: the whole chain on 2 CPU cores in minutes (lgnprep run pipelines/demo.yaml).
-# From a fresh clone, twice (2026-12-20, 2-core machine on a slow day: 0.45 s per training step):
-# garments 604 / 692 s (about 290 s of it the body model's first build), combine 76 / 80 s, fields
-# 57 / 62 s, views 51 / 62 s, training 648 / 627 s: 27.8 / 29.7 min with the install (README). Held-out
-# combination (body, shirt, skirt), seed 0: Chamfer 4.93 / 3.27 / 3.48 cm and 4.70 / 5.59 / 4.40 cm
-# (the two runs draped 7 of the 12 garments differently: README); an earlier library, over seeds
-# 0-2: body 3.93 cm; 1,350 training steps.
+# From a fresh clone (2026-12-21, 2-core machine, 0.51 s per training step): install 215 s, garments
+# 330 s (37 s of it the body model's first build; 2 draws rejected), combine 61 s (19 of 24 written),
+# fields 55 s, views 59 s, training 466 s (910 steps), infer, eval and report 60 s: 20.9 min
+# (README; docs/pipeline.md has its lines with their times). Held-out combination (body, pant,
+# shirt, coat), seed 0: Chamfer 4.62 / 7.84 / 5.73 / 6.33 cm. The version before (2026-12-20,
+# twice): 27.8 / 29.7 min; (body, shirt, skirt) 4.93 / 3.27 / 3.48 and 4.70 / 5.59 / 4.40 cm
+# at 1,350 steps; an earlier library, over seeds 0-2: body 3.93 cm.
 # Earlier versions (6 combinations, IGR's exp term, 64^3): 16 min 6 s, (body, dress) 5.3 / 5.4 cm;
 # offset shells, 4 min 50 s, (body, dress, coat) 4.4 / 2.4 / 2.6 cm (training seed 1: 6.7 / 5.1 / 3.6 cm).
 # Views of 128 px: at 96 px (5 min 26 s) that run gave 6.2 / 3.6 / 3.4 cm, at 160 px (8 min 40 s)
