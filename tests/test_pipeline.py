@@ -198,7 +198,7 @@ addEventListener('load', () => {
 def test_report_renders_in_headless_chromium(demo, tmp_path):
     """Every <img> loads, nothing is wider than a 1280 px window and nothing in it scrolls
     sideways (all sections open), the page is at most 5,000 px tall as it opens (issue 41; the
-    fresh demo's: 3,470 px), and a screenshot is written beside the report."""
+    fresh demo's of 2026-12-21: 3,578 px), and a screenshot is written beside the report."""
     import re
     import subprocess
 
