@@ -31,10 +31,11 @@ from lgnprep.geometry.triangles import self_intersecting_faces
 
 #: What a draped garment must satisfy (docs/garments.md): stretch of its 3-D edges against the
 #: pattern (the median, the 95th percentile, and the worst edge: no face twice its pattern's
-#: size, which an outfit's layers must meet too); on the simulator's result, before any vertex is set off the body, the depth of the
-#: deepest vertex inside the body (m) and the share of vertices inside; the share set off; after
-#: the set-off, no vertex inside; the share of vertices that had come to rest; and the share still
-#: at rest when the result is started again (:func:`lgnprep.garments.engine.at_rest`).
+#: size, which an outfit's layers must meet too); on the simulator's result, before any vertex
+#: is set off the body, the depth of the deepest vertex inside the body (m) and the share of
+#: vertices inside; the share set off; after the set-off, no vertex inside; the share of vertices
+#: that had come to rest; and the share still at rest when the result is started again
+#: (:func:`lgnprep.garments.engine.at_rest`).
 LIMITS = {"stretch_median": (0.97, 1.04), "stretch_p95": 1.10, "stretch_max": 2.0,
           "penetration_before_set_off_m": 0.004, "inside_before_set_off": 0.01, "set_off_fraction": 0.05,
           "penetration_m": 0.0, "settled_fraction": 0.985, "rest_fraction": 0.95}
@@ -91,6 +92,13 @@ def waist_loop(vertices, faces):
 
     loops = [np.unique(half_edges) for half_edges, _ in boundary_loops(vertices, faces)]
     return max(loops, key=lambda loop: vertices[loop, 1].mean()).astype(np.int64)
+
+
+def held_vertices(vertices, faces, category):
+    """The vertices of a garment that a drape holds: a skirt's or pants' waist loop, else none."""
+    if category in ("skirt", "pant"):
+        return waist_loop(vertices, faces)
+    return np.zeros(0, np.int64)
 
 
 def clear_body(vertices, body, clearance=BODY_CLEARANCE):
@@ -177,8 +185,7 @@ def cut_cloth(shell_vertices, shell_faces, category, body, marks, config=ClothCo
                            f"components, {after.non_manifold_edges} non-manifold edges)")
     panels = panel_labels(vertices, faces, category, marks, sleeved)
     pattern = flatten(vertices, faces, panels, name)
-    pinned = waist_loop(vertices, faces) if category in ("skirt", "pant") else np.zeros(0, np.int64)
-    return Cut(vertices, faces, pattern, panels, pinned)
+    return Cut(vertices, faces, pattern, panels, held_vertices(vertices, faces, category))
 
 
 def finish_cloth(cut, draped, drape_report, rest, body, config=ClothConfig(), name="garment"):

@@ -22,7 +22,7 @@ from lgnprep.body.anny_body import ensure_model_cache, load_body_model
 from lgnprep.categories import preview_rgb
 from lgnprep.config import CombineConfig
 from lgnprep.errors import LgnprepError
-from lgnprep.garments.cloth import BODY_CLEARANCE, stretch_problems
+from lgnprep.garments.cloth import BODY_CLEARANCE, held_vertices, stretch_problems
 from lgnprep.garments.drape import DrapeSettings
 from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration, shared_work
 from lgnprep.geometry.untangle import untangle
@@ -32,7 +32,7 @@ from lgnprep.io.safety import remove_stale_temps
 from lgnprep.names import COMBINE_RECORD, COMBINE_SECONDS, COMBINE_SUMMARY, REJECTED_DIR, resolved_config
 from lgnprep.outfits.correct import correct_layer
 from lgnprep.outfits.folder import HAIR, META, Layer, mesh_name, pattern_name, uv_name, write_outfit
-from lgnprep.outfits.layered import OUTFIT_LIMITS, check_layers, drape_layers, held_vertices, outfit_scene
+from lgnprep.outfits.layered import OUTFIT_LIMITS, check_layers, drape_layers, outfit_scene
 from lgnprep.outfits.plan import parse_body_params, plan_specs
 from lgnprep.garments.engine import simulate_scenes
 from lgnprep.garments.pattern import stretch_summary

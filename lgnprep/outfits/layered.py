@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 
-from lgnprep.garments.cloth import BODY_CLEARANCE, LIMITS, clear_body, stretch_problems, waist_loop
+from lgnprep.garments.cloth import BODY_CLEARANCE, LIMITS, clear_body, held_vertices, stretch_problems
 from lgnprep.garments.engine import Cloth, Scene, at_rest, panel_points, simulate_scenes
 from lgnprep.garments.pattern import stretch_summary
 from lgnprep.geometry import signed_distance
@@ -85,13 +85,6 @@ def grade_pattern(pattern, faces, made_on, moved_to):
         centre = pattern[chosen].reshape(-1, 2).mean(axis=0)
         graded[chosen] = (pattern[chosen] - centre) @ grade.T + centre
     return graded
-
-
-def held_vertices(vertices, faces, category):
-    """The vertices of a garment that a drape holds: a skirt's or pants' waist loop, else none."""
-    if category in ("skirt", "pant"):
-        return waist_loop(vertices, faces)
-    return np.zeros(0, np.int64)
 
 
 def outfit_scene(layers, patterns, body, fixed=(), motion=None):
