@@ -367,11 +367,15 @@ class TrainConfig(_Section):
     # PIFuHD's pretrained normal networks (their pifuhd.pt, CC BY-NC 4.0; lgnprep/net/weights.py):
     # loaded and frozen, as the authors start; None: trained from scratch in the masks phase
     normal_weights: typing.Optional[str] = None
+    # the field phases' inputs from the frozen generators (masks, normals), computed once per item
+    # and kept up to this many MiB (0: computed again every step, as before; docs/net.md)
+    frozen_inputs_mb: int = 1024
     phases: list[PhaseConfig] = field(default_factory=lambda: [
         PhaseConfig("masks", 20000), PhaseConfig("fields", 100000), PhaseConfig("cov", 20000)])
 
     def check(self, where):
         _positive(where, lr=self.lr, checkpoint_every=self.checkpoint_every)
+        _within(where, frozen_inputs_mb=(self.frozen_inputs_mb, 0, 1 << 20))
         if self.gif_loss not in ("bce", "l1"):
             raise ConfigError(f"{where}: key 'gif_loss': {self.gif_loss!r} (expected bce or l1)")
         if self.optimiser not in OPTIMISERS:

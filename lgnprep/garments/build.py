@@ -11,7 +11,7 @@ from lgnprep.appearance.fabric import sample_fabric
 from lgnprep.body.anny_body import check_phenotype, ensure_model_cache, make_body
 from lgnprep.categories import EXPECTED_LOOPS, SLEEVED, VARIANTS, opening_counts
 from lgnprep.errors import LgnprepError
-from lgnprep.garments import makehuman
+from lgnprep.garments import makehuman, warm
 from lgnprep.garments.library import check_variant, load_garment, save_garment
 from lgnprep.garments.skinning import dense_weights, top_bones, transfer_weights
 from lgnprep.garments.cloth import ClothConfig, cut_cloth, finish_cloth
@@ -105,7 +105,10 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print, c
               (str(out), batch, [g for g, *_ in batch if g in todo], seed, spacing, phenotype, cloth))
              for batch in batches if any(g in todo for g, *_ in batch)]
     if tasks:
+        warming = warm.start() if cloth else None  # the cloth kernels, compiled beside anny's build
         ensure_model_cache(log)  # once, here, before the workers start
+        if warming is not None:
+            warming.wait(log)
     with make_executor(workers, threads=threads) as executor, \
             Progress(len(todo), "garments", log, name="garments" + (" (cloth)" if cloth else "")) as progress:
         for _, future in as_finished(executor, tasks, progress):

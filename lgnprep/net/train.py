@@ -102,10 +102,46 @@ def _per_row(values, items, index):
     return values[items, :, index]
 
 
-def field_losses(model, batch, train_config, with_cov=False, with_igr=True, with_gif=True):
+class FrozenInputs:
+    """:func:`predicted_inputs` item by item, each item's kept while they fit in ``limit_mb``.
+
+    Valid while the generators are frozen: the field phases, whose steps never give them a
+    gradient. An item is always computed alone, so its inputs do not depend on the batch it came
+    in, and a resumed run gets the same bits as the uninterrupted one. In the demo they were a
+    third of a field step (docs/net.md)."""
+
+    def __init__(self, limit_mb):
+        self.limit = int(limit_mb) << 20
+        self.clear()
+
+    def clear(self):
+        """Forget every item's inputs (the generators are trained again)."""
+        self.kept, self.bytes = {}, 0
+
+    def __call__(self, model, batch):
+        parts = []
+        for b, key in enumerate(batch["id"]):
+            part = self.kept.get(key)
+            if part is None:
+                _, slots, *tensors = predicted_inputs(model, one_item(batch, b))
+                part = (slots, *tensors)
+                size = sum(t.numel() * t.element_size() for t in tensors)
+                if self.bytes + size <= self.limit:
+                    self.kept[key] = part
+                    self.bytes += size
+            parts.append(part)
+        device = batch["present"].device
+        items = torch.as_tensor([b for b, part in enumerate(parts) for _ in part[0]], dtype=torch.long, device=device)
+        slots = [k for part in parts for k in part[0]]
+        masks, indicator, front, back = (torch.cat([part[n] for part in parts]) for n in range(1, 5))
+        return items, slots, masks, indicator, front, back
+
+
+def field_losses(model, batch, train_config, with_cov=False, with_igr=True, with_gif=True, inputs=None):
     """``(l_sdf, l_gif, l_igr, l_cov)`` on the predicted inputs of the frozen generators; a term
-    not asked for (``with_igr``, ``with_gif``, ``with_cov``) is 0 and costs nothing."""
-    items, slots, masks, indicator, front, back = predicted_inputs(model, batch)
+    not asked for (``with_igr``, ``with_gif``, ``with_cov``) is 0 and costs nothing. ``inputs``:
+    what gives them (default :func:`predicted_inputs`; a :class:`FrozenInputs`)."""
+    items, slots, masks, indicator, front, back = (inputs or predicted_inputs)(model, batch)
     index = torch.as_tensor(slots, device=items.device)
     calib = batch["calib"][items]
     features = model.encode_sdf(batch["image"][items], front[items], back[items], masks)
@@ -308,6 +344,7 @@ class Run:
             self.gif_optimisers = [torch.optim.Adam(gif_encoder + list(decoder.parameters()), lr=lr)
                                    for decoder in self.model.gif_decoders]
             self.cov_optimiser = torch.optim.Adam(encoder + list(self.model.sdf_decoders.parameters()), lr=lr)
+        self.frozen_inputs = FrozenInputs(config.train.frozen_inputs_mb) if config.train.frozen_inputs_mb else None
         self.schedule = _schedule(config.train)
         self.total = sum(n for _, n in self.schedule)
         self.step = self.epoch = self.position = 0
@@ -405,11 +442,13 @@ class Run:
         terms = dict.fromkeys(COLUMNS[3:-1], zero)
         weights = self.config.train
         if phase == "masks":
+            if self.frozen_inputs is not None:
+                self.frozen_inputs.clear()
             terms["l_mask"], terms["l_normal"] = mask_losses(self.model, batch, normals=not self.frozen_normals)
             loss = terms["l_mask"] + terms["l_normal"]
         else:
             terms["l_sdf"], terms["l_gif"], terms["l_igr"], terms["l_cov"] = field_losses(
-                self.model, batch, weights, with_cov=(phase == "cov"))
+                self.model, batch, weights, with_cov=(phase == "cov"), inputs=self.frozen_inputs)
             loss = (terms["l_sdf"] + terms["l_gif"] + weights.igr_weight * terms["l_igr"]
                     + weights.cov_weight * terms["l_cov"])
         self.optimiser.zero_grad(set_to_none=True)

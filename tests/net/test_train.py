@@ -252,3 +252,38 @@ def test_the_authors_optimiser_resumes_exactly(shards, tmp_path):
     assert a["step"] == b["step"] == 7 and len(a["authors_optimizers"]) > 0
     for key, value in a["model"].items():
         assert torch.equal(value, b["model"][key]), key
+
+
+def test_frozen_inputs_are_the_generators_outputs_item_by_item(shards, tmp_path):
+    """The field phases' masks and normals, kept per item (``train.frozen_inputs_mb``): what
+    :func:`predicted_inputs` gives the batch, each item computed alone; kept until a masks step
+    trains the generators again; nothing kept at a limit of 0."""
+    import torch
+
+    from lgnprep.config import load_config
+    from lgnprep.net.train import FrozenInputs, Run, predicted_inputs
+
+    config = yaml.safe_load(open("pipelines/tiny.yaml"))
+    config["data"].update(sdf_points=64, gif_points=64, surface_points=64, batch_size=2)
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(config))
+    run = Run(shards / "shards", load_config(path), tmp_path / "run")
+    batch = next(run.batches())
+    assert len(batch["id"]) == 2
+    want = predicted_inputs(run.model, batch)
+    got = run.frozen_inputs(run.model, batch)
+    assert torch.equal(got[0], want[0]) and got[1] == want[1]
+    for a, b in zip(got[2:], want[2:]):
+        assert a.shape == b.shape
+        assert (a - b).abs().max() < 1e-5  # alone against in a batch of two: rounding only
+    assert set(run.frozen_inputs.kept) == set(batch["id"])
+    with torch.no_grad():
+        for p in run.model.normal_front.parameters():
+            p.add_(0.05)
+    assert torch.equal(run.frozen_inputs(run.model, batch)[4], got[4])  # kept: the generators are frozen
+    run.train_step(batch, "masks")
+    assert not run.frozen_inputs.kept  # a masks step trains them: forgotten
+    assert not torch.equal(run.frozen_inputs(run.model, batch)[4], got[4])
+    nothing = FrozenInputs(0)
+    assert torch.equal(nothing(run.model, batch)[4], run.frozen_inputs(run.model, batch)[4])
+    assert not nothing.kept
