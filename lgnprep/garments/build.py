@@ -104,14 +104,17 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print, c
     tasks = [(_batch_label([g for g, *_ in batch if g in todo]), make_garments,
               (str(out), batch, [g for g, *_ in batch if g in todo], seed, spacing, phenotype, cloth))
              for batch in batches if any(g in todo for g, *_ in batch)]
+    # the cloth kernels compiled on their own, beside anny's build and the workers' first cuts,
+    # so that the workers' drapes load them from warp's cache (lgnprep.garments.warm)
+    warming = warm.start() if tasks and cloth else None
     if tasks:
-        warming = warm.start() if cloth else None  # the cloth kernels, compiled beside anny's build
         ensure_model_cache(log)  # once, here, before the workers start
-        if warming is not None:
-            warming.wait(log)
     with make_executor(workers, threads=threads) as executor, \
             Progress(len(todo), "garments", log, name="garments" + (" (cloth)" if cloth else "")) as progress:
         for _, future in as_finished(executor, tasks, progress):
+            if warming is not None and warming.process.poll() is not None:
+                warming.wait(progress.log)
+                warming = None
             made = future.result()
             lines = [line for _, _, mine, _ in made for line in mine] or [f"  {made[-1][0]}: finished"]
             for line in lines[:-1]:
@@ -121,6 +124,8 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print, c
                 rejected.update(refused)
                 if folder is not None:
                     folders[garment_id] = Path(folder)
+    if warming is not None:
+        warming.wait(log)
     rejected = {key: rejected[key] for g, *_ in jobs for key in sorted(rejected) if key.split(" ")[0] == g}
     for garment_id, *_ in todo:  # not made now: an earlier version of it is stale (other parameters)
         if garment_id not in folders and (out / garment_id).exists():

@@ -4,9 +4,9 @@ warp compiles a module of kernels on its first launch in a process and caches it
 (``warp.config.kernel_cache_dir``). On a fresh machine every drape worker would compile the same
 dozen modules of newton at once, each on its own core: about 115 s of one core each, twice over
 on 2 workers (docs/garments.md, "The first run"). :func:`start` instead compiles them in one
-process of their own, on two threads, while the main process builds the anny body model on one;
-:func:`Warming.wait` waits for it before the workers start, and they load the kernels from the
-cache. The warm-up is only an optimisation: if it fails, the workers compile what they need
+process of their own, on two threads, while the main process builds the anny body model on one
+and the workers then cut their first garments (half a minute before their first drape): their
+drapes load the kernels from the cache. :func:`Warming.wait` reaps it and says how it went. The warm-up is only an optimisation: if it fails, the workers compile what they need
 themselves, as before, and the run goes on (the reason is logged).
 """
 
@@ -110,8 +110,8 @@ def warm_up(threads=2):
 class Warming:
     """A warm-up running in a process of its own (:func:`start`)."""
 
-    def __init__(self, process, errors, started):
-        self.process, self.errors, self.started = process, errors, started
+    def __init__(self, process, output, errors):
+        self.process, self.output, self.errors = process, output, errors
 
     def wait(self, log=print):
         """Wait for it to finish; log how long it took, or why it failed (the workers then
@@ -122,16 +122,18 @@ class Warming:
             with Progress(1, "kernels", log, name="the cloth engine's kernels") as progress:
                 progress.working(lambda: ["compiling the cloth engine's kernels (once; warp caches them)"])
                 self.process.wait()
-        self.errors.seek(0)
-        errors = self.errors.read().decode(errors="replace")
-        self.errors.close()
-        seconds = time.perf_counter() - self.started
+        texts = []
+        for handle in (self.output, self.errors):
+            handle.seek(0)
+            texts.append(handle.read().decode(errors="replace"))
+            handle.close()
+        output, errors = texts
         if self.process.returncode:
             tail = " ".join(errors.strip().splitlines()[-1:])[-300:]
             log(f"  the cloth kernels' warm-up failed (exit {self.process.returncode}: {tail}); "
                 "each worker compiles them itself")
         else:
-            log(f"  the cloth engine's kernels were compiled in {seconds:.0f} s, beside the body model")
+            log(f"  the cloth engine's kernels were compiled in {output.strip()} s, beside the body model and the cuts")
 
 
 def start(threads=2):
@@ -143,12 +145,12 @@ def start(threads=2):
             return None
     except Exception:  # noqa: BLE001 - no engine: the drape itself says what to install
         return None
-    errors = tempfile.TemporaryFile()
+    output, errors = tempfile.TemporaryFile(), tempfile.TemporaryFile()
     process = subprocess.Popen([sys.executable, "-m", "lgnprep.garments.warm", str(int(threads))],
-                               stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=errors,
+                               stdin=subprocess.DEVNULL, stdout=output, stderr=errors,
                                env=dict(os.environ, PYTHONUNBUFFERED="1"))
-    return Warming(process, errors, time.perf_counter())
+    return Warming(process, output, errors)
 
 
 if __name__ == "__main__":
-    warm_up(int(sys.argv[1]) if len(sys.argv) > 1 else 2)
+    print(f"{warm_up(int(sys.argv[1]) if len(sys.argv) > 1 else 2):.0f}")

@@ -44,4 +44,4 @@ def test_a_marked_cache_is_not_warmed_again(tmp_path, monkeypatch):
     warming.process.wait()
     lines = []
     warming.wait(lines.append)
-    assert "warm-up failed" in lines[-1] and "compile them itself" in lines[-1]
+    assert "warm-up failed (exit -9" in lines[-1] and "each worker compiles them itself" in lines[-1]
