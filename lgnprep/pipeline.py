@@ -12,6 +12,7 @@ and the metrics. Stages resume like the stand-alone commands.
 import contextlib
 import functools
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from importlib import resources
@@ -137,9 +138,16 @@ def stage_combine(ctx):
 
 
 def _runner(ctx):
+    """The shard stages' runner: the config's workers, and shards of at most 16 outfits made
+    small enough to give every worker one (the demo's 19 outfits on 2 workers: 10 and 9, where
+    shards of 16 left one worker idle after its 3 outfits)."""
+    from lgnprep.outfits.folder import list_outfits
     from lgnprep.run.stage import RunnerOptions
 
-    return RunnerOptions(workers=ctx.config.workers, threads=ctx.config.threads)
+    workers = max(1, ctx.config.workers or 1)
+    per = RunnerOptions.outfits_per_shard
+    per = max(1, min(per, math.ceil(len(list_outfits(ctx.outfits)) / workers)))
+    return RunnerOptions(workers=ctx.config.workers, threads=ctx.config.threads, outfits_per_shard=per)
 
 
 def stage_fields(ctx):
