@@ -1,10 +1,12 @@
 # The README demo: the whole chain on 2 CPU cores in minutes (lgnprep run pipelines/demo.yaml).
-# From a fresh clone (2026-12-21, 2-core machine, 0.51 s per training step): install 215 s, garments
-# 330 s (37 s of it the body model's first build; 2 draws rejected), combine 61 s (19 of 24 written),
-# fields 55 s, views 59 s, training 466 s (910 steps), infer, eval and report 60 s: 20.9 min
-# (README; docs/pipeline.md has its lines with their times). Held-out combination (body, pant,
-# shirt, coat), seed 0: Chamfer 4.62 / 7.84 / 5.73 / 6.33 cm. The version before (2026-12-20,
-# twice): 27.8 / 29.7 min; (body, shirt, skirt) 4.93 / 3.27 / 3.48 and 4.70 / 5.59 / 4.40 cm
+# From a fresh clone (2026-12-21 03:47, 2-core machine, 0.30 s per masks step): install 94 s,
+# garments 277 s (the body model's first build 58 s beside the cloth kernels' compile; 2 draws
+# rejected), combine 50 s (19 of 24 written), fields 33 s, views 36 s, training 262 s (910 steps),
+# infer, eval and report 42 s: 13.5 min (README; docs/pipeline.md has its lines with their times;
+# about 16.5 min at the 0.45 s a masks step of the run before). Held-out combination (body, pant,
+# shirt, coat), seed 0: Chamfer 4.62 / 7.84 / 5.73 / 6.33 cm. The version before: 20.9 min
+# (01:28, 0.45 s a masks step), the same Chamfer; 2026-12-20,
+# twice: 27.8 / 29.7 min; (body, shirt, skirt) 4.93 / 3.27 / 3.48 and 4.70 / 5.59 / 4.40 cm
 # at 1,350 steps; an earlier library, over seeds 0-2: body 3.93 cm.
 # Earlier versions (6 combinations, IGR's exp term, 64^3): 16 min 6 s, (body, dress) 5.3 / 5.4 cm;
 # offset shells, 4 min 50 s, (body, dress, coat) 4.4 / 2.4 / 2.6 cm (training seed 1: 6.7 / 5.1 / 3.6 cm).
@@ -65,6 +67,8 @@ train:
   # fresh-clone run), (body, shirt, skirt) Chamfer 4.83 / 4.47 / 3.65 cm (seed 0) and
   # 4.45 / 3.76 / 2.73 cm (seed 1), against 4.93 / 3.27 / 3.48 cm at 1,350 (seed 0): within what
   # two fresh clones gave at 1,350 (shirt 3.27-5.59 cm); 403 s at 0.44 s a step here
+  # 750 steps (200 / 480 / 70) on the shards of 2026-12-21's fresh clone: body / pant / shirt / coat
+  # 4.56 / 21.85 / 5.51 / 10.55 cm against 4.62 / 7.84 / 5.73 / 6.33 at 910 (seed 0): 910 stays
   phases:
     - {name: masks, steps: 300}
     - {name: fields, steps: 540}
