@@ -133,7 +133,7 @@ class Warming:
             log(f"  the cloth kernels' warm-up failed (exit {self.process.returncode}: {tail}); "
                 "each worker compiles them itself")
         else:
-            log(f"  the cloth engine's kernels were compiled in {output.strip()} s, beside the body model and the cuts")
+            log(f"  the cloth engine's kernels were compiled in {output.strip()} s, in a process of their own")
 
 
 def start(threads=2):

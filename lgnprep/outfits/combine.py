@@ -22,6 +22,7 @@ from lgnprep.body.anny_body import ensure_model_cache, load_body_model
 from lgnprep.categories import preview_rgb
 from lgnprep.config import CombineConfig
 from lgnprep.errors import LgnprepError
+from lgnprep.garments import warm
 from lgnprep.garments.cloth import BODY_CLEARANCE, held_vertices, stretch_problems
 from lgnprep.garments.drape import DrapeSettings
 from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration, shared_work
@@ -637,14 +638,21 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     tasks = [(f"{key[:-len(MAKING_POSE) - 1]} ({len(group)} pose{'s' if len(group) > 1 else ''})",
               functools.partial(run_specs, **options), (group, out))
              for key, group in sorted(groups.items(), key=lambda item: -item[1][0].garment_faces)]
+    # the layered drape's kernels compiled on their own, beside anny's build (lgnprep.garments.warm)
+    warming = warm.start() if tasks and options["drape"] is not None else None
     if tasks:
         ensure_model_cache(log)  # once, here, before the workers start
     with make_executor(workers, threads=threads) as executor, \
             Progress(len(todo), "outfits", log, name="combine") as progress:
         for _, future in as_finished(executor, tasks, progress):
+            if warming is not None and warming.process.poll() is not None:
+                warming.wait(progress.log)
+                warming = None
             for record in future.result():
                 records[record["id"]] = record
                 progress.advance(line=_record_line(record, progress.done + 1, len(todo)))
+    if warming is not None:
+        warming.wait(log)
     ordered = [records[job.id] for job in jobs]
     summary = summarise(ordered)
     write_text(out / COMBINE_SUMMARY, json.dumps(summary, indent=1))
