@@ -3,7 +3,8 @@
 # garments 277 s (the body model's first build 58 s beside the cloth kernels' compile; 2 draws
 # rejected), combine 50 s (19 of 24 written), fields 33 s, views 36 s, training 262 s (910 steps),
 # infer, eval and report 42 s: 13.5 min (README; docs/pipeline.md has its lines with their times;
-# about 16.5 min at the 0.45 s a masks step of the run before). Held-out combination (body, pant,
+# again at 04:28: 15.2 min at 0.38 s a masks step; about 16.5-17 min at the 0.45 s of the run
+# before). Held-out combination (body, pant,
 # shirt, coat), seed 0: Chamfer 4.62 / 7.84 / 5.73 / 6.33 cm. The version before: 20.9 min
 # (01:28, 0.45 s a masks step), the same Chamfer; 2026-12-20,
 # twice: 27.8 / 29.7 min; (body, shirt, skirt) 4.93 / 3.27 / 3.48 and 4.70 / 5.59 / 4.40 cm
@@ -34,7 +35,7 @@ sample_fields:
   gif_resolution: 48
 render_views:
   views: 8
-  size: 128
+  size: 128   # 112 px on the same outfits (seed 0): 4.46 / 7.77 / 5.61 / 6.02 cm against 4.62 / 7.84 / 5.73 / 6.33, training 295 s; one seed, not adopted yet
 model:
   width: 16
   stacks: 1
