@@ -29,7 +29,10 @@ from lgnprep.geometry.triangles import self_intersecting_faces
 #: (:data:`lgnprep.garments.cloth.LIMITS`: stretch, no face stretched more than twice its
 #: pattern's size, the body contact measured before any vertex is set off the body, the rest
 #: check). Skinning a T-pose drape to the rest pose stretched faces 40-fold at the armpits.
-OUTFIT_LIMITS = dict(LIMITS)
+#: And a layer stays on the body: its median vertex within ``off_body_median_m`` of it (a
+#: sleeveless coat of the [shirt, pant, coat] rules fell 5 m in the joint drape; only the settle
+#: check had seen it, as "58.3% settled").
+OUTFIT_LIMITS = dict(LIMITS, off_body_median_m=0.25)
 
 
 def pattern_panels(pattern):
@@ -125,6 +128,7 @@ def check_layers(scene, draped, settings, names, limits=OUTFIT_LIMITS):
         cleared, nudged = clear_body(vertices, body)
         report = {
             "stretch": stretch_summary(cleared, cloth.faces, cloth.pattern),
+            "median_distance_from_body_m": float(np.median(depth)),
             "penetration_before_set_off_m": float(max(0.0, -depth.min())),
             "inside_before_set_off": int(inside.sum()),
             "vertices_set_off_the_body": int(nudged),
@@ -144,6 +148,10 @@ def check_layers(scene, draped, settings, names, limits=OUTFIT_LIMITS):
                             f"(limit {limits['set_off_fraction']:.0%})")
         if report["self_intersecting_faces"]:
             problems.append(f"{name}: {report['self_intersecting_faces']} self-intersecting faces")
+        off = report["median_distance_from_body_m"]
+        if off > limits.get("off_body_median_m", np.inf):
+            problems.append(f"{name}: off the body, its median vertex {off:.2f} m from it (limit "
+                            f"{limits['off_body_median_m']:.2f} m: the cloth fell or was thrown off)")
         reports.append(report)
         result.append(cleared)
     resting = at_rest(Scene(tuple(Cloth(v, c.faces, c.pattern, c.pinned) for v, c in zip(draped, scene.cloths)),
