@@ -112,8 +112,7 @@ def synth_library(out, seed, count=1, spacing=0.01, phenotype=None, log=print, c
     with make_executor(workers, threads=threads) as executor, \
             Progress(len(todo), "garments", log, name="garments" + (" (cloth)" if cloth else "")) as progress:
         for _, future in as_finished(executor, tasks, progress):
-            if warming is not None and warming.process.poll() is not None:
-                warming.wait(progress.log)
+            if warming is not None and warming.finished(progress.log):
                 warming = None
             made = future.result()
             lines = [line for _, _, mine, _ in made for line in mine] or [f"  {made[-1][0]}: finished"]

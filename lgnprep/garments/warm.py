@@ -54,24 +54,35 @@ def kernel_cache_dir():
     return None if wp is None else wp.config.kernel_cache_dir
 
 
-def _tiny_drape():
-    """A 6 x 6 sheet falling onto a slab for a few frames: every kernel a drape launches, the
-    procedural modules included (newton makes some per collision pipeline)."""
+def sheet(size=0.2, cells=6, height=0.0):
+    """``(vertices, faces, pattern)``: a flat square of cloth at ``height`` (y up), normals +y,
+    its pattern its own (z, x) coordinates (counter-clockwise in the flat)."""
+    ticks = np.linspace(-size / 2, size / 2, cells + 1)
+    x, z = np.meshgrid(ticks, ticks, indexing="ij")
+    vertices = np.stack([x.ravel(), np.full(x.size, height), z.ravel()], axis=1)
+    index = np.arange(x.size).reshape(cells + 1, cells + 1)
+    a, b, c, d = index[:-1, :-1].ravel(), index[1:, :-1].ravel(), index[1:, 1:].ravel(), index[:-1, 1:].ravel()
+    faces = np.concatenate([np.stack([a, c, b], 1), np.stack([a, d, c], 1)])
+    return vertices, faces, vertices[faces][..., [2, 0]]
+
+
+def slab(top):
+    """``(vertices, faces)``: a closed box 0.4 x 0.1 x 0.4 m whose top face is at ``top``."""
     import trimesh
 
+    box = trimesh.creation.box(extents=(0.4, 0.1, 0.4))
+    return np.asarray(box.vertices) + [0.0, top - 0.05, 0.0], np.asarray(box.faces, np.int64)
+
+
+def _tiny_drape():
+    """A sheet falling onto a slab for a few frames: every kernel a drape launches, the
+    procedural modules included (newton makes some per collision pipeline)."""
     from lgnprep.garments.drape import DrapeSettings
     from lgnprep.garments.engine import Cloth, Scene, simulate_scenes
 
-    ticks = np.linspace(-0.1, 0.1, 7)
-    x, z = np.meshgrid(ticks, ticks, indexing="ij")
-    vertices = np.stack([x.ravel(), np.full(x.size, 0.01), z.ravel()], axis=1)
-    index = np.arange(x.size).reshape(7, 7)
-    a, b, c, d = index[:-1, :-1].ravel(), index[1:, :-1].ravel(), index[1:, 1:].ravel(), index[:-1, 1:].ravel()
-    faces = np.concatenate([np.stack([a, c, b], 1), np.stack([a, d, c], 1)])
-    box = trimesh.creation.box(extents=(0.4, 0.1, 0.4))
-    body = np.asarray(box.vertices) - [0.0, 0.05, 0.0]
-    scene = Scene((Cloth(vertices, faces, vertices[faces][..., [2, 0]], np.zeros(0, np.int64)),), body,
-                  np.asarray(box.faces, np.int64))
+    vertices, faces, pattern = sheet(height=0.01)
+    body, body_faces = slab(0.0)
+    scene = Scene((Cloth(vertices, faces, pattern, np.zeros(0, np.int64)),), body, body_faces)
     simulate_scenes([scene], DrapeSettings(min_seconds=5 / 60, max_seconds=5 / 60))
 
 
@@ -112,6 +123,13 @@ class Warming:
 
     def __init__(self, process, output, errors):
         self.process, self.output, self.errors = process, output, errors
+
+    def finished(self, log=print):
+        """True, after :meth:`wait`, once the process has ended; False while it runs."""
+        if self.process.poll() is None:
+            return False
+        self.wait(log)
+        return True
 
     def wait(self, log=print):
         """Wait for it to finish; log how long it took, or why it failed (the workers then

@@ -645,8 +645,7 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     with make_executor(workers, threads=threads) as executor, \
             Progress(len(todo), "outfits", log, name="combine") as progress:
         for _, future in as_finished(executor, tasks, progress):
-            if warming is not None and warming.process.poll() is not None:
-                warming.wait(progress.log)
+            if warming is not None and warming.finished(progress.log):
                 warming = None
             for record in future.result():
                 records[record["id"]] = record

@@ -7,24 +7,8 @@ import pytest
 
 pytest.importorskip("newton", reason="the cloth tests need newton (pip install -e '.[test]')")
 
-
-def _sheet(size=0.2, cells=6, height=0.0):
-    """A flat square of cloth at ``height`` (y up), its pattern its own (z, x) coordinates."""
-    ticks = np.linspace(-size / 2, size / 2, cells + 1)
-    x, z = np.meshgrid(ticks, ticks, indexing="ij")
-    vertices = np.stack([x.ravel(), np.full(x.size, height), z.ravel()], axis=1)
-    index = np.arange(x.size).reshape(cells + 1, cells + 1)
-    a, b, c, d = index[:-1, :-1].ravel(), index[1:, :-1].ravel(), index[1:, 1:].ravel(), index[:-1, 1:].ravel()
-    faces = np.concatenate([np.stack([a, c, b], 1), np.stack([a, d, c], 1)])  # normals +y
-    return vertices, faces, vertices[faces][..., [2, 0]]  # counter-clockwise in the flat
-
-
-def _slab(top):
-    """A closed box 0.4 x 0.1 x 0.4 m whose top face is at ``top``."""
-    import trimesh
-
-    box = trimesh.creation.box(extents=(0.4, 0.1, 0.4))
-    return np.asarray(box.vertices) + [0.0, top - 0.05, 0.0], np.asarray(box.faces, np.int64)
+# the warm-up's drape uses the same cloth and body
+from lgnprep.garments.warm import sheet as _sheet, slab as _slab  # noqa: E402
 
 
 def _drape(body_start, body_end, faces, sheet, pinned, frames):

@@ -43,5 +43,5 @@ def test_a_marked_cache_is_not_warmed_again(tmp_path, monkeypatch):
     warming.process.kill()
     warming.process.wait()
     lines = []
-    warming.wait(lines.append)
+    assert warming.finished(lines.append)
     assert "warm-up failed (exit -9" in lines[-1] and "each worker compiles them itself" in lines[-1]
