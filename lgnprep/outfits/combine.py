@@ -272,13 +272,52 @@ def _correct_held(surface, inners, held, correction, timings):
 
 def _drape_into_pose(job, surfaces, pairs, making, settings, correction, timings, motion_seconds=MOTION_SECONDS):
     """The layered drape in the job's pose, from the outfit as draped in the making pose
-    (``making``: vertices per layer, the body first and None) on the same body:
+    (``making``: vertices per layer, the body first and None) on the same body: the whole outfit,
+    its layers as they lie on one another, carried into the pose by its body moving there over
+    ``motion_seconds`` (:func:`~lgnprep.outfits.posing.body_motion`: contact and friction carry
+    the cloth, a waist held to the body point under it), left to settle, and checked
+    (:func:`_check_drape`). An outfit that does not pass is draped again in stages
+    (:func:`_drape_into_pose_in_stages`), and its record keeps why (``together_problems``).
 
-    1. each garment alone carried into the pose by its body, moved there over ``motion_seconds``
-       (:func:`~lgnprep.outfits.posing.body_motion`: contact and friction carry the cloth, a
-       waist held to the body point under it), and left to settle; the garments in one model,
-       laid apart. (Moved together, a shirt sliding down as the arms came down rubbed through the
-       held waist of the skirt over it, and the contact against held vertices never settled.)
+    ``surfaces`` are replaced; returns ``(record, problems)``."""
+    layers = job.layers
+    patterns = [layers[k]["pattern"][0] for k in range(1, len(layers))]
+    body = (layers[0]["vertices"], layers[0]["faces"])
+    start = time.perf_counter()
+    frames = max(1, int(round(motion_seconds * settings.fps)))
+    motion = body_motion(job.body["phenotype"], MAKING_POSE, job.pose, frames)
+    _tick(timings, "body motion", start)
+    if len(layers) > 2:
+        start = time.perf_counter()
+        scene = outfit_scene([(making[k], layers[k]["faces"], layers[k]["category"]) for k in range(1, len(layers))],
+                             patterns, body, motion=motion)
+        (draped,), (report,) = simulate_scenes([scene], settings)
+        _tick(timings, "layered drape", start)
+        carried = [surfaces[k].with_vertices(draped[k - 1]) for k in range(1, len(layers))]
+        unsettled = [] if report["settled"] else [
+            f"not settled in the pose, {report['settled_fraction'] * 100:.1f}% of the vertices slower than "
+            f"{settings.settle_speed * 100:.0f} cm/s after {report['simulated_seconds']:.1f} s"]
+        tried = [surfaces[0]] + carried
+        record, checked = _check_drape(job, tried, settings, timings)
+        if not unsettled + checked:
+            surfaces[1:] = tried[1:]
+            record["stages"] = [report]
+            record["from_pose"] = MAKING_POSE
+            record["carried"] = "together"
+            return record, []
+        record, problems = _drape_into_pose_in_stages(job, surfaces, pairs, making, settings, correction, timings,
+                                                      motion)
+        record["together_problems"] = unsettled + checked
+        return record, problems
+    return _drape_into_pose_in_stages(job, surfaces, pairs, making, settings, correction, timings, motion)
+
+
+def _drape_into_pose_in_stages(job, surfaces, pairs, making, settings, correction, timings, motion):
+    """The layered drape in the job's pose in stages (:func:`_drape_into_pose`'s fallback, and the
+    drape of a one-garment outfit), the body moving as ``motion`` (frames):
+
+    1. each garment alone carried into the pose by its body and left to settle; the garments in
+       one model, laid apart;
     2. inside out, each garment pushed outside the ones it covers (``correction``: the arguments
        of :func:`correct_and_untangle` after the inners);
     3. the whole outfit draped together on the posed body, every layer resting on those under it.
@@ -288,10 +327,6 @@ def _drape_into_pose(job, surfaces, pairs, making, settings, correction, timings
     names = [f"layer {k} ({layers[k]['name']})" for k in range(1, len(layers))]
     patterns = [layers[k]["pattern"][0] for k in range(1, len(layers))]
     body = (layers[0]["vertices"], layers[0]["faces"])
-    start = time.perf_counter()
-    frames = max(1, int(round(motion_seconds * settings.fps)))
-    motion = body_motion(job.body["phenotype"], MAKING_POSE, job.pose, frames)
-    _tick(timings, "body motion", start)
     start = time.perf_counter()
     scenes = [outfit_scene([(making[k], layers[k]["faces"], layers[k]["category"])], [patterns[k - 1]], body,
                            motion=motion) for k in range(1, len(layers))]
@@ -325,6 +360,7 @@ def _drape_into_pose(job, surfaces, pairs, making, settings, correction, timings
     record, checked = _check_drape(job, surfaces, settings, timings)
     record["stages"] = reports + ([together] if together else [])
     record["from_pose"] = MAKING_POSE
+    record["carried"] = "in stages"
     return record, problems + checked
 
 

@@ -5,8 +5,9 @@ The outfit is first draped in the making pose (the T-pose of the library's drape
 (:func:`lgnprep.outfits.combine._drape_outfit`), from each library drape carried to the
 outfit's phenotype and pushed outside the layers it covers by the geometric correction
 (:mod:`lgnprep.outfits.correct`; cloth contact keeps layers apart, it cannot undo a start that
-is already tangled). Then the body moves into each of the outfit's poses and carries the cloth
-there (:func:`lgnprep.outfits.combine._drape_into_pose`; a scene with a ``motion``). The rest
+is already tangled). Then the body moves into each of the outfit's poses and carries the whole
+outfit there, its layers on one another (:func:`lgnprep.outfits.combine._drape_into_pose`; a scene
+with a ``motion``; in stages when that does not pass its checks). The rest
 shape of each garment is its pattern, *graded* for the outfit's body (:func:`grade_pattern`),
 not its start: the cloth hangs from the body and from the layers under it as cloth does. Skirts
 and pants are held at their waist. Then every layer is checked with the library's cloth limits

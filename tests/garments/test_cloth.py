@@ -415,3 +415,92 @@ def test_a_drape_into_the_pose_that_returns_its_start_is_rejected(walk_spec, wal
                                        making=walk_making)
     assert record["status"] == "rejected"
     assert "not at rest" in record["reason"] or "inside the body" in record["reason"], record["reason"]
+
+
+SHIRT_UNDER_SKIRT = """
+combinations:
+  - name: shirt_skirt
+    layers: [shirt, skirt]
+"""
+
+
+@pytest.fixture(scope="module")
+def tucked_spec(cloth_library, tmp_path_factory):
+    """The shirt tucked under the skirt on the default body, in the rest pose (not yet posed)."""
+    from lgnprep.outfits.plan import parse_body_params, plan_specs
+
+    root, _, _, _ = cloth_library
+    rules = tmp_path_factory.mktemp("tucked") / "rules.yaml"
+    rules.write_text(SHIRT_UNDER_SKIRT)
+    return plan_specs(root / "lib", ["rest"], 1, 0, parse_body_params("default"), rules, log=lambda message: None)[0]
+
+
+@pytest.fixture(scope="module")
+def tucked_making(tucked_spec):
+    """That outfit draped in the making pose (the T-pose), inside out."""
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.outfits.combine import making_drape
+
+    making, _, _ = making_drape(tucked_spec, clearance=0.003, max_iterations=60, rings=6,
+                                reject_self_intersections=True, drape=DrapeSettings(max_seconds=2.5))
+    return making
+
+
+def test_a_layered_outfit_is_carried_into_its_pose_together_first(tucked_spec, tucked_making):
+    """The shirt under the skirt, as draped on one another in the T-pose, is carried into the
+    rest pose together by the moving body first: one model with both garments. In this 4.5 cm
+    cloth the shirt goes on moving where it lies between the body and the skirt's held waist
+    (measured: 81% of the vertices under 2 cm/s after 3.5 s; let go, the waist falls and the
+    shirt comes to rest), and the rest check, which does not trust the simulation's report,
+    says so: the outfit is draped again in stages, and the record keeps why. (The demo's 3 cm
+    shirt-under-skirt outfits and a [shirt, pant, coat] outfit pass together: docs/outfits.md.)"""
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.outfits import combine
+    from lgnprep.outfits.posing import Posing, pose_job
+
+    assert tucked_making is not None and tucked_making["problems"] == [], tucked_making["problems"]
+    job = pose_job(tucked_spec, Posing())
+    assert [layer["category"] for layer in job.layers] == ["body", "shirt", "skirt"]
+    calls = []
+    simulate = combine.simulate_scenes
+
+    def spy(scenes, settings, *args, **kwargs):
+        calls.append([len(scene.cloths) for scene in scenes])
+        return simulate(scenes, settings, *args, **kwargs)
+
+    combine.simulate_scenes = spy
+    try:
+        _, record = combine.correct_outfit(job, drape=DrapeSettings(max_seconds=2.5), making=tucked_making)
+    finally:
+        combine.simulate_scenes = simulate
+    drape = record["drape"]
+    assert calls[0] == [2]  # the outfit together, the shirt and the skirt in one scene
+    assert drape["carried"] == "in stages" and calls[1] == [1, 1], drape.get("together_problems")
+    assert any(p.startswith("not at rest") for p in drape["together_problems"]), drape["together_problems"]
+
+
+def test_an_outfit_that_fails_together_is_draped_again_in_stages(tucked_spec, tucked_making, monkeypatch):
+    """The motion's simulation replaced by one that hands back its start (the T-pose drape on
+    the posed body) and reports it settled: the together drape fails its checks, is recorded
+    (``together_problems``), the stages are tried, and they fail too."""
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.outfits import combine
+    from lgnprep.outfits.posing import Posing, pose_job
+
+    calls = []
+
+    def no_op(scenes, settings, log=None, relax=None):
+        calls.append([len(scene.cloths) for scene in scenes])
+        report = {"settled": True, "settled_fraction": 1.0, "simulated_seconds": 1.0}
+        return [[c.vertices.copy() for c in scene.cloths] for scene in scenes], [dict(report) for _ in scenes]
+
+    monkeypatch.setattr(combine, "simulate_scenes", no_op)
+    monkeypatch.setattr(combine, "drape_layers", lambda scene, settings, log=None: (
+        [c.vertices.copy() for c in scene.cloths], {"settled": True, "settled_fraction": 1.0, "simulated_seconds": 1.0}))
+    _, record = combine.correct_outfit(pose_job(tucked_spec, Posing()), drape=DrapeSettings(max_seconds=1.5),
+                                       making=tucked_making)
+    drape = record["drape"]
+    assert calls[0] == [2] and calls[1] == [1, 1]  # the outfit together, then each garment alone
+    assert drape["carried"] == "in stages" and drape["together_problems"], drape
+    assert any("not at rest" in p or "inside the body" in p for p in drape["together_problems"])
+    assert record["status"] == "rejected"
