@@ -103,7 +103,8 @@ def correct_and_untangle(outer, inners, clearance, max_iterations, rings, timing
 
 
 def shape_change(vertices, skinned, edges):
-    """How far a layer moved from its plain skinned copy: displacement mean and max (m), and
+    """How far a layer moved from its plain skinned copy: displacement mean, 95th percentile and
+    max (m), and
     edge stretch ``|l - l_skinned| / l_skinned`` mean and max (the denominator at least a quarter
     of the median edge, so that sliver edges at the cuts do not dominate), and the displacement's
     gradient along the cloth, ``|d_a - d_b| / l_skinned`` over the edges (max and 95th
@@ -115,7 +116,8 @@ def shape_change(vertices, skinned, edges):
     floor = np.maximum(reference, 0.25 * np.median(reference))
     stretch = np.abs(length - reference) / floor
     gradient = np.linalg.norm(displacement[edges[:, 0]] - displacement[edges[:, 1]], axis=1) / floor
-    return {"displacement_mean_m": float(moved.mean()), "displacement_max_m": float(moved.max()),
+    return {"displacement_mean_m": float(moved.mean()), "displacement_p95_m": float(np.percentile(moved, 95)),
+            "displacement_max_m": float(moved.max()),
             "displacement_gradient_max": float(gradient.max()),
             "displacement_gradient_p95": float(np.percentile(gradient, 95)),
             "stretch_mean": float(stretch.mean()), "stretch_max": float(stretch.max())}
@@ -360,7 +362,7 @@ def _drape_into_pose_in_stages(job, surfaces, pairs, making, settings, correctio
     record, checked = _check_drape(job, surfaces, settings, timings)
     record["stages"] = reports + ([together] if together else [])
     record["from_pose"] = MAKING_POSE
-    record["carried"] = "in stages"
+    record["carried"] = "in stages" if len(layers) > 2 else "together"  # one garment: carried as the outfit
     return record, problems + checked
 
 
