@@ -342,28 +342,38 @@ def test_a_drape_that_returns_its_start_is_rejected(shirt_job, monkeypatch):
     assert "not at rest" in record["reason"], record["reason"]
 
 
+def _plan_one(cloth_library, folder, rules_text, pose, seed, body):
+    """The first outfit the rules ``rules_text`` draw from the test library, in ``pose`` on
+    ``body`` (body parameters), not yet posed."""
+    from lgnprep.outfits.plan import parse_body_params, plan_specs
+
+    root, _, _, _ = cloth_library
+    rules = folder / "rules.yaml"
+    rules.write_text(rules_text)
+    return plan_specs(root / "lib", [pose], 1, seed, parse_body_params(body), rules, log=lambda message: None)[0]
+
+
+def _making(spec):
+    """The outfit of ``spec`` draped in the making pose (the T-pose) on its body, inside out."""
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.outfits.combine import making_drape
+
+    making, _, _ = making_drape(spec, clearance=0.003, max_iterations=60, rings=6,
+                                reject_self_intersections=True, drape=DrapeSettings(max_seconds=2.5))
+    return making
+
+
 @pytest.fixture(scope="module")
 def walk_spec(cloth_library, tmp_path_factory):
     """The shirt alone on a heavier, taller body than the one it was made on, in the walk pose
     (not yet posed)."""
-    from lgnprep.outfits.plan import parse_body_params, plan_specs
-
-    root, _, _, _ = cloth_library
-    rules = tmp_path_factory.mktemp("walk") / "rules.yaml"
-    rules.write_text(SHIRT_ALONE)
-    return plan_specs(root / "lib", ["walk"], 1, 2, parse_body_params("weight=0.65,height=0.6"), rules,
-                      log=lambda message: None)[0]
+    return _plan_one(cloth_library, tmp_path_factory.mktemp("walk"), SHIRT_ALONE, "walk", 2, "weight=0.65,height=0.6")
 
 
 @pytest.fixture(scope="module")
 def walk_making(walk_spec):
     """That outfit draped in the making pose (the T-pose) on its body."""
-    from lgnprep.garments.drape import DrapeSettings
-    from lgnprep.outfits.combine import making_drape
-
-    making, _, _ = making_drape(walk_spec, clearance=0.003, max_iterations=60, rings=6,
-                                reject_self_intersections=True, drape=DrapeSettings(max_seconds=2.5))
-    return making
+    return _making(walk_spec)
 
 
 def test_an_outfit_is_draped_into_its_pose_by_moving_its_body(walk_spec, walk_making):
@@ -427,23 +437,13 @@ combinations:
 @pytest.fixture(scope="module")
 def tucked_spec(cloth_library, tmp_path_factory):
     """The shirt tucked under the skirt on the default body, in the rest pose (not yet posed)."""
-    from lgnprep.outfits.plan import parse_body_params, plan_specs
-
-    root, _, _, _ = cloth_library
-    rules = tmp_path_factory.mktemp("tucked") / "rules.yaml"
-    rules.write_text(SHIRT_UNDER_SKIRT)
-    return plan_specs(root / "lib", ["rest"], 1, 0, parse_body_params("default"), rules, log=lambda message: None)[0]
+    return _plan_one(cloth_library, tmp_path_factory.mktemp("tucked"), SHIRT_UNDER_SKIRT, "rest", 0, "default")
 
 
 @pytest.fixture(scope="module")
 def tucked_making(tucked_spec):
     """That outfit draped in the making pose (the T-pose), inside out."""
-    from lgnprep.garments.drape import DrapeSettings
-    from lgnprep.outfits.combine import making_drape
-
-    making, _, _ = making_drape(tucked_spec, clearance=0.003, max_iterations=60, rings=6,
-                                reject_self_intersections=True, drape=DrapeSettings(max_seconds=2.5))
-    return making
+    return _making(tucked_spec)
 
 
 def test_a_layered_outfit_is_carried_into_its_pose_together_first(tucked_spec, tucked_making):
