@@ -52,6 +52,20 @@ def test_no_heartbeat_while_lines_keep_coming():
     assert lines == ["step"] * 10
 
 
+def test_a_watch_counts_items_finished_inside_a_task_that_has_not_returned():
+    lines, finished = [], ["  o0000_rest ok", "  o0000_walk ok"]
+    progress = Progress(3, "outfits", lines.append, stream=io.StringIO(), interval=30)
+
+    def watch():  # one new item per call, then nothing
+        return [finished.pop(0)] if finished else []
+
+    progress.watch(watch)
+    time.sleep(3.5)
+    progress.close()
+    assert progress.done == 2
+    assert lines[0].startswith("  o0000_rest ok (1/3 outfits, 2 left") and lines[1].startswith("  o0000_walk ok (2/3")
+
+
 def test_a_terminal_gets_a_bar_and_the_lines_above_it():
     class Terminal(io.StringIO):
         def isatty(self):

@@ -10,6 +10,7 @@ outfit folder, or a rejection record with its reason; then the summary
 
 import functools
 import json
+import threading
 import time
 from pathlib import Path
 
@@ -680,14 +681,33 @@ def combine(library, out, config=None, seed=0, workers=1, log=print, threads=0, 
     warming = warm.start() if tasks and options["drape"] is not None else None
     if tasks:
         ensure_model_cache(log)  # once, here, before the workers start
+    # a task returns when all its poses are done; each pose is counted as soon as its record is
+    # on disk (the worker writes it), so that 7 poses do not sit at 0/70 for a quarter of an hour
+    counted, counting = set(), threading.Lock()
+
+    def count(record):
+        with counting:
+            if record["id"] in counted:
+                return None
+            line = _record_line(record, len(counted) + 1, len(todo))
+            counted.add(record["id"])
+            return line
+
+    def finished_on_disk():
+        found = (existing_record(out, job.id) for job in todo if job.id not in counted)
+        return [line for line in map(count, filter(None, found)) if line is not None]
+
     with make_executor(workers, threads=threads) as executor, \
             Progress(len(todo), "outfits", log, name="combine") as progress:
+        progress.watch(finished_on_disk)
         for _, future in as_finished(executor, tasks, progress):
             if warming is not None and warming.finished(progress.log):
                 warming = None
             for record in future.result():
                 records[record["id"]] = record
-                progress.advance(line=_record_line(record, progress.done + 1, len(todo)))
+                line = count(record)
+                if line is not None:
+                    progress.advance(line=line)
     if warming is not None:
         warming.wait(log)
     ordered = [records[job.id] for job in jobs]
@@ -720,7 +740,7 @@ def _record_line(record, number, total):
     return (f"  [{number}/{total}] {record['id']} {record['status']}: penetration "
             f"{worst * 1000:.1f} -> {after * 1000:.3f} mm"
             + (f", moved at most {moved['max_m'] * 100:.1f} cm (gradient {moved['gradient_max']:.2f})" if moved else "")
-            + f", {record['seconds']:.1f} s"
+            + (f", {record['seconds']:.1f} s" if "seconds" in record else "")  # not in the record on disk
             + (f" ({record['reason']})" if record["reason"] else ""))
 
 

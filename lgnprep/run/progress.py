@@ -33,7 +33,9 @@ class Progress:
     the bar's stream (stderr); ``interval``: seconds of silence before a plain line; ``name``:
     the stage, at the head of every plain line. :meth:`working` tells it what is in hand (a
     callable returning labels, e.g. the garments whose futures are running), so that the
-    heartbeat names it. Use as a context manager, or call :meth:`close`.
+    heartbeat names it. :meth:`watch` gives it a way to learn of items finished inside a task
+    that returns later (an outfit's poses, written one by one by a worker). Use as a context
+    manager, or call :meth:`close`.
     """
 
     def __init__(self, total, what, log=print, stream=None, interval=HEARTBEAT_SECONDS, name=None,
@@ -45,6 +47,7 @@ class Progress:
         self.interval = float(interval)
         self.started = self._last = clock()
         self._working = None
+        self._watch = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self.bar = None
@@ -62,6 +65,11 @@ class Progress:
     def working(self, labels):
         """``labels``: a callable returning the items in hand (strings), read at each heartbeat."""
         self._working = labels
+
+    def watch(self, finished):
+        """``finished``: a callable returning the lines of items finished since its last call (it
+        counts each item once), called about every second; each line advances the count by one."""
+        self._watch = finished
 
     def log(self, line):
         """Write one of the stage's own lines (above the bar on a terminal)."""
@@ -139,6 +147,7 @@ class Progress:
     def _beat(self):
         tick = 1.0 if self.bar is not None else min(1.0, self.interval)
         while not self._stop.wait(tick):
+            self._poll()
             with self._lock:
                 if self.bar is not None:
                     self._postfix()
@@ -147,6 +156,16 @@ class Progress:
                 if self.done >= self.total or self._clock() - self._last < self.interval:
                     continue
             self.log(f"  {self.name + ': ' if self.name else ''}{self.status()}")
+
+    def _poll(self):
+        if self._watch is None:
+            return
+        try:
+            lines = self._watch()
+        except Exception:  # noqa: BLE001 - progress must never take the stage down
+            return
+        for line in lines:
+            self.advance(line=line)
 
 
 def _is_terminal(stream):

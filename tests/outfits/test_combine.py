@@ -170,6 +170,32 @@ def test_resume_skips_finished_outfits(combined, library, rules, tmp_path):
     assert seconds[redo] != read_seconds(out)[redo]
 
 
+def test_each_pose_is_counted_when_it_is_written_not_when_its_outfit_returns(combined, library, rules, tmp_path,
+                                                                            monkeypatch):
+    """An outfit's poses run as one task; each is counted once, as soon as its record is on disk."""
+    import time
+
+    from lgnprep.outfits import combine as module
+
+    out, records = combined
+    lines, run_spec = [], module.run_spec
+
+    def slow_second(spec, *args, **kwargs):
+        if spec.id == records[1]["id"]:
+            time.sleep(2.5)  # the progress polls the disk about every second meanwhile
+            lines.append("second pose starts")
+        return run_spec(spec, *args, **kwargs)
+
+    monkeypatch.setattr(module, "run_spec", slow_second)
+    module.combine(library, tmp_path / "again", poses=["rest", "walk"], count=1, seed=5, rules_path=rules,
+                   log=lines.append)
+    first = [k for k, line in enumerate(lines) if f"[1/2] {records[0]['id']}" in line]
+    second = [k for k, line in enumerate(lines) if f"[2/2] {records[1]['id']}" in line]
+    assert len(first) == 1 and len(second) == 1, lines
+    assert first[0] < lines.index("second pose starts") < second[0], lines
+    assert sum("/2]" in line for line in lines) == 2
+
+
 def test_shrunk_shirt_is_pushed_out_only_near_the_conflict(library, anny_available):
     """Pull a patch of a shirt 1 cm into the body; the correction removes it locally."""
     from lgnprep.geometry.sdf import signed_distance
