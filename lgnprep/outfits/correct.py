@@ -111,12 +111,17 @@ def correct_layer(outer, inners, clearance, max_iterations=60, rings=6, max_step
             row = np.searchsorted(probed, need)
             _merge(amount, direction, need, clearance - d[need], _towards(gradient[row], norm[row], normal[need]))
             if len(edge):
-                # lift the crossed face's corners off the inner layer, along its distance gradient
+                # lift the crossed face's corners off the inner layer, along its distance gradient,
+                # by the clearance and the depth of the edge's end that pokes through: the end
+                # on the side the face is lifted to (the other end is already below the face,
+                # however deep it lies: lifting by it moved a face 1 cm for a 0.1 mm poke)
                 face_normal = current.face_normals()[face]
                 ends = inner.vertices[inner.edges[edge]]  # (K, 2, 3)
-                depth = np.abs(np.einsum("kej,kj->ke", ends - location[:, None], face_normal)).max(axis=1)
                 row = np.searchsorted(probed, corners)
                 towards = _towards(gradient[row], norm[row], np.repeat(face_normal, 3, axis=0))
+                up = np.sign(np.einsum("kj,kj->k", towards.reshape(-1, 3, 3).sum(axis=1), face_normal))
+                side = np.einsum("kej,kj->ke", ends - location[:, None], face_normal) * np.where(up == 0, 1.0, up)[:, None]
+                depth = np.maximum(side.max(axis=1), 0.0)
                 _merge(amount, direction, corners, np.repeat(clearance + depth, 3), towards)
         constrained = amount > 0
         if not constrained.any():

@@ -44,9 +44,12 @@ def test_body_through_garment_is_corrected_locally():
     assert far.sum() > 500
     assert np.abs(corrected.vertices[far] - outer.vertices[far]).max() <= 1e-9
     # and the correction is no uniform inflation: the mid-height wall moved ~2 cm + clearance
+    # from the sphere's mesh, whose faces lie up to their centroids' depth inside r = 12 cm
     radius = np.linalg.norm(corrected.vertices[:, [0, 2]], axis=1)
     middle = np.abs(outer.vertices[:, 1]) < 0.01
-    assert radius[middle].min() >= 0.12 + 0.9 * CLEARANCE
+    facets = 0.12 - np.linalg.norm(inner.vertices[inner.faces].mean(axis=1), axis=1).min()
+    assert 0 < facets < 2e-4
+    assert 0.12 + 0.9 * CLEARANCE - facets <= radius[middle].min() <= 0.12 + 2 * CLEARANCE
 
 
 def test_inner_garment_poking_through_its_cover():
@@ -66,6 +69,34 @@ def test_inner_garment_poking_through_its_cover():
     assert 0 < moved.sum() < 0.25 * len(moved)
     outer_angle = np.arctan2(outer.vertices[:, 2], outer.vertices[:, 0])
     assert np.abs(outer_angle[moved]).max() < 1.6  # the back of the tube did not move
+
+
+def test_a_shallow_poke_lifts_the_face_by_the_poke_not_by_the_edge_below_it():
+    """A long thin spike pokes 1 mm through the middle of a coarse tube's face: the face is lifted
+    by the clearance and the 1 mm, not by the 5 cm of the spike's edge that lies under it."""
+    outer = _tube(0.10, height=0.3, sections=12, rings=7)
+    corners = outer.vertices[outer.faces[0]]
+    centre = corners.mean(axis=0)
+    normal = outer.face_normals()[0]
+    side = np.cross(normal, [0.0, 1.0, 0.0])
+    poke = 0.001
+    spike = np.array([centre + poke * normal, centre - 0.05 * normal + 0.004 * side,
+                      centre - 0.05 * normal - 0.004 * side + [0, 0.004, 0],
+                      centre - 0.05 * normal - 0.004 * side - [0, 0.004, 0]])
+    faces = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]])
+    if np.linalg.det(spike[[1, 2, 3]] - spike[0]) > 0:  # outward-facing triangles
+        faces = faces[:, ::-1]
+    inner = Surface(spike, faces, closed=True)
+    before = penetration(outer, inner)
+    assert before.crossings > 0 and before.inner_outside_m == pytest.approx(poke, abs=2e-4)
+    # steps of up to 5 cm: the lift is what was asked for, not the step's cap
+    corrected = correct_layer(outer, [inner], CLEARANCE, rings=2, max_step=0.05)
+    after = penetration(outer.with_vertices(corrected.vertices), inner)
+    assert corrected.converged and after.crossings == 0 and after.penetration_m < PENETRATION_TOLERANCE
+    moved = np.linalg.norm(corrected.vertices - outer.vertices, axis=1)
+    # the spike's distance gradient tilts the lift at the face's corners, so it takes a second
+    # step (about 7 mm in all); lifted by the edge's deep end, it moved 5 cm
+    assert CLEARANCE <= moved.max() <= 2 * (CLEARANCE + poke)
 
 
 def test_reported_depth_agrees_with_the_watertight_sdf():
