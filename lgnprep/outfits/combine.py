@@ -74,6 +74,13 @@ def _orientation_problem(layer, body):
 CLEAN_ROUNDS = 4
 
 
+def _unsettled(report, settings, where=""):
+    """The problem of a drape ``report`` that did not settle: ``not settled in the pose, 97.2%
+    of the vertices slower than 2 cm/s after 2.5 s``."""
+    return (f"not settled{' ' + where if where else ''}, {report['settled_fraction'] * 100:.1f}% of the vertices "
+            f"slower than {settings.settle_speed * 100:.0f} cm/s after {report['simulated_seconds']:.1f} s")
+
+
 def _tick(timings, key, start):
     if timings is not None:
         timings[key] = timings.get(key, 0.0) + time.perf_counter() - start
@@ -194,9 +201,7 @@ def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
             surfaces[k] = surfaces[k].with_vertices(draped[k - 1])
         stages.append(simulation)
         if not simulation["settled"]:
-            problems.append(f"{names[j - 1]}: not settled, {simulation['settled_fraction'] * 100:.1f}% of its vertices "
-                            f"slower than {settings.settle_speed * 100:.0f} cm/s after "
-                            f"{simulation['simulated_seconds']:.1f} s")
+            problems.append(f"{names[j - 1]}: {_unsettled(simulation, settings)}")
     record, checked = _check_drape(job, surfaces, settings, timings)
     record["stages"] = stages
     return record, problems + checked
@@ -297,9 +302,7 @@ def _drape_into_pose(job, surfaces, pairs, making, settings, correction, timings
         (draped,), (report,) = simulate_scenes([scene], settings)
         _tick(timings, "layered drape", start)
         carried = [surfaces[k].with_vertices(draped[k - 1]) for k in range(1, len(layers))]
-        unsettled = [] if report["settled"] else [
-            f"not settled in the pose, {report['settled_fraction'] * 100:.1f}% of the vertices slower than "
-            f"{settings.settle_speed * 100:.0f} cm/s after {report['simulated_seconds']:.1f} s"]
+        unsettled = [] if report["settled"] else [_unsettled(report, settings, "in the pose")]
         tried = [surfaces[0]] + carried
         record, checked = _check_drape(job, tried, settings, timings)
         if not unsettled + checked:
@@ -339,9 +342,7 @@ def _drape_into_pose_in_stages(job, surfaces, pairs, making, settings, correctio
     for k, (pieces, report) in enumerate(zip(moved, reports), start=1):
         surfaces[k] = surfaces[k].with_vertices(pieces[0])
         if not report["settled"]:
-            problems.append(f"{names[k - 1]}: not settled in the pose, {report['settled_fraction'] * 100:.1f}% of its "
-                            f"vertices slower than {settings.settle_speed * 100:.0f} cm/s after "
-                            f"{report['simulated_seconds']:.1f} s")
+            problems.append(f"{names[k - 1]}: {_unsettled(report, settings, 'in the pose')}")
     start = time.perf_counter()
     for j in range(2, len(layers)):
         inners = [surfaces[i] for (outer, i) in pairs if outer == j]
@@ -356,9 +357,7 @@ def _drape_into_pose_in_stages(job, surfaces, pairs, making, settings, correctio
         for k in range(1, len(layers)):
             surfaces[k] = surfaces[k].with_vertices(draped[k - 1])
         if not together["settled"]:
-            problems.append(f"not settled together in the pose, {together['settled_fraction'] * 100:.1f}% of the "
-                            f"vertices slower than {settings.settle_speed * 100:.0f} cm/s after "
-                            f"{together['simulated_seconds']:.1f} s")
+            problems.append(_unsettled(together, settings, "together in the pose"))
     _tick(timings, "layered drape", start)
     record, checked = _check_drape(job, surfaces, settings, timings)
     record["stages"] = reports + ([together] if together else [])
