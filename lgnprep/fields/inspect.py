@@ -19,22 +19,26 @@ def covering_check(data):
     """Per covering pair ``[j, i]``, over SDF samples where both GIFs are 1.
 
     Returns a list of dicts: ``near`` (samples with ``|s_i| < 1 mm`` within 5 cm of the cover
-    ``j``), ``near_violations`` (of those, how many have ``s_j >= s_i``), ``near_uncovered``
-    (near the inner surface but farther than 5 cm from the cover: not checked), ``overlap``,
-    ``holds`` (overlap samples with ``s_j < s_i``) and ``fraction`` (``holds / overlap``: a
-    statistic, SPEC.md).
+    ``j``), ``near_violations`` (of those, how many have ``s_j >= s_i`` under the cover: must be
+    0), ``near_beside`` (those with ``s_j >= s_i`` that lie beside the cover instead,
+    ``sdf/beside``: outside it on a patch of the inner layer that never passes through its
+    cloth, an arm beside a sleeveless coat; not counted), ``near_uncovered`` (near the inner
+    surface but farther than 5 cm from the cover: not checked), ``overlap``, ``holds`` (overlap
+    samples with ``s_j < s_i``) and ``fraction`` (``holds / overlap``: a statistic, SPEC.md).
     """
-    values, gif = data["sdf/values"], data["sdf/gif"]
+    values, gif, beside = data["sdf/values"], data["sdf/gif"], data["sdf/beside"]
     rows = []
     for j, i in data["covers"]:
         overlap = (gif[:, j] == 1) & (gif[:, i] == 1)
         holds = values[:, j] < values[:, i]
         near_inner = overlap & (np.abs(values[:, i]) < NEAR_INNER)
         near = near_inner & (values[:, j] < NEAR_COVER)
+        broken = near & ~holds
+        aside = broken & (beside[:, j] == 1)
         rows.append({"pair": [j, i], "overlap": int(overlap.sum()), "holds": int(holds[overlap].sum()),
                      "fraction": float(holds[overlap].mean()) if overlap.any() else float("nan"),
-                     "near": int(near.sum()), "near_violations": int((near & ~holds).sum()),
-                     "near_uncovered": int((near_inner & ~near).sum())})
+                     "near": int(near.sum()), "near_violations": int((broken & ~aside).sum()),
+                     "near_beside": int(aside.sum()), "near_uncovered": int((near_inner & ~near).sum())})
     return rows
 
 
@@ -109,6 +113,8 @@ def inspect(shard, png=None, log=print):
                 f"{row['fraction'] * 100:.1f}% of {row['overlap']} overlap samples have s_j < s_i; "
                 f"near the inner surface {row['near'] - row['near_violations']}/{row['near']} "
                 + ("ok" if ok else "FAILED")
+                + (f" ({row['near_beside']} more outside it beside the cover, not under it: not counted)"
+                   if row.get("near_beside") else "")
                 + (f" ({row['near_uncovered']} more > 5 cm from the cover, not checked)" if row["near_uncovered"] else ""))
             if not ok:
                 failures.append(f"{outfit_id}: layers {j} over {i}: {row['near_violations']} samples within "

@@ -29,7 +29,7 @@ from lgnprep.outfits.folder import load_outfit
 
 #: The sample-fields section of the config (``lgnprep.config.SampleFieldsConfig``).
 #: Datasets of one outfit in a field shard (``docs/shards.md``).
-DATASETS = ("sdf/points", "sdf/values", "sdf/gif", "sdf/source_layer", "surface/points", "surface/normals",
+DATASETS = ("sdf/points", "sdf/values", "sdf/gif", "sdf/source_layer", "sdf/beside", "surface/points", "surface/normals",
             "surface/layer", "gif/points", "gif/values", "gif/source_layer")
 #: Fast winding numbers (libigl's accuracy scale 2) are within ~4e-3 of exact (DESIGN.md):
 #: within this margin of a GIF threshold they are evaluated again at accuracy scale 4...
@@ -88,6 +88,41 @@ def check_orientation(folder, meta, layers):
             raise LgnprepError(f"{folder}/{meta['layers'][k]['mesh']}: layer {k} ({layer.category}) is inside out: "
                                "its winding number is about -1 around the body (its faces point inwards); flip its "
                                "faces, or import the garment again (lgnprep garments import turns it round)")
+
+
+def beside_flags(covers, layers, zero_sets, points, values):
+    """``sdf/beside``: (P, L) uint8, 1 at ``[p, j]`` where the point of the layers that garment
+    ``j`` covers nearest to sample ``p`` (the covered layer of smallest ``|s|`` there, and its
+    nearest vertex) lies outside ``j`` (its SDF to ``j``'s watertight remesh > 0) on a patch
+    that never passes through ``j``'s cloth (:func:`lgnprep.geometry.contact.beside_vertices`):
+    an arm beside a sleeveless coat, in the coat's GIF region, is beside it, not under it. The
+    covering check does not count such samples (:func:`lgnprep.fields.inspect.covering_check`).
+    0 elsewhere, and in the body's column."""
+    from scipy.spatial import cKDTree
+
+    from lgnprep.geometry.contact import Surface, beside_vertices
+
+    flags = np.zeros(values.shape, dtype=np.uint8)
+    surfaces = [Surface(l.vertices, l.faces, closed=k == 0) for k, l in enumerate(layers)]
+    trees = {}
+    for j in range(1, len(layers)):
+        under = sorted({int(i) for jj, i in covers if int(jj) == j and 0 <= int(i) < len(layers) and int(i) != j})
+        if not under:
+            continue
+        nearest_layer = np.asarray(under)[np.argmin(np.abs(values[:, under]), axis=1)]
+        for i in under:
+            rows = np.flatnonzero(nearest_layer == i)
+            if not len(rows):
+                continue
+            outside = signed_distance(*zero_sets[j], layers[i].vertices) > 0
+            beside = beside_vertices(surfaces[i], surfaces[j], outside)
+            if not beside.any():
+                continue
+            if i not in trees:
+                trees[i] = cKDTree(layers[i].vertices)
+            _, vertex = trees[i].query(points[rows])
+            flags[rows, j] = beside[vertex]
+    return flags
 
 
 def sample_outfit(folder, config=SampleFieldsConfig(), seed=0, timings=None):
@@ -159,6 +194,9 @@ def sample_layers(meta, layers, config=SampleFieldsConfig(), seed=0, timings=Non
         sdf_gif[:, index] = gif_values(fields[index], sdf_points)
         gif_values_[:, index] = gif_values(fields[index], gif_points)
     tick("gif", start)
+    start = clock()
+    sdf_beside = beside_flags(meta.get("covers") or [], layers, zero_sets, sdf_points, sdf_values)
+    tick("beside", start)
 
     result = {
         "meta": meta,
@@ -168,6 +206,7 @@ def sample_layers(meta, layers, config=SampleFieldsConfig(), seed=0, timings=Non
         "sdf/values": sdf_values.astype(np.float32),
         "sdf/gif": sdf_gif,
         "sdf/source_layer": np.concatenate(sdf_source),
+        "sdf/beside": sdf_beside,
         "surface/points": np.concatenate(surface_points).astype(np.float32),
         "surface/normals": np.concatenate(surface_normals).astype(np.float32),
         "surface/layer": np.concatenate(surface_layer),

@@ -328,6 +328,41 @@ class PairReport:
         return {k: (float(v) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
 
 
+def beside_vertices(inner, cover, outside):
+    """Vertices of ``inner`` (a :class:`Surface`) that lie outside ``cover`` (a garment's
+    Surface; ``outside``: bool per vertex of ``inner``, e.g. its SDF to the cover's watertight
+    remesh > 0) on a connected patch of such vertices that never passes through the cover's
+    cloth: no edge of the patch's vertices crosses a face of ``cover``. An arm beside a
+    sleeveless coat is such a patch (it leaves the coat through the armhole, where no cloth is);
+    a body poking through the coat is not. The same patch rule as :func:`penetration`'s.
+
+    Nor is a patch whose cover lies inside it: a vertex stays beside only where the cover's
+    vertex nearest to it is outside ``inner`` (winding number of ``inner`` below 0.5), so that a
+    wide tube listed under a narrow one inside it (the layers swapped) is not excused."""
+    outside = np.asarray(outside, dtype=bool)
+    n = len(inner.vertices)
+    a, b = inner.edges[:, 0], inner.edges[:, 1]
+    keep = outside[a] & outside[b]
+    graph = scipy.sparse.coo_matrix((np.ones(keep.sum()), (a[keep], b[keep])), shape=(n, n))
+    _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
+    crossing, _, _ = crossing_edges(inner, cover)
+    seeds = inner.edges[crossing].ravel()
+    seeds = seeds[outside[seeds]]
+    through = np.isin(label, np.unique(label[seeds]))
+    beside = outside & ~through
+    if beside.any():
+        from scipy.spatial import cKDTree
+
+        from lgnprep.geometry.winding import winding_number
+
+        candidates = np.flatnonzero(beside)
+        _, nearest = cKDTree(cover.vertices).query(inner.vertices[candidates])
+        points, back = np.unique(nearest, return_inverse=True)
+        enclosed = winding_number(inner.vertices, inner.faces, cover.vertices[points]) >= 0.5
+        beside[candidates[enclosed[back.ravel()]]] = False
+    return beside
+
+
 def penetration(outer, inner):
     """Max penetration depth of ``inner`` through ``outer`` (SPEC.md), measured two ways.
 

@@ -31,11 +31,12 @@ from lgnprep.errors import LgnprepError, ShardError
 from lgnprep.io.atomic import atomic_path
 from lgnprep.io.safety import is_regular_file, quote, safe_component
 
-#: 3: indicator masks sampled along the ray, without specks (2: at the midpoint of the layer's
+#: 4: ``sdf/beside`` (samples beside a garment, not under it: the covering check leaves them
+#: out); 3: indicator masks sampled along the ray, without specks (2: at the midpoint of the layer's
 #: front and back); 2: rows of the sample groups in a seeded shuffled order, Zstandard
 #: compression (1: rows in sampling order, gzip). A shard of another version is not complete
 #: (it is written again).
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 #: Compression of every dataset: Zstandard level 3, as small as gzip-4 and 3-4x faster to read
 #: and write (measured in bench/shard_codecs.py; docs/shards.md).
 COMPRESSION = "zstd"
@@ -202,6 +203,7 @@ SCHEMAS = {
     "fields": {
         "sdf/points": ("float32", ("P", 3)), "sdf/values": ("float32", ("P", "L")),
         "sdf/gif": ("uint8", ("P", "L")), "sdf/source_layer": ("int8", ("P",)),
+        "sdf/beside": ("uint8", ("P", "L")),
         "surface/points": ("float32", ("S", 3)), "surface/normals": ("float32", ("S", 3)),
         "surface/layer": ("int8", ("S",)),
         "gif/points": ("float32", ("G", 3)), "gif/values": ("uint8", ("G", "L")),

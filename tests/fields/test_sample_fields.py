@@ -68,7 +68,7 @@ def test_shards_have_the_configured_counts_and_schema(serial):
     assert names == [f"fields-0000{k}-of-00003.h5" for k in range(3)]
     assert [r["outfits"] for r in reports] == [2, 2, 1] and not any(r["failed"] for r in reports)
     with h5py.File(out / names[0], "r") as handle:
-        assert handle.attrs["schema_version"] == 3 and handle.attrs["units"] == "m"
+        assert handle.attrs["schema_version"] == 4 and handle.attrs["units"] == "m"
         assert handle.attrs["sdf_sign"] == "negative inside" and handle.attrs["complete"]
         group = handle["outfits/o0000_rest"]
         assert group["sdf/points"].dtype == np.float32 and group["sdf/values"].shape[1] == 3
@@ -86,6 +86,15 @@ def test_shards_have_the_configured_counts_and_schema(serial):
     assert (data["gif/values"][:, 0] == 1).all()
     assert data["layer_categories"] == ["body", "shirt", "coat"]
     assert data["covers"] == [[1, 0], [2, 0], [2, 1]]
+    # beside a cover: only the long shirt's ends out of the short coat (|y| > 15 cm), never the
+    # sphere inside both, and the body's column is empty
+    beside = data["sdf/beside"]
+    assert beside.shape == data["sdf/values"].shape and not beside[:, :2].any()
+    from scipy.spatial import cKDTree
+
+    shirt_v, _ = open_tube(0.15, 0.40, 48, 16)
+    _, nearest = cKDTree(shirt_v).query(data["sdf/points"][beside[:, 2] == 1])
+    assert len(nearest) > 0 and np.abs(shirt_v[nearest, 1]).min() > 0.13
 
 
 def test_sdf_values_against_references(serial):

@@ -44,9 +44,9 @@ def test_every_dataset_carries_a_checksum(untouched):
     with h5py.File(untouched / "fields-00000-of-00003.h5", "r") as handle:
         datasets = []
         handle.visititems(lambda name, item: datasets.append(item) if isinstance(item, h5py.Dataset) else None)
-        assert len(datasets) == 10
+        assert len(datasets) == 11
         assert all(d.fletcher32 for d in datasets if d.size)
-    assert check_shard(untouched / "fields-00000-of-00003.h5") == 10
+    assert check_shard(untouched / "fields-00000-of-00003.h5") == 11
 
 
 def test_a_damaged_shard_is_redone_and_named(outfits, untouched, tmp_path, capsys):
