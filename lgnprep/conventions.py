@@ -22,6 +22,12 @@ UNIT_SCALE = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001}
 W_H = 0.75
 #: Offset ``delta`` of the GIF formula.
 GIF_DELTA = 0.01
+#: The covering check (SPEC.md, ``lgnprep inspect``): samples this close to an inner surface must
+#: satisfy s_j < s_i (from the clearance)...
+COVER_NEAR_INNER = 0.001
+#: ...where the cover is near: the GIF region of a garment reaches far past its openings (the
+#: hands 29 cm from a short coat are in its GIF region, measured), and there nothing covers them.
+COVER_NEAR = 0.05
 
 
 def as_attributes():

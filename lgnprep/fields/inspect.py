@@ -4,15 +4,15 @@ from pathlib import Path
 
 import numpy as np
 
+from lgnprep import conventions
 from lgnprep.fields.sample import DATASETS, sample_layers
 from lgnprep.io.atomic import atomic_path
 from lgnprep.io.shards import check_shard, outfit_ids, read_outfit
 
-#: Samples this close to the inner surface must satisfy s_j < s_i (SPEC.md, from the clearance)...
-NEAR_INNER = 0.001
-#: ...where the cover is near: the GIF region of a garment reaches far past its openings (the
-#: hands 29 cm from a short coat are in its GIF region, measured), and there nothing covers them.
-NEAR_COVER = 0.05
+#: Samples this close to the inner surface must satisfy s_j < s_i where the cover is this near
+#: (lgnprep.conventions; sample-fields marks the samples beside a cover on the same terms).
+NEAR_INNER = conventions.COVER_NEAR_INNER
+NEAR_COVER = conventions.COVER_NEAR
 
 
 def covering_check(data):

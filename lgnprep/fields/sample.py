@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from lgnprep import conventions
 from lgnprep.config import SampleFieldsConfig
 from lgnprep.errors import LgnprepError
 from lgnprep.geometry.garment import GarmentField
@@ -90,38 +91,36 @@ def check_orientation(folder, meta, layers):
                                "faces, or import the garment again (lgnprep garments import turns it round)")
 
 
-def beside_flags(covers, layers, zero_sets, points, values):
-    """``sdf/beside``: (P, L) uint8, 1 at ``[p, j]`` where the point of the layers that garment
-    ``j`` covers nearest to sample ``p`` (the covered layer of smallest ``|s|`` there, and its
-    nearest vertex) lies outside ``j`` (its SDF to ``j``'s watertight remesh > 0) on a patch
-    that never passes through ``j``'s cloth (:func:`lgnprep.geometry.contact.beside_vertices`):
-    an arm beside a sleeveless coat, in the coat's GIF region, is beside it, not under it. The
-    covering check does not count such samples (:func:`lgnprep.fields.inspect.covering_check`).
-    0 elsewhere, and in the body's column."""
+def beside_flags(covers, layers, zero_sets, points, values, gif):
+    """``sdf/beside``: (P, L) uint8. For each covering pair ``[j, i]``, the samples the covering
+    check counts against it (within 1 mm of layer ``i``, in both GIFs, within 5 cm of ``j`` and
+    outside it: ``s_j >= s_i``) are marked 1 in ``j``'s column where the nearest vertex of ``i``
+    lies outside ``j`` (its SDF to ``j``'s watertight remesh > 0) on a patch that never passes
+    through ``j``'s cloth (:func:`lgnprep.geometry.contact.beside_vertices`): an arm beside a
+    sleeveless coat, in the coat's GIF region, is beside it, not under it, and the check does not
+    count it (:func:`lgnprep.fields.inspect.covering_check`). 0 everywhere else, and in the body's
+    column. Only pairs with such samples cost a look at the meshes (most have none)."""
     from scipy.spatial import cKDTree
 
     from lgnprep.geometry.contact import Surface, beside_vertices
 
     flags = np.zeros(values.shape, dtype=np.uint8)
-    surfaces = [Surface(l.vertices, l.faces, closed=k == 0) for k, l in enumerate(layers)]
-    trees = {}
-    for j in range(1, len(layers)):
-        under = sorted({int(i) for jj, i in covers if int(jj) == j and 0 <= int(i) < len(layers) and int(i) != j})
-        if not under:
+    n = len(layers)
+    for j, i in covers:
+        j, i = int(j), int(i)
+        if not (0 < j < n and 0 <= i < n and i != j):
             continue
-        nearest_layer = np.asarray(under)[np.argmin(np.abs(values[:, under]), axis=1)]
-        for i in under:
-            rows = np.flatnonzero(nearest_layer == i)
-            if not len(rows):
-                continue
-            outside = signed_distance(*zero_sets[j], layers[i].vertices) > 0
-            beside = beside_vertices(surfaces[i], surfaces[j], outside)
-            if not beside.any():
-                continue
-            if i not in trees:
-                trees[i] = cKDTree(layers[i].vertices)
-            _, vertex = trees[i].query(points[rows])
-            flags[rows, j] = beside[vertex]
+        counted = ((gif[:, j] == 1) & (gif[:, i] == 1) & (np.abs(values[:, i]) < conventions.COVER_NEAR_INNER)
+                   & (values[:, j] < conventions.COVER_NEAR) & (values[:, j] >= values[:, i]))
+        rows = np.flatnonzero(counted)
+        if not len(rows):
+            continue
+        outside = signed_distance(*zero_sets[j], layers[i].vertices) > 0
+        inner = Surface(layers[i].vertices, layers[i].faces, closed=i == 0)
+        beside = beside_vertices(inner, Surface(layers[j].vertices, layers[j].faces, closed=False), outside)
+        if beside.any():
+            _, vertex = cKDTree(layers[i].vertices).query(points[rows])
+            flags[rows[beside[vertex]], j] = 1
     return flags
 
 
@@ -195,7 +194,7 @@ def sample_layers(meta, layers, config=SampleFieldsConfig(), seed=0, timings=Non
         gif_values_[:, index] = gif_values(fields[index], gif_points)
     tick("gif", start)
     start = clock()
-    sdf_beside = beside_flags(meta.get("covers") or [], layers, zero_sets, sdf_points, sdf_values)
+    sdf_beside = beside_flags(meta.get("covers") or [], layers, zero_sets, sdf_points, sdf_values, sdf_gif)
     tick("beside", start)
 
     result = {

@@ -86,15 +86,20 @@ def test_shards_have_the_configured_counts_and_schema(serial):
     assert (data["gif/values"][:, 0] == 1).all()
     assert data["layer_categories"] == ["body", "shirt", "coat"]
     assert data["covers"] == [[1, 0], [2, 0], [2, 1]]
-    # beside a cover: only the long shirt's ends out of the short coat (|y| > 15 cm), never the
-    # sphere inside both, and the body's column is empty
-    beside = data["sdf/beside"]
-    assert beside.shape == data["sdf/values"].shape and not beside[:, :2].any()
+    # beside a cover: marked only at samples the covering check counts (within 1 mm of the inner
+    # layer, in both GIFs, outside the cover within 5 cm), only there at the long shirt's ends out
+    # of the short coat (|y| > 15 cm), never in the body's or the shirt's column (nothing is
+    # beside the shirt); tests/fields/test_covering.py has the cases that mark some
+    beside, values, gif = data["sdf/beside"], data["sdf/values"], data["sdf/gif"]
+    assert beside.shape == values.shape and not beside[:, :2].any()
+    counted = ((gif[:, 2] == 1) & (gif[:, 1] == 1) & (np.abs(values[:, 1]) < 1e-3) & (values[:, 2] < 0.05)
+               & (values[:, 2] >= values[:, 1]))
+    assert not (beside[:, 2] & ~counted).any()
     from scipy.spatial import cKDTree
 
     shirt_v, _ = open_tube(0.15, 0.40, 48, 16)
     _, nearest = cKDTree(shirt_v).query(data["sdf/points"][beside[:, 2] == 1])
-    assert len(nearest) > 0 and np.abs(shirt_v[nearest, 1]).min() > 0.13
+    assert (np.abs(shirt_v[nearest, 1]) > 0.13).all()
 
 
 def test_sdf_values_against_references(serial):
