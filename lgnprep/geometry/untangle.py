@@ -36,15 +36,21 @@ def neighbour_average(faces, n):
     return scipy.sparse.diags(1.0 / np.maximum(degree, 1)) @ adjacency, adjacency
 
 
-def untangle(vertices, faces, rings=2, iterations=20, max_rounds=20, mask=None):
+def untangle(vertices, faces, rings=2, iterations=20, max_rounds=20, mask=None, reference=None):
     """Relax ``vertices (V, 3)`` around their self-intersecting faces until there are none.
 
     Round ``r`` smooths ``iterations`` times the vertices within ``rings + r`` rings of a face
     that intersects another. ``mask`` (optional ``(F,) bool``) is the self-intersection mask of
-    the input, if already known. Returns :class:`Untangled`.
+    the input, if already known. ``reference`` (optional ``(V, 3)``, a fold-free shape the
+    vertices were moved from, e.g. the cloth before a correction pushed it): the displacement
+    from it is smoothed instead of the positions, which unfolds what the move folded without
+    shrinking the cloth's own shape (smoothing positions flattens a curved region towards its
+    neighbours' mean: up to 4 cm on 3 cm faces). Returns :class:`Untangled`.
     """
     vertices = np.array(vertices, dtype=np.float64, copy=True)
     faces = np.asarray(faces, dtype=np.int64)
+    if reference is not None:
+        reference = np.asarray(reference, dtype=np.float64)
     bad = self_intersection_mask(vertices, faces) if mask is None else mask
     before = int(bad.sum())
     if not before:
@@ -58,8 +64,11 @@ def untangle(vertices, faces, rings=2, iterations=20, max_rounds=20, mask=None):
         for _ in range(rings + rounds):
             region |= (adjacency @ region) > 0
         index = np.flatnonzero(region)
+        field = vertices if reference is None else vertices - reference
         for _ in range(iterations):
-            vertices[index] = 0.5 * vertices[index] + 0.5 * (average @ vertices)[index]
+            field[index] = 0.5 * field[index] + 0.5 * (average @ field)[index]
+        if reference is not None:
+            vertices = reference + field
         rounds += 1
         bad = self_intersection_mask(vertices, faces)
     moved = np.linalg.norm(vertices - original, axis=1) > 0

@@ -99,7 +99,12 @@ def correct_and_untangle(outer, inners, clearance, max_iterations, rings, timing
         _tick(timings, "correction", start)
         first = first or result
         start = time.perf_counter()
-        tangle = untangle(result.vertices, outer.faces)
+        # the push's displacement is smoothed where it folded the cloth, against the shape it
+        # pushed (smoothing the positions flattened the cloth: 4.2 cm on a shirt whose push was
+        # 1.6 cm); where that leaves a fold (the shape folded already), the positions are
+        tangle = untangle(result.vertices, outer.faces, reference=outer.vertices)
+        if tangle.faces_after:
+            tangle = untangle(result.vertices, outer.faces)
         _tick(timings, "untangle after correction", start)
         folds = max(folds, tangle.faces_before)
         untangle_rounds += tangle.rounds

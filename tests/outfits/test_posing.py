@@ -75,6 +75,27 @@ def test_untangle_removes_a_fold_and_leaves_the_rest_alone():
     assert np.array_equal(result.vertices[far], folded[far])
 
 
+def test_untangling_a_push_against_its_start_keeps_the_cloth_round():
+    """A coarse tube (5 cm radius, faces 2.6 x 3 cm: an arm's sleeve at the demo's 3 cm cloth) with
+    one vertex slid two sections round, folding its faces over their neighbours. Smoothing the
+    positions unfolds it by flattening the tube (its radius off by about 3 cm); smoothing the move
+    against the tube it came from (``reference``) unfolds it and keeps the tube within 1 mm."""
+    from lgnprep.geometry.shapes import open_tube
+    from lgnprep.geometry.triangles import self_intersection_mask
+
+    tube, faces = open_tube(0.05, 0.3, 12, 11)
+    moved = tube.copy()
+    k = 5 * 12 + 3
+    moved[k] += 2.0 * (tube[k + 1] - tube[k])
+    assert self_intersection_mask(moved, faces).sum() > 0
+    off = {}
+    for name, reference in (("positions", None), ("move", tube)):
+        result = untangle(moved, faces, reference=reference)
+        assert result.faces_after == 0 and self_intersecting_faces(result.vertices, faces) == 0
+        off[name] = np.abs(np.linalg.norm(result.vertices[:, [0, 2]], axis=1) - 0.05).max()
+    assert off["move"] < 1e-3 < 0.01 < off["positions"]
+
+
 @pytest.fixture(scope="module")
 def makehuman_outfits(tmp_path_factory, anny_available):
     from lgnprep.garments.build import import_makehuman
