@@ -328,6 +328,20 @@ class PairReport:
         return {k: (float(v) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
 
 
+def _patches_through(inner, candidate, crossing):
+    """Of ``inner``'s ``candidate`` vertices (bool), those on a connected patch of candidates that
+    holds an end of one of the ``crossing`` edges (indices into ``inner.edges``): the patches
+    that pass through the other surface."""
+    n = len(inner.vertices)
+    a, b = inner.edges[:, 0], inner.edges[:, 1]
+    keep = candidate[a] & candidate[b]
+    graph = scipy.sparse.coo_matrix((np.ones(keep.sum()), (a[keep], b[keep])), shape=(n, n))
+    _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
+    seeds = inner.edges[crossing].ravel()
+    seeds = seeds[candidate[seeds]]
+    return np.isin(label, np.unique(label[seeds])) & candidate
+
+
 def beside_vertices(inner, cover, outside):
     """Vertices of ``inner`` (a :class:`Surface`) that lie outside ``cover`` (a garment's
     Surface; ``outside``: bool per vertex of ``inner``, e.g. its SDF to the cover's watertight
@@ -340,16 +354,8 @@ def beside_vertices(inner, cover, outside):
     vertex nearest to it is outside ``inner`` (winding number of ``inner`` below 0.5), so that a
     wide tube listed under a narrow one inside it (the layers swapped) is not excused."""
     outside = np.asarray(outside, dtype=bool)
-    n = len(inner.vertices)
-    a, b = inner.edges[:, 0], inner.edges[:, 1]
-    keep = outside[a] & outside[b]
-    graph = scipy.sparse.coo_matrix((np.ones(keep.sum()), (a[keep], b[keep])), shape=(n, n))
-    _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
     crossing, _, _ = crossing_edges(inner, cover)
-    seeds = inner.edges[crossing].ravel()
-    seeds = seeds[outside[seeds]]
-    through = np.isin(label, np.unique(label[seeds]))
-    beside = outside & ~through
+    beside = outside & ~_patches_through(inner, outside, crossing)
     if beside.any():
         from scipy.spatial import cKDTree
 
@@ -390,14 +396,7 @@ def penetration(outer, inner):
     if len(inner_edges):
         e, covered, _ = shared_distance_to(outer, inner.vertices)
         candidate = covered & (e > 0)
-        a, b = inner.edges[:, 0], inner.edges[:, 1]
-        keep = candidate[a] & candidate[b]
-        n = len(inner.vertices)
-        graph = scipy.sparse.coo_matrix((np.ones(keep.sum()), (a[keep], b[keep])), shape=(n, n))
-        _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
-        seeds = inner.edges[inner_edges].ravel()
-        seeds = seeds[candidate[seeds]]
-        crossed = np.isin(label, np.unique(label[seeds])) & candidate
+        crossed = _patches_through(inner, candidate, inner_edges)
         if crossed.any():
             inner_outside = float(e[crossed].max())
     return PairReport(

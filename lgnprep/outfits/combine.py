@@ -101,7 +101,7 @@ def correct_and_untangle(outer, inners, clearance, max_iterations, rings, timing
         start = time.perf_counter()
         # the push's displacement is smoothed where it folded the cloth, against the shape it
         # pushed (smoothing the positions flattened the cloth: 4.2 cm on a shirt whose push was
-        # 1.6 cm); where that leaves a fold (the shape folded already), the positions are
+        # 1.6 cm); where that leaves a fold (the shape folded already), the positions are smoothed
         tangle = untangle(result.vertices, outer.faces, reference=outer.vertices)
         if tangle.faces_after:
             tangle = untangle(result.vertices, outer.faces)
