@@ -46,6 +46,8 @@ def register(commands):
                                                           "(then no automatic placement)")
     imp.add_argument("--place", choices=["auto", "none"],
                      help="auto: fit it onto the body (the default without --offset or --floor); none: as the file is")
+    imp.add_argument("--no-fit", dest="fit", action="store_false",
+                     help="keep the garment as placed instead of draping it on the body with the cloth simulator")
     imp.add_argument("--no-repair", dest="repair", action="store_false",
                      help="refuse a mesh that needs repair instead of repairing it")
     imp.add_argument("--expect-loops", type=int, help="boundary loops if not the category's usual count")
@@ -108,7 +110,7 @@ def _import(args):
             args.mesh, args.category, args.out, sleeve=args.sleeve, length=args.length,
             units=args.units, body=args.body, offset=parse_offset(args.offset) if args.offset else None,
             floor=args.floor, expect_loops=args.expect_loops, licence=args.licence, repair=args.repair,
-            place=args.place, max_faces=args.max_faces, log=log,
+            place=args.place, max_faces=args.max_faces, fit=args.fit, log=log,
         )
     log(f"wrote {folder}")
     return 0

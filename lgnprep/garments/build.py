@@ -378,7 +378,8 @@ def parse_body_spec(spec):
 
 def import_garment(mesh_path, category, out, sleeve=None, length=None, units=None,
                    body="anny", offset=None, floor=False, expect_loops=None,
-                   licence="unknown", source=None, repair=True, place=None, max_faces=MAX_FACES, log=None):
+                   licence="unknown", source=None, repair=True, place=None, max_faces=MAX_FACES, fit=True,
+                   log=None):
     """Clean a real garment mesh, repair it, orient it, place it on the body, bind it to the
     body and write its folder.
 
@@ -388,7 +389,10 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     * ``place``: ``"auto"`` (:func:`lgnprep.garments.place.place_on_body`; the default without
       ``offset`` or ``floor``) or ``"none"`` (where the file puts it, plus ``offset`` and ``floor``);
     * ``max_faces``: most faces (and vertices) the file may declare, checked on its header
-      (:func:`lgnprep.io.mesh.check_mesh_size`).
+      (:func:`lgnprep.io.mesh.check_mesh_size`);
+    * ``fit``: drape it on the body after its placement (:func:`lgnprep.garments.fit.fit_by_cloth`:
+      its own shape as the rest shape, let out where it lay inside the body, checked with the
+      cloth limits; written with that rest shape as ``pattern.npy``), or keep it as placed.
     """
 
     log = log or (lambda message: None)
@@ -445,12 +449,24 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
         log(f"{mesh_path}: inside out (winding number about -1 inside it): faces flipped")
     placement = None
     if place == "auto":
-        vertices, placement = place_on_body(vertices, faces, category, sleeve, person, str(mesh_path))
+        # with the fit, cloth inside the body is the fit's to let out, not a reason to refuse the placement
+        vertices, placement = place_on_body(vertices, faces, category, sleeve, person, str(mesh_path),
+                                            max_inside=1.0 if fit else None)
         log(f"{mesh_path}: placed on the body: scale {placement['scale']:.3f}, rotation "
             f"{placement['rotation_deg']:.1f} deg, looseness {placement['looseness_m'] * 100:.1f} cm, "
             f"residual {placement['median_residual_m'] * 100:.1f} cm (median)")
     else:
         vertices = vertices + shift
+    pattern = cloth_fit = None
+    if fit:
+        from lgnprep.garments.fit import fit_by_cloth
+
+        vertices, pattern, cloth_fit = fit_by_cloth(vertices, faces, category, person, name=str(mesh_path), log=log)
+        stretch = cloth_fit["stretch"]
+        log(f"{mesh_path}: fitted by the cloth simulator: {cloth_fit['before']['inside_fraction'] * 100:.0f}% inside "
+            f"the body before ({cloth_fit['let_out_vertices']} vertices let out, rest shape x{cloth_fit['rest_scale']:.3f}), "
+            f"stretch median {stretch['median']:.3f}, p95 {stretch['p95']:.3f}, "
+            f"{cloth_fit['drape']['simulated_seconds']:.1f} s simulated")
     if repair_report is not None and expect_loops is None:
         _name_openings(repair_report["openings"], vertices, faces, lines)
     bones, weights = transfer_weights(vertices, faces, person)
@@ -473,9 +489,10 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
         "placement": placement or {"offset_m": [float(v) for v in (offset if offset is not None else (0, 0, 0))],
                                    "floor": bool(floor)},
         "fit": fit_report(vertices, person),
+        **({"cloth": {"rest": "faces", **cloth_fit}} if cloth_fit else {}),
     }
     return save_garment(Path(out) / garment_id, vertices, faces, meta, bones, weights, person.bone_labels,
-                        fabric=fabric)
+                        fabric=fabric, pattern=pattern, uv=None if pattern is None else "box")
 
 
 def _name_openings(openings, vertices, faces, lines):

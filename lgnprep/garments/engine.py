@@ -34,12 +34,23 @@ from lgnprep.errors import LgnprepError
 @dataclass(frozen=True)
 class Cloth:
     """One piece of cloth: its start shape, faces, flat panels (the rest shape) and the
-    vertices held in place."""
+    vertices held in place.
+
+    ``rest``: ``"panels"`` (sewn panels: an edge whose two faces lie on different panels is a
+    seam, a hinge) or ``"faces"`` (a garment whose rest shape is its own 3-D shape, each face
+    laid flat by itself: :func:`lgnprep.garments.fit.own_shape_pattern`; no edge is a seam, and
+    every edge bends as cloth does).
+    """
 
     vertices: np.ndarray  # (V, 3) float64, metres
     faces: np.ndarray  # (F, 3) int64
     pattern: np.ndarray  # (F, 3, 2) float64: flat panel coordinates of each face corner
     pinned: np.ndarray  # (P,) int64: vertices held where they are (a skirt's waist), possibly none
+    rest: str = "panels"
+
+    def __post_init__(self):
+        if self.rest not in ("panels", "faces"):
+            raise ValueError(f"Cloth.rest: expected 'panels' or 'faces', got {self.rest!r}")
 
 
 @dataclass(frozen=True)
@@ -124,7 +135,7 @@ class _Model:
         self.scenes = scenes
         pitch = _pitch(scenes) if len(scenes) > 1 else 0.0
         self.offsets = [np.array([k * pitch, 0.0, 0.0]) for k in range(len(scenes))]
-        vertices, faces, points, indices, pinned, owner = [], [], [], [], [], []
+        vertices, faces, points, indices, pinned, owner, sewn = [], [], [], [], [], [], []
         start_vertex = start_point = 0
         for k, (scene, offset) in enumerate(zip(scenes, self.offsets)):
             for cloth in scene.cloths:
@@ -135,6 +146,7 @@ class _Model:
                 indices.append(cloth_indices + start_point)
                 pinned.append(np.asarray(cloth.pinned, np.int64) + start_vertex)
                 owner.append(np.full(len(cloth.vertices), k))
+                sewn.append(np.full(len(cloth.vertices), cloth.rest == "panels"))
                 start_vertex += len(cloth.vertices)
                 start_point += len(cloth_points)
         self.vertices = np.concatenate(vertices)
@@ -161,7 +173,8 @@ class _Model:
         # A seam is a hinge: Style3D's bending stencil takes its rest shape from the panels, and
         # across a seam the two triangles lie on different panels (their stencil mixes two flat
         # layouts), so seams bend freely. With them stiff, side seams stood out as fins.
-        self.seams = seam_edges(model.edge_indices.numpy(), self.faces, panel_indices)
+        edges = model.edge_indices.numpy()
+        self.seams = seam_edges(edges, self.faces, panel_indices) & np.concatenate(sewn)[edges[:, 2]]
         bending = model.edge_bending_properties.numpy()
         bending[self.seams] = 0.0
         model.edge_bending_properties = wp.array(bending, dtype=model.edge_bending_properties.dtype, device=device)

@@ -89,13 +89,14 @@ class Garment:
 
 
 def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhclo=None, fabric=None,
-                 pattern=None):
+                 pattern=None, uv=None):
     """Write one garment folder atomically (a temporary folder renamed when complete).
 
     ``fabric``: its fabric parameters (:func:`lgnprep.appearance.fabric.sample_fabric`).
     ``pattern``: its sewing pattern ``(F, 3, 2)``, written as ``pattern.npy``; the texture
-    coordinates are then the pattern's (the fabric follows the panels), else they are computed
-    here (:func:`lgnprep.appearance.uv.box_uv`).
+    coordinates are then the pattern's (the fabric follows the panels), else, or with
+    ``uv="box"`` (a pattern of faces laid flat one by one, which would break the print at every
+    edge), they are computed here (:func:`lgnprep.appearance.uv.box_uv`).
     """
 
     folder = Path(folder)
@@ -105,8 +106,9 @@ def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhc
         np.savez(tmp / "skinning.npz", bones=bones, weights=weights, bone_labels=np.array(bone_labels))
         if pattern is not None:
             np.save(tmp / "pattern.npy", np.asarray(pattern, dtype=np.float64))
-            np.save(tmp / "uv.npy", np.asarray(pattern, dtype=np.float32))
             meta = dict(meta, pattern="pattern.npy")
+        if pattern is not None and uv != "box":
+            np.save(tmp / "uv.npy", np.asarray(pattern, dtype=np.float32))
         else:
             np.save(tmp / "uv.npy", box_uv(np.asarray(vertices, np.float64), np.asarray(faces, np.int64)))
         if mhclo:

@@ -48,7 +48,7 @@ def library_sheet(library, out):
                       f"in {cloth['penetration_m'] * 100:.1f} cm")
         items.append((title, [(body.vertices, body.faces, preview_rgb("body")),
                               (garment.vertices, garment.faces, colour)]))
-        if garment.pattern is not None:
+        if garment.pattern is not None and (cloth or {}).get("rest") != "faces":  # a fitted import: no panels
             items.append((f"{garment.id}\n{cloth['panels'] if cloth else ''} panels", panel_meshes(garment, colour)))
     contact_sheet(out, items, columns=min(6, len(items)))
     return len(list_library(library))

@@ -65,11 +65,11 @@ def test_real_garment_imports_with_units(tmp_path, anny_available):
     from lgnprep.garments.library import load_garment
 
     path = realdata_dir() / "da_tshirt.obj"
-    folder = import_garment(path, "shirt", tmp_path, sleeve="short", units="cm", floor=True, licence="MIT")
+    folder = import_garment(path, "shirt", tmp_path, sleeve="short", units="cm", floor=True, licence="MIT", fit=False)
     garment = load_garment(folder)
     assert len(garment.vertices) == 2799 and garment.meta["source_units"] == "cm"
     with pytest.raises(LgnprepError, match=r"da_tshirt\.obj: .*--units"):
-        import_garment(path, "shirt", tmp_path, sleeve="short")
+        import_garment(path, "shirt", tmp_path, sleeve="short", fit=False)
 
 
 def test_bad_garment_inputs(tmp_path, anny_available):
@@ -79,15 +79,15 @@ def test_bad_garment_inputs(tmp_path, anny_available):
     closed = tmp_path / "ball.ply"
     trimesh.Trimesh(*sphere(), process=False).export(closed)
     with pytest.raises(LgnprepError, match=r"ball\.ply: a closed mesh .*not a garment"):
-        import_garment(closed, "shirt", tmp_path, sleeve="short")
+        import_garment(closed, "shirt", tmp_path, sleeve="short", fit=False)
     with pytest.raises(LgnprepError, match="unknown category 'hat'"):
-        import_garment(closed, "hat", tmp_path)
+        import_garment(closed, "hat", tmp_path, fit=False)
     with pytest.raises(LgnprepError, match="needs --sleeve"):
-        import_garment(closed, "coat", tmp_path)
+        import_garment(closed, "coat", tmp_path, fit=False)
     tube = tmp_path / "tube.ply"
     trimesh.Trimesh(*open_tube(), process=False).export(tube)
     with pytest.raises(LgnprepError, match=r"tube\.ply: 2 boundary loops, a shirt has 4"):
-        import_garment(tube, "shirt", tmp_path, sleeve="long")
+        import_garment(tube, "shirt", tmp_path, sleeve="long", fit=False)
 
 
 def test_library_errors_name_the_file(tmp_path, synthesized, making_body):
@@ -130,9 +130,9 @@ def test_a_flipped_garment_imports_as_the_original_and_says_so(shirt, tmp_path):
     lines = []
     kwargs = dict(sleeve="short", body="anny:pose=t_pose", place="none", log=lines.append)
     original = load_garment(import_garment(_write(tmp_path / "shirt.ply", vertices, faces), "shirt",
-                                           tmp_path / "a", **kwargs))
+                                           tmp_path / "a", **kwargs, fit=False))
     flipped = load_garment(import_garment(_write(tmp_path / "flipped.ply", vertices, faces[:, ::-1]), "shirt",
-                                          tmp_path / "b", **kwargs))
+                                          tmp_path / "b", **kwargs, fit=False))
     assert any("flipped.ply: inside out" in line and "faces flipped" in line for line in lines)
     assert not any("shirt.ply: inside out" in line for line in lines)
     assert flipped.meta["orientation"].startswith("flipped") and original.meta["orientation"] == "as in the file"
@@ -182,7 +182,7 @@ def test_a_damaged_garment_is_repaired_to_its_openings(shirt, tmp_path):
     before = mesh_topology(damaged_f, len(damaged_v))
     assert before.boundary_loops > 4 and before.components == 2 and before.non_manifold_edges == 1
     garment = load_garment(import_garment(_write(tmp_path / "damaged.ply", damaged_v, damaged_f), "shirt",
-                                          tmp_path / "lib", sleeve="short", body="anny:pose=t_pose", place="none"))
+                                          tmp_path / "lib", sleeve="short", body="anny:pose=t_pose", place="none", fit=False))
     after = mesh_topology(garment.faces, len(garment.vertices))
     assert after.boundary_loops == 4 and after.components == 1 and after.is_edge_manifold
     report = garment.meta["repair"]
@@ -198,7 +198,7 @@ def test_a_garment_that_cannot_be_repaired_is_refused_with_the_counts(shirt, tmp
     with pytest.raises(LgnprepError, match=r"torn\.ply: 5 openings \(.*no part of the body \(2\d\.\d cm across\).*\), "
                                            r"a shirt with short sleeves has 4"):
         import_garment(_write(tmp_path / "torn.ply", torn_v, torn_f), "shirt", tmp_path / "lib", sleeve="short",
-                       body="anny:pose=t_pose", place="none")
+                       body="anny:pose=t_pose", place="none", fit=False)
 
 
 def _messy(vertices, faces, seed=0):
@@ -262,7 +262,7 @@ def test_a_messy_scan_of_a_dress_repairs_into_its_four_openings(synthesized, tmp
     before = mesh_topology(faces, len(vertices))
     assert cut == 30 and before.components == 21 and before.boundary_loops > 50 and before.non_manifold_edges
     garment = load_garment(import_garment(_write(tmp_path / "scan.ply", vertices, faces), "dress", tmp_path / "lib",
-                                          sleeve="none", body="anny:pose=t_pose", place="none"))
+                                          sleeve="none", body="anny:pose=t_pose", place="none", fit=False))
     after = mesh_topology(garment.faces, len(garment.vertices))
     clean = mesh_topology(clean_f, len(clean_v))
     assert after.boundary_loops == 4 and after.components == 1 and after.is_edge_manifold
@@ -293,7 +293,7 @@ def test_a_sleeved_garment_whose_arms_share_its_top_is_refused(tmp_path, anny_av
     path = _write(tmp_path / "tube.ply", v, f)
     with pytest.raises(LgnprepError, match=r"tube\.ply: 2 openings \(.*\), a dress with short sleeves has 4; each arm "
                                            r"needs its own opening: pass --sleeve none"):
-        import_garment(path, "dress", tmp_path / "lib", sleeve="short", place="none")
+        import_garment(path, "dress", tmp_path / "lib", sleeve="short", place="none", fit=False)
 
 
 def test_a_garment_moved_off_the_body_is_placed_back(shirt, tmp_path):
@@ -307,7 +307,7 @@ def test_a_garment_moved_off_the_body_is_placed_back(shirt, tmp_path):
     centre = vertices.mean(axis=0)
     moved = 1.1 * (vertices - centre) @ turn.T + centre + [0.12, -0.06, 0.09]
     garment = load_garment(import_garment(_write(tmp_path / "moved.ply", moved, faces), "shirt", tmp_path / "lib",
-                                          sleeve="short", body="anny:pose=t_pose"))
+                                          sleeve="short", body="anny:pose=t_pose", fit=False))
     assert len(garment.vertices) == len(vertices)
     error = np.linalg.norm(garment.vertices - vertices, axis=1)
     assert np.median(error) < 0.01, np.median(error)
