@@ -11,9 +11,10 @@ moved by a similarity transform (scale, rotation, translation) in three steps:
    skirt's waist is shorter than its hem. Where the openings leave the sign open (a strapless
    top's top and hem alike in length, an open coat), it is the one nearer the file's +Y, and
    both are tried. The garment is turned upright by the shortest turn, then about +Y so that
-   its lateral openings lie along X. Its front is not read off anything: both turns (and, for a
-   garment without lateral openings, four turns a quarter apart) are tried by a quick fit of
-   step 3, and the best start is fitted in full.
+   its lateral openings lie along X. Its front is the side a top's neckline drops to, or an open
+   coat's front opening faces (:data:`FRONT_CUE_M`); where there is no such cue (bottoms,
+   strapless tops) both turns, or for a garment without lateral openings four turns a quarter
+   apart, are tried by a quick fit of step 3, and the best start is fitted in full.
 2. **Openings to landmarks.** The garment's boundary loops are named by where they are (tops:
    the neck is the highest loop, the sleeves or armholes the two most lateral ones; pants: the
    waist the highest, the legs the two lowest; skirts: waist and hem); the neck (tops) or waist
@@ -54,6 +55,10 @@ from lgnprep.geometry.sdf import DistanceTree
 MAX_RESIDUAL_M = 0.03
 MAX_INSIDE = 0.35
 SCALE_RANGE = (0.7, 1.4)
+#: Refused when an opening ends farther than this (m) from its landmark (the neck point, the arm
+#: or leg line): the garment is not where it is worn (DiffAvatar's polo placed upside down had
+#: its openings 24-29 cm off; placed right, its collar is 6.9 cm off).
+MAX_OPENING_M = 0.10
 #: Vertices used by the fit (a seeded subset of larger garments).
 FIT_VERTICES = 3000
 
@@ -216,6 +221,12 @@ def _unit(vector):
     return vector / np.linalg.norm(vector)
 
 
+#: A top's neck is the shorter of its two loops besides the sleeves when it is this much shorter
+#: than the other; otherwise it is the one nearer the sleeves (DiffAvatar's polo, repaired at its
+#: collar: neck 106 cm, hem 102 cm).
+NECK_SHORTER = 0.85
+
+
 def _lateral_pair(loops):
     """Indices ``(i, j)`` of the two loops most alike in length (sleeves, armholes or legs), or None."""
     best, pair = np.inf, None
@@ -254,6 +265,9 @@ def up_axis(vertices, faces, category, sleeve=None):
         across = _unit(centres[i] - centres[j])
         if len(rest) >= 2:  # the neck is the shorter of the other two loops, the hem the longer
             neck, hem = sorted(rest[:2], key=lambda k: lengths[k])
+            if lengths[neck] > NECK_SHORTER * lengths[hem]:  # alike (a polo's torn collar): the neck is nearer the sleeves
+                sleeves = 0.5 * (centres[i] + centres[j])
+                neck, hem = sorted(rest[:2], key=lambda k: np.linalg.norm(centres[k] - sleeves))
             up = centres[neck] - centres[hem]
         else:  # an open coat: its front loop runs from the hem up round the neck, the file's up tells which end
             front = boundary_loops(vertices, faces)[rest[0]][0][:, 0]
@@ -279,6 +293,28 @@ def _levelling(up):
     if sine < 1e-12:
         return np.eye(3) if cosine > 0 else np.diag([1.0, -1.0, -1.0])
     return scipy.spatial.transform.Rotation.from_rotvec(axis / sine * np.arctan2(sine, cosine)).as_matrix()
+
+
+#: A top's front is the side its neckline drops to (its lowest point, from the neck loop's
+#: middle: 4-11 cm towards the front for every top of the library and DiffAvatar's T-shirt, polo,
+#: dress and poncho), an open coat's the side of its front opening; a start turned the other way
+#: by more than this (m) is not tried. (By the fit alone, DiffAvatar's polo was placed back to front.)
+FRONT_CUE_M = 0.015
+
+
+def _front_offset(vertices, faces, category):
+    """How far towards +Z (m) a top's neckline drops (or an open coat's front loop lies), or
+    None for a garment without such a cue (bottoms, a strapless top)."""
+    if category not in TOPS:
+        return None
+    loops = boundary_loops(vertices, faces)
+    if category == "coat" and len(loops) == 3:
+        return float(vertices[loops[0][0][:, 0]][:, 2].mean() - vertices[:, 2].mean())
+    if len(loops) < 4:
+        return None
+    neck = max(loops, key=lambda loop: vertices[loop[0][:, 0]][:, 1].mean())[0][:, 0]
+    points = vertices[neck]
+    return float(points[np.argmin(points[:, 1]), 2] - points[:, 2].mean())
 
 
 def _anchor(named, anchor):
@@ -324,7 +360,10 @@ def place_on_body(vertices, faces, category, sleeve, body, name="garment", rng=N
         else:
             turns = tuple(np.radians([0.0, 90.0, 180.0, 270.0]))
         for theta in turns:
-            starts.append(_rotation(theta) @ level)
+            turn = _rotation(theta) @ level
+            front = _front_offset((vertices - centre) @ turn.T + centre, faces, category)
+            if front is None or front > -FRONT_CUE_M:  # the neckline's drop or a coat's opening faces +Z
+                starts.append(turn)
     fits = [_fit(vertices, faces, centre, start, category, sleeve, body, tree, targets, anchor, rng, quick=True)
             for start in starts]
     best = min(range(len(fits)), key=lambda k: fits[k][1])
@@ -337,6 +376,10 @@ def place_on_body(vertices, faces, category, sleeve, body, name="garment", rng=N
                         f"body, above {MAX_RESIDUAL_M * 100:.0f} cm")
     if report["inside_fraction"] > (MAX_INSIDE if max_inside is None else max_inside):
         problems.append(f"{report['inside_fraction'] * 100:.0f}% of it lies inside the body")
+    far = {k: v for k, v in report["openings_m"].items() if v > MAX_OPENING_M}
+    if far:
+        problems.append("openings far off their landmarks (" + ", ".join(f"{k} {v * 100:.1f} cm" for k, v in far.items())
+                        + f"; at most {MAX_OPENING_M * 100:.0f} cm)")
     if not SCALE_RANGE[0] * 1.001 <= report["scale"] <= SCALE_RANGE[1] / 1.001:
         worst = max(report["openings_m"], key=report["openings_m"].get) if report["openings_m"] else None
         problems.append(f"the fit stopped at the scale limit {report['scale']:.2f} (allowed {SCALE_RANGE[0]}-"
