@@ -103,6 +103,23 @@ def panel_points(pattern):
     return points, indices.reshape(-1)
 
 
+def laid_face_by_face(pattern):
+    """Whether a pattern lays its faces flat one by one (an imported garment's own shape,
+    :func:`lgnprep.garments.fit.own_shape_pattern`) rather than in sewn panels: more than half as
+    many panels (faces sharing a flat corner) as faces. Such a cloth has no seams, whichever
+    ``Cloth.rest`` its caller gave (an outfit's layered drape takes every garment's
+    ``pattern.npy`` as it is)."""
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
+    _, indices = panel_points(pattern)
+    count = len(pattern)
+    incidence = scipy.sparse.coo_matrix((np.ones(3 * count), (np.repeat(np.arange(count), 3), indices)),
+                                        shape=(count, indices.max() + 1)).tocsr()
+    panels, _ = scipy.sparse.csgraph.connected_components(incidence @ incidence.T, directed=False)
+    return panels > count // 2
+
+
 def seam_edges(edge_indices, faces, panel_indices):
     """``(E,) bool``: the bending stencils (newton's ``edge_indices`` rows: the two opposite
     vertices, then the edge's two) whose triangles lie on different panels: the seams."""
@@ -146,7 +163,7 @@ class _Model:
                 indices.append(cloth_indices + start_point)
                 pinned.append(np.asarray(cloth.pinned, np.int64) + start_vertex)
                 owner.append(np.full(len(cloth.vertices), k))
-                sewn.append(np.full(len(cloth.vertices), cloth.rest == "panels"))
+                sewn.append(np.full(len(cloth.vertices), cloth.rest == "panels" and not laid_face_by_face(cloth.pattern)))
                 start_vertex += len(cloth.vertices)
                 start_point += len(cloth_points)
         self.vertices = np.concatenate(vertices)

@@ -146,5 +146,8 @@ def fit_by_cloth(vertices, faces, category, body, settings=DrapeSettings(), name
         "rest_check": rest,
         "drape": drape_report,
     }
-    check_cloth(report, f"{name}: the fit on the body")
+    try:
+        check_cloth(report, f"{name}: the fit on the body")
+    except LgnprepError as error:
+        raise LgnprepError(f"{error} (--no-fit imports it as placed)") from None
     return set_off, pattern, report

@@ -84,7 +84,7 @@ def test_a_fit_whose_drape_returns_its_start_is_refused(synthesized, making_body
                               "seam_edges": 0}
 
     monkeypatch.setattr(fit, "drape", no_drape)
-    with pytest.raises(LgnprepError, match=r"shirt: the fit on the body: rejected after draping: not at rest"):
+    with pytest.raises(LgnprepError, match=r"shirt: the fit on the body: rejected after draping: not at rest.*--no-fit imports"):
         fit.fit_by_cloth(vertices, faces, "shirt", making_body, name="shirt")
 
 
@@ -95,3 +95,40 @@ def test_a_garment_too_small_to_let_out_is_refused_by_name(synthesized, making_b
     middle = vertices.mean(axis=0)
     with pytest.raises(LgnprepError, match=r"tiny: .*% of it lies inside the body, and grown by 1.4 .* still"):
         fit_by_cloth(middle + 0.45 * (vertices - middle), faces, "shirt", making_body, name="tiny")
+
+
+def test_no_fit_keeps_the_placed_garment(synthesized, tmp_path):
+    """``garments import --no-fit``: placed, not draped: no rest shape written, no fit recorded."""
+    import yaml
+
+    from lgnprep.cli import main
+
+    _, vertices, faces = synthesized["shirt", "short"]
+    path = tmp_path / "shirt.ply"
+    trimesh.Trimesh(vertices * 100.0, faces, process=False).export(path)
+    assert main(["garments", "import", str(path), "--category", "shirt", "--sleeve", "short", "--units", "cm",
+                 "--body", "anny:pose=t_pose", "--no-fit", "--out", str(tmp_path / "lib")]) == 0
+    folder = tmp_path / "lib" / "shirt"
+    meta = yaml.safe_load((folder / "garment.yaml").read_text())
+    assert "cloth" not in meta and not (folder / "pattern.npy").exists() and meta["placement"]["scale"] > 0.9
+
+
+def test_a_pattern_laid_face_by_face_has_no_seams_and_a_sewn_one_keeps_its_own(synthesized, making_body):
+    """An imported garment's rest shape in an outfit's drape (which builds every cloth as
+    panels): no edge of it is a seam; a library garment's sewn panels keep their seams."""
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.garments.engine import Cloth, Scene, _Model, laid_face_by_face
+    from lgnprep.garments.fit import own_shape_pattern
+    from lgnprep.garments.pattern import flatten, panel_labels
+    from lgnprep.garments.synth import Landmarks
+
+    _, vertices, faces = synthesized["skirt", None]
+    own = own_shape_pattern(vertices, faces)
+    sewn = flatten(vertices, faces, panel_labels(vertices, faces, "skirt", Landmarks.from_body(making_body), False),
+                   "skirt")
+    assert laid_face_by_face(own) and not laid_face_by_face(sewn)
+    none = np.zeros(0, np.int64)
+    model = _Model([Scene((Cloth(vertices, faces, own, none), Cloth(vertices + [0.0, 0.0, 1.0], faces, sewn, none)),
+                          making_body.vertices, making_body.faces)], DrapeSettings(), "cpu")
+    first = model.model.edge_indices.numpy()[:, 2] < len(vertices)
+    assert model.seams[first].sum() == 0 and model.seams[~first].sum() > 10
