@@ -4,16 +4,18 @@ about how long the rest takes.
 On a terminal (stderr a tty) it is a tqdm bar, redrawn every second, and the stage's own lines
 are written above it. Otherwise (a log file, CI) it prints plain lines: the stage's own line
 for each finished item, followed by its count and the time left, and a line at least every
-``interval`` seconds (default a minute) while nothing finishes, naming what is in hand, so
-that a log never falls silent for longer.
+``interval`` seconds (default 50 s) while nothing finishes, naming what is in hand, so
+that a log never falls silent for a minute.
 """
 
 import sys
 import threading
 import time
 
-#: Seconds of silence after which a plain-line progress says where it stands.
-HEARTBEAT_SECONDS = 60.0
+#: Seconds of silence after which a plain-line progress says where it stands. Under a minute:
+#: the line is written on the next one-second tick after the interval, later still on a
+#: loaded machine (at 60 s, a fresh clone's log of 2026-12-21 12:34 had gaps of 60.5-61.0 s).
+HEARTBEAT_SECONDS = 50.0
 
 
 def duration(seconds):
