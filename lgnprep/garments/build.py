@@ -489,10 +489,10 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
         "placement": placement or {"offset_m": [float(v) for v in (offset if offset is not None else (0, 0, 0))],
                                    "floor": bool(floor)},
         "fit": fit_report(vertices, person),
-        **({"cloth": {"rest": "faces", **cloth_fit}} if cloth_fit else {}),
+        **({"cloth": cloth_fit} if cloth_fit else {}),
     }
     return save_garment(Path(out) / garment_id, vertices, faces, meta, bones, weights, person.bone_labels,
-                        fabric=fabric, pattern=pattern, uv=None if pattern is None else "box")
+                        fabric=fabric, pattern=pattern)
 
 
 def _name_openings(openings, vertices, faces, lines):

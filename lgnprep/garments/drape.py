@@ -130,17 +130,15 @@ def _setting_number(value, low, high, where, kind):
     return kind(value)
 
 
-def drape_key(vertices, faces, pattern, pinned, body_vertices, body_faces, settings, rest="panels"):
+def drape_key(vertices, faces, pattern, pinned, body_vertices, body_faces, settings):
     """sha256 of everything a drape depends on (the cache key)."""
     digest = hashlib.sha256()
     for array in (vertices, faces, pattern, pinned, body_vertices, body_faces):
         array = np.ascontiguousarray(array)
         digest.update(f"{array.dtype.str}{array.shape}".encode())
         digest.update(array.tobytes())
-    # a cloth of sewn panels keeps the keys it had before ``rest`` was a choice
-    extra = {} if rest == "panels" else {"rest": rest}
     digest.update(json.dumps({"settings": settings.as_dict(), "engine": engine_version(),
-                              "cache": CACHE_VERSION, **extra}, sort_keys=True).encode())
+                              "cache": CACHE_VERSION}, sort_keys=True).encode())
     return digest.hexdigest()
 
 
@@ -148,8 +146,7 @@ def drape_cache_dir():
     return cache_dir() / "drape"
 
 
-def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=DrapeSettings(), log=None,
-             rest="panels"):
+def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=DrapeSettings(), log=None):
     """Drape the cloth; returns ``(vertices (V, 3) float64, report dict)``.
 
     Parameters
@@ -163,18 +160,15 @@ def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settin
         Vertices held where they are (a skirt's or a pant's waist), possibly none.
     body_vertices, body_faces
         The body, a static collider.
-    rest : str
-        ``"panels"`` or ``"faces"`` (:class:`~lgnprep.garments.engine.Cloth`).
     """
     scene = Scene((Cloth(np.asarray(vertices, np.float64), np.asarray(faces, np.int64),
-                         np.asarray(pattern, np.float64), np.asarray(pinned, np.int64), rest),),
+                         np.asarray(pattern, np.float64), np.asarray(pinned, np.int64)),),
                   np.asarray(body_vertices, np.float64), np.asarray(body_faces, np.int64))
     ((draped,),), (report,) = simulate_scenes([scene], settings, log)
     return draped, report
 
 
-def drape(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=DrapeSettings(), log=None,
-          rest="panels"):
+def drape(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=DrapeSettings(), log=None):
     """:func:`simulate`, cached by content; the report says whether it came from the cache
     (``cache``: ``hit``, ``miss``, or ``not written`` when the cache folder cannot be written).
     A cache entry that fails :func:`check_entry` is simulated again and replaced, with a line."""
@@ -184,7 +178,7 @@ def drape(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=
     pattern = np.asarray(pattern, dtype=np.float64)
     pinned = np.asarray(pinned, dtype=np.int64)
     say = log or _stderr
-    key = drape_key(vertices, faces, pattern, pinned, body_vertices, body_faces, settings, rest)
+    key = drape_key(vertices, faces, pattern, pinned, body_vertices, body_faces, settings)
     path = drape_cache_dir() / f"{key}.npz"
     if path.exists():
         try:
@@ -192,7 +186,7 @@ def drape(vertices, faces, pattern, pinned, body_vertices, body_faces, settings=
             return draped, dict(report, cache="hit", cache_key=key)
         except LgnprepError as error:
             say(f"{error}: simulated again and replaced")
-    draped, report = simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings, log, rest)
+    draped, report = simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings, log)
     return draped, dict(report, cache=_store(path, key, draped, faces, report, say), cache_key=key)
 
 

@@ -34,23 +34,13 @@ from lgnprep.errors import LgnprepError
 @dataclass(frozen=True)
 class Cloth:
     """One piece of cloth: its start shape, faces, flat panels (the rest shape) and the
-    vertices held in place.
-
-    ``rest``: ``"panels"`` (sewn panels: an edge whose two faces lie on different panels is a
-    seam, a hinge) or ``"faces"`` (a garment whose rest shape is its own 3-D shape, each face
-    laid flat by itself: :func:`lgnprep.garments.fit.own_shape_pattern`; no edge is a seam, and
-    every edge bends as cloth does).
-    """
+    vertices held in place. An edge whose two faces lie on different panels is a seam, a
+    hinge, unless the pattern lays its faces flat one by one (:func:`laid_face_by_face`)."""
 
     vertices: np.ndarray  # (V, 3) float64, metres
     faces: np.ndarray  # (F, 3) int64
     pattern: np.ndarray  # (F, 3, 2) float64: flat panel coordinates of each face corner
     pinned: np.ndarray  # (P,) int64: vertices held where they are (a skirt's waist), possibly none
-    rest: str = "panels"
-
-    def __post_init__(self):
-        if self.rest not in ("panels", "faces"):
-            raise ValueError(f"Cloth.rest: expected 'panels' or 'faces', got {self.rest!r}")
 
 
 @dataclass(frozen=True)
@@ -103,21 +93,25 @@ def panel_points(pattern):
     return points, indices.reshape(-1)
 
 
-def laid_face_by_face(pattern):
-    """Whether a pattern lays its faces flat one by one (an imported garment's own shape,
-    :func:`lgnprep.garments.fit.own_shape_pattern`) rather than in sewn panels: more than half as
-    many panels (faces sharing a flat corner) as faces. Such a cloth has no seams, whichever
-    ``Cloth.rest`` its caller gave (an outfit's layered drape takes every garment's
-    ``pattern.npy`` as it is)."""
+def pattern_panels(pattern):
+    """``(F,) int64``: the panel of each face (faces that share a flat corner are one panel)."""
     import scipy.sparse
     import scipy.sparse.csgraph
 
     _, indices = panel_points(pattern)
-    count = len(pattern)
-    incidence = scipy.sparse.coo_matrix((np.ones(3 * count), (np.repeat(np.arange(count), 3), indices)),
-                                        shape=(count, indices.max() + 1)).tocsr()
-    panels, _ = scipy.sparse.csgraph.connected_components(incidence @ incidence.T, directed=False)
-    return panels > count // 2
+    faces = len(pattern)
+    incidence = scipy.sparse.coo_matrix((np.ones(3 * faces), (np.repeat(np.arange(faces), 3), indices)),
+                                        shape=(faces, indices.max() + 1)).tocsr()
+    _, labels = scipy.sparse.csgraph.connected_components(incidence @ incidence.T, directed=False)
+    return labels.astype(np.int64)
+
+
+def laid_face_by_face(pattern):
+    """Whether a pattern lays its faces flat one by one (an imported garment's own shape,
+    :func:`lgnprep.garments.fit.own_shape_pattern`) rather than in sewn panels: more than half as
+    many panels as faces. Such a cloth has no seams: every edge bends as cloth does, in the
+    library's drape and in an outfit's alike."""
+    return pattern_panels(pattern).max() + 1 > len(pattern) // 2
 
 
 def seam_edges(edge_indices, faces, panel_indices):
@@ -163,7 +157,7 @@ class _Model:
                 indices.append(cloth_indices + start_point)
                 pinned.append(np.asarray(cloth.pinned, np.int64) + start_vertex)
                 owner.append(np.full(len(cloth.vertices), k))
-                sewn.append(np.full(len(cloth.vertices), cloth.rest == "panels" and not laid_face_by_face(cloth.pattern)))
+                sewn.append(np.full(len(cloth.vertices), not laid_face_by_face(cloth.pattern)))
                 start_vertex += len(cloth.vertices)
                 start_point += len(cloth_points)
         self.vertices = np.concatenate(vertices)

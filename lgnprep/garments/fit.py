@@ -19,8 +19,8 @@ engine, settings and checks as a synthesized garment (:mod:`lgnprep.garments.dra
 3. **Its own shape at rest.** The rest shape is the garment's own 3-D shape: each face laid flat
    by itself in its plane, the grain vertical (:func:`own_shape_pattern`), times ``rest_scale``;
    written as the garment's ``pattern.npy``, face for face, so that the outfits' stretch checks
-   apply to it as to a synthesized garment. No edge is a seam (:class:`~lgnprep.garments.engine.Cloth`
-   ``rest="faces"``): every edge bends as cloth does.
+   apply to it as to a synthesized garment. No edge is a seam
+   (:func:`~lgnprep.garments.engine.laid_face_by_face`): every edge bends as cloth does.
 4. **Draped and checked.** Gravity, the body and its own contacts; a skirt's or pant's waist held
    where it was placed. The result is checked as a synthesized garment's drape is (stretch
    against the rest shape, penetration on the simulator's result before any set-off, settling,
@@ -97,19 +97,11 @@ def let_out(vertices, faces, body, name="garment"):
                                "or placed wrongly (pass --offset, or --no-fit to keep it)")
         scale, centre = min(found, key=lambda item: item[0])
     out = grown(scale, centre)
-    distance, closest, normal = _body_side(out, body)
-    still = np.flatnonzero(distance < 0.0)
-    out[still] = closest[still] + LET_OUT_M * normal[still]
-    return out, float(scale), int(len(still))
-
-
-def _body_side(points, body):
-    import igl
-
-    distance, _, closest, normals = igl.signed_distance(
-        points, body.vertices, body.faces, igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)
-    normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
-    return np.asarray(distance, np.float64), np.asarray(closest, np.float64), normals
+    still = signed_distance(body.vertices, body.faces, out) < 0.0
+    moved = 0
+    if still.any():
+        out[still], moved = clear_body(out[still], body, LET_OUT_M)
+    return out, float(scale), moved
 
 
 def fit_by_cloth(vertices, faces, category, body, settings=DrapeSettings(), name="garment", log=None):
@@ -123,8 +115,8 @@ def fit_by_cloth(vertices, faces, category, body, settings=DrapeSettings(), name
     start, rest_scale, moved = let_out(vertices, faces, body, name)
     pattern = own_shape_pattern(vertices, faces) * rest_scale
     pinned = held_vertices(start, faces, category)
-    draped, drape_report = drape(start, faces, pattern, pinned, body.vertices, body.faces, settings, log, rest="faces")
-    rest = at_rest(Scene((Cloth(draped, faces, pattern, pinned, "faces"),), body.vertices, body.faces), settings)
+    draped, drape_report = drape(start, faces, pattern, pinned, body.vertices, body.faces, settings, log)
+    rest = at_rest(Scene((Cloth(draped, faces, pattern, pinned),), body.vertices, body.faces), settings)
     raw = signed_distance(body.vertices, body.faces, draped)  # the simulator's result, before any set-off
     set_off, nudged = clear_body(draped, body)
     after = signed_distance(body.vertices, body.faces, set_off)

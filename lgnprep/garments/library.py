@@ -32,6 +32,7 @@ from lgnprep.appearance.uv import box_uv
 from lgnprep.categories import CATEGORIES, LENGTHS, SLEEVED, SLEEVES
 from lgnprep.errors import LgnprepError
 from lgnprep.garments.drape import DrapeSettings
+from lgnprep.garments.engine import laid_face_by_face
 from lgnprep.garments.makehuman import BASE_VERTICES
 from lgnprep.io.atomic import atomic_folder, list_folders, write_png
 from lgnprep.io.checksum import sha256_file
@@ -89,14 +90,14 @@ class Garment:
 
 
 def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhclo=None, fabric=None,
-                 pattern=None, uv=None):
+                 pattern=None):
     """Write one garment folder atomically (a temporary folder renamed when complete).
 
     ``fabric``: its fabric parameters (:func:`lgnprep.appearance.fabric.sample_fabric`).
     ``pattern``: its sewing pattern ``(F, 3, 2)``, written as ``pattern.npy``; the texture
-    coordinates are then the pattern's (the fabric follows the panels), else, or with
-    ``uv="box"`` (a pattern of faces laid flat one by one, which would break the print at every
-    edge), they are computed here (:func:`lgnprep.appearance.uv.box_uv`).
+    coordinates are then the pattern's (the fabric follows the panels), else, or for a pattern
+    of faces laid flat one by one (:func:`~lgnprep.garments.engine.laid_face_by_face`: the print
+    would break at every edge), they are computed here (:func:`lgnprep.appearance.uv.box_uv`).
     """
 
     folder = Path(folder)
@@ -107,7 +108,7 @@ def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhc
         if pattern is not None:
             np.save(tmp / "pattern.npy", np.asarray(pattern, dtype=np.float64))
             meta = dict(meta, pattern="pattern.npy")
-        if pattern is not None and uv != "box":
+        if pattern is not None and not laid_face_by_face(pattern):
             np.save(tmp / "uv.npy", np.asarray(pattern, dtype=np.float32))
         else:
             np.save(tmp / "uv.npy", box_uv(np.asarray(vertices, np.float64), np.asarray(faces, np.int64)))

@@ -32,7 +32,7 @@ garment of the library moved to the pelvis's origin, turned by any angle about t
 tilted by up to 10 degrees and scaled by 0.85-1.15 is placed the same from every frame, and
 back within 1 cm (median vertex distance) of where it was made for the fitted garments
 (shirts, pants, the sleeveless and long-sleeved dresses, the skirt). The loose ones (coats,
-the short-sleeved dress with its flared skirt) come back 2-3 cm off with their scale 7-9%
+the short-sleeved dress with its flared skirt) come back 1.4-3 cm off with their scale 7-9%
 small: the distance to the body does not pin the scale of a garment whose looseness varies
 this much.
 
@@ -144,11 +144,10 @@ def rough_offset(vertices, category, body):
 COLLAR_BAND_M = 0.03
 
 
-def _collar_and_hem(points):
-    """An open coat's front loop (hem, both front edges and neckline): the centroids of its top
-    and of its bottom :data:`COLLAR_BAND_M`."""
-    return (points[points[:, 1] > points[:, 1].max() - COLLAR_BAND_M].mean(axis=0),
-            points[points[:, 1] < points[:, 1].min() + COLLAR_BAND_M].mean(axis=0))
+def _collar(points):
+    """The top of an open coat's front loop (hem, both front edges and neckline): the centroid
+    of its points within :data:`COLLAR_BAND_M` of its highest."""
+    return points[points[:, 1] > points[:, 1].max() - COLLAR_BAND_M].mean(axis=0)
 
 
 def openings(vertices, faces, category, sleeve=None):
@@ -163,7 +162,7 @@ def openings(vertices, faces, category, sleeve=None):
     centres = np.array(loops)
     order = np.argsort(centres[:, 1])
     if category == "coat" and len(loops) == 3:
-        collar, _ = _collar_and_hem(vertices[boundary[0][0][:, 0]])
+        collar = _collar(vertices[boundary[0][0][:, 0]])
         pair = centres[1:]
         return {"collar": collar, "left sleeve": pair[np.argmax(pair[:, 0])],
                 "right sleeve": pair[np.argmin(pair[:, 0])]}
@@ -212,11 +211,6 @@ def _residual(point, target):
     return offset - (offset @ unit) * unit
 
 
-def _loops(vertices, faces):
-    """``[(centroid (3,), perimeter m), ...]`` of the garment's boundary loops, longest first."""
-    return [(vertices[half[:, 0]].mean(axis=0), length) for half, length in boundary_loops(vertices, faces)]
-
-
 def _unit(vector):
     return vector / np.linalg.norm(vector)
 
@@ -243,12 +237,12 @@ def up_axis(vertices, faces, category, sleeve=None):
     """``(up (3,), sure)``: the garment's up direction in the file's frame, read off its openings
     (module docstring, "From any frame"), and whether the openings decide its sign; where they do
     not, the sign is the one nearer the file's +Y."""
-    loops = _loops(vertices, faces)
+    loops = boundary_loops(vertices, faces)  # longest first
     file_up = np.array([0.0, 1.0, 0.0])
     if len(loops) < 2:
         return file_up, False
-    centres = np.array([c for c, _ in loops])
-    lengths = np.array([n for _, n in loops])
+    centres = np.array([vertices[half[:, 0]].mean(axis=0) for half, _ in loops])
+    lengths = np.array([length for _, length in loops])
     up, sure = None, True
     if category == "pant" and len(loops) >= 3:
         legs = [1, 2]  # the waist is the longest loop, the legs the next two
@@ -270,8 +264,7 @@ def up_axis(vertices, faces, category, sleeve=None):
                 neck, hem = sorted(rest[:2], key=lambda k: np.linalg.norm(centres[k] - sleeves))
             up = centres[neck] - centres[hem]
         else:  # an open coat: its front loop runs from the hem up round the neck, the file's up tells which end
-            front = boundary_loops(vertices, faces)[rest[0]][0][:, 0]
-            points = vertices[front]
+            points = vertices[loops[rest[0]][0][:, 0]]
             spread = points - points.mean(axis=0)
             spread = spread - np.outer(spread @ across, across)
             up = np.linalg.svd(spread, full_matrices=False)[2][0]  # along the front edges
@@ -302,12 +295,12 @@ def _levelling(up):
 FRONT_CUE_M = 0.015
 
 
-def _front_offset(vertices, faces, category):
+def _front_offset(vertices, loops, category):
     """How far towards +Z (m) a top's neckline drops (or an open coat's front loop lies), or
-    None for a garment without such a cue (bottoms, a strapless top)."""
+    None for a garment without such a cue (bottoms, a strapless top). ``loops``: its
+    :func:`~lgnprep.garments.repair.boundary_loops` (they do not change as it turns)."""
     if category not in TOPS:
         return None
-    loops = boundary_loops(vertices, faces)
     if category == "coat" and len(loops) == 3:
         return float(vertices[loops[0][0][:, 0]][:, 2].mean() - vertices[:, 2].mean())
     if len(loops) < 4:
@@ -321,7 +314,6 @@ def _anchor(named, anchor):
     """The opening that gives a start its translation: the waist of a bottom, else a coat's
     collar, a strapless top's top, or the neck."""
     return anchor or next((k for k in ("collar", "top") if k in named), "neck")
-
 
 
 #: The scale (m) of the fit's term for cloth inside the body. Without it, a fit of cloth to
@@ -341,6 +333,7 @@ def place_on_body(vertices, faces, category, sleeve, body, name="garment", rng=N
     rng = np.random.default_rng(0) if rng is None else rng
     centre = vertices.mean(axis=0)
     up, up_sure = up_axis(vertices, faces, category, sleeve)
+    loops = boundary_loops(vertices, faces)
     tree = DistanceTree(body.vertices, body.faces)
     targets = _targets(body, category, sleeve)
     anchor = "waist" if category in ("pant", "skirt") else None
@@ -361,7 +354,7 @@ def place_on_body(vertices, faces, category, sleeve, body, name="garment", rng=N
             turns = tuple(np.radians([0.0, 90.0, 180.0, 270.0]))
         for theta in turns:
             turn = _rotation(theta) @ level
-            front = _front_offset((vertices - centre) @ turn.T + centre, faces, category)
+            front = _front_offset((vertices - centre) @ turn.T + centre, loops, category)
             if front is None or front > -FRONT_CUE_M:  # the neckline's drop or a coat's opening faces +Z
                 starts.append(turn)
     fits = [_fit(vertices, faces, centre, start, category, sleeve, body, tree, targets, anchor, rng, quick=True)

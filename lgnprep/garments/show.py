@@ -3,6 +3,7 @@
 from lgnprep.appearance.fabric import face_colours
 from lgnprep.body.anny_body import make_body
 from lgnprep.categories import preview_rgb, variant_of
+from lgnprep.garments.engine import laid_face_by_face
 from lgnprep.garments.library import list_library, load_garment
 from lgnprep.garments.place import unplace
 from lgnprep.viz.meshes import contact_sheet
@@ -48,7 +49,7 @@ def library_sheet(library, out):
                       f"in {cloth['penetration_m'] * 100:.1f} cm")
         items.append((title, [(body.vertices, body.faces, preview_rgb("body")),
                               (garment.vertices, garment.faces, colour)]))
-        if garment.pattern is not None and (cloth or {}).get("rest") != "faces":  # a fitted import: no panels
+        if garment.pattern is not None and not laid_face_by_face(garment.pattern):  # a fitted import: no panels
             items.append((f"{garment.id}\n{cloth['panels'] if cloth else ''} panels", panel_meshes(garment, colour)))
     contact_sheet(out, items, columns=min(6, len(items)))
     return len(list_library(library))

@@ -17,11 +17,9 @@ vertex is set off it, and whether the result is at rest is measured by starting 
 """
 
 import numpy as np
-import scipy.sparse
-import scipy.sparse.csgraph
 
 from lgnprep.garments.cloth import BODY_CLEARANCE, LIMITS, clear_body, held_vertices, stretch_problems
-from lgnprep.garments.engine import Cloth, Scene, at_rest, panel_points, simulate_scenes
+from lgnprep.garments.engine import Cloth, Scene, at_rest, pattern_panels, simulate_scenes
 from lgnprep.garments.pattern import stretch_summary
 from lgnprep.geometry import signed_distance
 from lgnprep.geometry.triangles import self_intersecting_faces
@@ -34,16 +32,6 @@ from lgnprep.geometry.triangles import self_intersecting_faces
 #: sleeveless coat of the [shirt, pant, coat] rules fell 5 m in the joint drape; only the settle
 #: check had seen it, as "58.3% settled").
 OUTFIT_LIMITS = dict(LIMITS, off_body_median_m=0.25)
-
-
-def pattern_panels(pattern):
-    """``(F,) int64``: the panel of each face (faces that share a flat corner are one panel)."""
-    _, indices = panel_points(pattern)
-    faces = len(pattern)
-    incidence = scipy.sparse.coo_matrix((np.ones(3 * faces), (np.repeat(np.arange(faces), 3), indices)),
-                                        shape=(faces, indices.max() + 1)).tocsr()
-    _, labels = scipy.sparse.csgraph.connected_components(incidence @ incidence.T, directed=False)
-    return labels.astype(np.int64)
 
 
 def _metrics(points, pattern):

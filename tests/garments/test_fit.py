@@ -79,7 +79,7 @@ def test_a_fit_whose_drape_returns_its_start_is_refused(synthesized, making_body
 
     _, vertices, faces = synthesized["shirt", "short"]
 
-    def no_drape(start, faces, pattern, pinned, body_vertices, body_faces, settings, log, rest):
+    def no_drape(start, faces, pattern, pinned, body_vertices, body_faces, settings, log):
         return start.copy(), {"settled_fraction": 1.0, "simulated_seconds": 1.0, "settings": DrapeSettings().as_dict(),
                               "seam_edges": 0}
 
@@ -114,8 +114,8 @@ def test_no_fit_keeps_the_placed_garment(synthesized, tmp_path):
 
 
 def test_a_pattern_laid_face_by_face_has_no_seams_and_a_sewn_one_keeps_its_own(synthesized, making_body):
-    """An imported garment's rest shape in an outfit's drape (which builds every cloth as
-    panels): no edge of it is a seam; a library garment's sewn panels keep their seams."""
+    """An imported garment's rest shape, laid face by face: no edge of it is a seam; a library
+    garment's sewn panels keep their seams, in the same model."""
     from lgnprep.garments.drape import DrapeSettings
     from lgnprep.garments.engine import Cloth, Scene, _Model, laid_face_by_face
     from lgnprep.garments.fit import own_shape_pattern

@@ -372,7 +372,7 @@ def fake_drape(tmp_path, monkeypatch):
     monkeypatch.setattr(drape, "_UNWRITABLE", set())
     calls = []
 
-    def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings, log, rest="panels"):
+    def simulate(vertices, faces, pattern, pinned, body_vertices, body_faces, settings, log):
         calls.append(1)
         report = {"engine": "fake", "device": "cpu", "settled": True, "simulated_seconds": 1.0,
                   "settled_fraction": 1.0, "speed_at_stop_m_s": {"median": 0.0, "p95": 0.0, "max": 0.0},
