@@ -160,8 +160,13 @@ class GarmentsConfig(_Section):
     # garments draped together in one model, laid apart (the CPU's cost is in kernel launches,
     # shared: six drapes in one model cost about two alone; docs/garments.md)
     drape_batch: int = 6
+    # skirts drawn by pattern programs from the body's measurements (lgnprep.garments.design),
+    # or cut from the offset shell (the other categories are cut from the shell either way)
+    patterns: str = "shell"
 
     def check(self, where):
+        if self.patterns not in ("shell", "designed"):
+            raise ConfigError(f"{where}.patterns: {self.patterns!r}: expected shell or designed")
         _positive(where, count=self.count, spacing=self.spacing)
         _within(where, count=(self.count, 1, 10_000), spacing=(self.spacing, 0.002, 0.1),
                 edge=(self.edge, 0.005, 0.1), drape_seconds=(self.drape_seconds, 0.1, 60.0),

@@ -25,6 +25,9 @@ def register(commands):
     synth.add_argument("--spacing", type=float, help=f"grid spacing of the cut in metres "
                                                      f"(default {GarmentsConfig.spacing})")
     synth.add_argument("--edge", type=float, help=f"edge length of the cloth mesh in metres (default {GarmentsConfig.edge})")
+    synth.add_argument("--patterns", choices=("shell", "designed"),
+                       help="skirts drawn by pattern programs from the body's measurements (designed), or cut from "
+                            "the offset shell (default: the config's, shell)")
     synth.add_argument("--no-drape", action="store_true",
                        help="write the cut's offset shells, not cloth cut from patterns and draped")
     synth.add_argument("--workers", type=int,
@@ -78,7 +81,7 @@ def _synth(args):
 
     config, seed, workers = resolve(args)
     section = override(config.garments, count=args.count, spacing=args.spacing, edge=args.edge,
-                       drape=False if args.no_drape else None)
+                       drape=False if args.no_drape else None, patterns=args.patterns)
     log(f"synthesizing {section.count} garment(s) of each of {len(VARIANTS)} variants into {args.out}"
         + (f", cut from patterns and draped ({workers} at a time)" if section.drape else " (offset shells)"))
     with out_lock(args.out, "lgnprep garments synth", log):

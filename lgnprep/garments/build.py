@@ -158,7 +158,7 @@ def _cloth_meta(cloth):
         return None
 
     return {"edge_m": float(cloth.edge), "drape": cloth.drape.as_dict(), "batch": int(cloth.batch),
-            "engine": engine_version()}
+            "engine": engine_version(), **({"patterns": cloth.patterns} if cloth.patterns != "shell" else {})}
 
 
 @lru_cache(maxsize=4)
@@ -207,7 +207,8 @@ def make_garments(out, batch, todo, seed, spacing, phenotype, cloth):
                     pending.append(item)
                 continue
             _finish_garment(out, item, seed, spacing, body, params, vertices, faces,
-                            mesh_topology(faces, len(vertices)), pattern, report, cloth, mine, garment_id in todo)
+                            mesh_topology(faces, len(vertices)), pattern, report, cloth, mine, garment_id in todo,
+                            sewing=cut.sewing)
     return [(g, state[g]["folder"], state[g]["lines"], state[g]["rejected"]) for g, *_ in batch if g in todo]
 
 
@@ -215,6 +216,8 @@ def _next_cut(out, item, seed, spacing, body, distance, marks, cloth, mine, writ
     """The garment's next draw that cuts cleanly, ``(params, cut)``, or None (made already when
     there is no cloth, or no draw left). A draw whose cut fails is rejected and the next tried."""
     garment_id, category, variant, item_seed, stratum = item
+    if cloth and cloth.designed(category):
+        return _next_designed_cut(item, body, cloth, mine)
     while True:
         try:
             params, vertices, faces, topology = synthesize_garment(
@@ -236,6 +239,33 @@ def _next_cut(out, item, seed, spacing, body, distance, marks, cloth, mine, writ
                 return None
 
 
+def _next_designed_cut(item, body, cloth, mine):
+    """A designed garment's next draw that sews cleanly, ``(params, cut)``, or None (no draw left):
+    its pattern program drawn from the body's measurements (:mod:`lgnprep.garments.design`)."""
+    from lgnprep.garments.design import designed_cut
+
+    garment_id, category, variant, item_seed, _ = item
+    while True:
+        params = garment_parameters(category, variant, item_seed, mine["first"], None, True, designed=True)
+        try:
+            return params, designed_cut(body, _measurements(body), category, params, cloth.edge, garment_id)
+        except LgnprepError as error:
+            if not _rejected_draw(mine, garment_id, params, error):
+                return None
+
+
+_MEASURED = {}
+
+
+def _measurements(body):
+    """The making-pose body's measurements, once per body (:class:`lgnprep.garments.design.Measurements`)."""
+    from lgnprep.garments.design import Measurements
+
+    if id(body) not in _MEASURED:
+        _MEASURED[id(body)] = (body, Measurements(body))  # the body kept: its id is not reused
+    return _MEASURED[id(body)][1]
+
+
 def _rejected_draw(mine, garment_id, params, error):
     """Record a rejected draw; True when another draw may be tried."""
     mine["rejected"][f"{garment_id} (draw {params['attempt']})"] = str(error)
@@ -248,7 +278,7 @@ def _rejected_draw(mine, garment_id, params, error):
 
 
 def _finish_garment(out, item, seed, spacing, body, params, vertices, faces, topology, pattern, report, cloth, mine,
-                    write):
+                    write, sewing=None):
     """Skinning weights, garment.yaml and the files of a made garment (when ``write``: a garment
     of the batch made already is draped again with it, the same, and not rewritten)."""
     garment_id, category, variant, item_seed, _ = item
@@ -271,7 +301,7 @@ def _finish_garment(out, item, seed, spacing, body, params, vertices, faces, top
         **({"cloth": {**report, "config": _cloth_meta(cloth)}} if cloth else {}),
     }
     mine["folder"] = save_garment(out / garment_id, vertices, faces, meta, bones, weights, body.bone_labels,
-                                  fabric=garment_fabric(item_seed), pattern=pattern)
+                                  fabric=garment_fabric(item_seed), pattern=pattern, sewing=sewing)
     line = (f"  {garment_id}: {len(vertices)} vertices, {len(faces)} faces, {topology.boundary_loops} loops, "
             f"gap {meta['fit']['median_gap_m'] * 1e3:.1f} mm")
     if cloth:
@@ -289,10 +319,16 @@ SYNTH_ATTEMPTS = 5
 MIN_LOOSENESS_CELLS = 0.5
 
 
-def garment_parameters(category, variant, item_seed, attempt, spacing, cloth=False, stratum=None):
+def garment_parameters(category, variant, item_seed, attempt, spacing, cloth=False, stratum=None, designed=False):
     """The shape parameters of draw ``attempt`` of a garment (the looseness at least half a cell);
-    a cloth garment's cut has no wrinkles (its folds are the drape's) and may be looser."""
+    a cloth garment's cut has no wrinkles (its folds are the drape's) and may be looser.
+    ``designed``: the style parameters of its pattern program (:mod:`lgnprep.garments.design`)."""
     seed = item_seed if attempt == 0 else derive_seed(item_seed, f"attempt-{attempt}")
+    if designed:
+        from lgnprep.garments.design import design_parameters
+
+        return {"category": category, "variant": variant, "pattern": "designed",
+                **design_parameters(category, np.random.default_rng(seed)), "attempt": attempt}
     params = sample_parameters(category, variant, np.random.default_rng(seed),
                                looseness=CLOTH_LOOSENESS if cloth else None, stratum=stratum)
     params["looseness"] = max(params["looseness"], MIN_LOOSENESS_CELLS * spacing)
@@ -337,13 +373,14 @@ def _already_made(folder, item_seed, spacing, cloth=False, stratum=None):
     if not isinstance(meta, dict):
         return False
     params = meta.get("parameters") or {}
+    designed = bool(cloth) and cloth.designed(params.get("category"))
     if meta.get("seed") != item_seed or meta.get("grid_spacing_m") != float(spacing) or params != garment_parameters(
             params.get("category"), params.get("variant"), item_seed, params.get("attempt", 0), spacing, bool(cloth),
-            params.get("looseness_stratum")):
+            params.get("looseness_stratum"), designed):
         return False
     if (meta.get("cloth") or {}).get("config") != _cloth_meta(cloth):
         return False
-    if params.get("looseness_stratum") != (list(stratum) if stratum else None):
+    if not designed and params.get("looseness_stratum") != (list(stratum) if stratum else None):
         return False
     try:
         load_garment(folder)
@@ -461,9 +498,13 @@ def import_garment(mesh_path, category, out, sleeve=None, length=None, units=Non
     if fit:
         from lgnprep.garments.fit import fit_by_cloth
 
-        vertices, pattern, cloth_fit = fit_by_cloth(vertices, faces, category, person, name=str(mesh_path), log=log)
+        vertices, faces, pattern, cloth_fit = fit_by_cloth(vertices, faces, category, person, name=str(mesh_path), log=log)
         stretch = cloth_fit["stretch"]
-        log(f"{mesh_path}: fitted by the cloth simulator: {cloth_fit['before']['inside_fraction'] * 100:.0f}% inside "
+        remeshed = cloth_fit["remesh"]
+        triangles = (f"remeshed from {remeshed['faces_in_file']} faces ({remeshed['why']}) to {remeshed['faces']} at "
+                     f"{remeshed['edge_m'] * 100:.1f} cm" if remeshed["remeshed"] else f"its own {remeshed['faces']} faces")
+        log(f"{mesh_path}: fitted by the cloth simulator: {triangles}, "
+            f"{cloth_fit['before']['inside_fraction'] * 100:.0f}% inside "
             f"the body before ({cloth_fit['let_out_vertices']} vertices let out, rest shape x{cloth_fit['rest_scale']:.3f}), "
             f"stretch median {stretch['median']:.3f}, p95 {stretch['p95']:.3f}, "
             f"{cloth_fit['drape']['simulated_seconds']:.1f} s simulated")

@@ -51,6 +51,7 @@ class ClothConfig:
     edge: float = 0.02  # m, target edge length of the cloth mesh
     drape: DrapeSettings = DrapeSettings()
     batch: int = 6  # garments draped together in one model (``garments.drape_batch``)
+    patterns: str = "shell"  # or "designed": skirts from pattern programs (``garments.patterns``)
 
     @classmethod
     def of(cls, section):
@@ -59,29 +60,37 @@ class ClothConfig:
         if not section.drape:
             return False
         return cls(edge=section.edge, drape=DrapeSettings(max_seconds=section.drape_seconds),
-                   batch=section.drape_batch)
+                   batch=section.drape_batch, patterns=section.patterns)
+
+    def designed(self, category):
+        """Whether garments of ``category`` are drawn by a pattern program."""
+        from lgnprep.garments.design import PROGRAMS
+
+        return self.patterns == "designed" and category in PROGRAMS
 
 
 #: After the remesh, vertices closer than this share of the edge are merged (then remeshed again).
 SHORT_EDGE = 0.25
 
 
-def remesh(vertices, faces, edge):
+def remesh(vertices, faces, edge, merge=SHORT_EDGE):
     """Even triangles of about ``edge`` metres (pymeshlab isotropic remeshing, boundaries kept),
     without slivers: the isotropic remesh keeps the corners of the shell's openings, where the
     cut left edges of 0.1-1 mm (5-15 per top at 3 cm edges, angles down to 0.3 degrees; one such
     face of the demo's short-sleeved shirt stood at 12 times its pattern's size after the drape).
     So vertices closer than :data:`SHORT_EDGE` of the edge are merged and the mesh is remeshed
-    twice more (tested: no edge below it, every angle above 10 degrees on the demo's cuts)."""
+    twice more (tested: no edge below it, every angle above 10 degrees on the demo's cuts).
+    ``merge``: that share instead (0: no merge)."""
     import pymeshlab
 
     meshes = pymeshlab.MeshSet()
     meshes.add_mesh(pymeshlab.Mesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int32)))
     meshes.meshing_isotropic_explicit_remeshing(targetlen=pymeshlab.PureValue(edge), iterations=6, featuredeg=180)
-    meshes.meshing_merge_close_vertices(threshold=pymeshlab.PureValue(SHORT_EDGE * edge))
-    meshes.meshing_remove_null_faces()
-    meshes.meshing_remove_duplicate_faces()
-    meshes.meshing_remove_unreferenced_vertices()
+    if merge > 0:
+        meshes.meshing_merge_close_vertices(threshold=pymeshlab.PureValue(merge * edge))
+        meshes.meshing_remove_null_faces()
+        meshes.meshing_remove_duplicate_faces()
+        meshes.meshing_remove_unreferenced_vertices()
     meshes.meshing_isotropic_explicit_remeshing(targetlen=pymeshlab.PureValue(edge), iterations=2, featuredeg=180)
     mesh = meshes.current_mesh()
     return np.asarray(mesh.vertex_matrix(), np.float64), np.asarray(mesh.face_matrix(), np.int64)
@@ -165,6 +174,7 @@ class Cut:
     pattern: np.ndarray  # (F, 3, 2): the flat panels, its rest shape
     panels: np.ndarray  # (F,) panel of each face
     pinned: np.ndarray  # (P,) the waist of a skirt or pant, held
+    sewing: dict = None  # a designed pattern's readable file (lgnprep.garments.design.Pattern.as_dict)
 
     def drape_item(self, body):
         """The arguments of :func:`~lgnprep.garments.drape.drape` (and of ``drape_batch``)."""

@@ -20,6 +20,7 @@ non-negative and sum to 1, and ``cloth.config.drape`` is range-checked
 body's skeleton where the body is built (:func:`check_bone_labels`).
 """
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -90,7 +91,7 @@ class Garment:
 
 
 def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhclo=None, fabric=None,
-                 pattern=None):
+                 pattern=None, sewing=None):
     """Write one garment folder atomically (a temporary folder renamed when complete).
 
     ``fabric``: its fabric parameters (:func:`lgnprep.appearance.fabric.sample_fabric`).
@@ -98,6 +99,8 @@ def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhc
     coordinates are then the pattern's (the fabric follows the panels), else, or for a pattern
     of faces laid flat one by one (:func:`~lgnprep.garments.engine.laid_face_by_face`: the print
     would break at every edge), they are computed here (:func:`lgnprep.appearance.uv.box_uv`).
+    ``sewing``: a designed pattern's readable file (panels and stitches,
+    :meth:`lgnprep.garments.design.Pattern.as_dict`), written as ``pattern.json``.
     """
 
     folder = Path(folder)
@@ -112,6 +115,9 @@ def save_garment(folder, vertices, faces, meta, bones, weights, bone_labels, mhc
             np.save(tmp / "uv.npy", np.asarray(pattern, dtype=np.float32))
         else:
             np.save(tmp / "uv.npy", box_uv(np.asarray(vertices, np.float64), np.asarray(faces, np.int64)))
+        if sewing:
+            (tmp / "pattern.json").write_text(json.dumps(sewing, indent=1))
+            meta = dict(meta, sewing="pattern.json")
         if mhclo:
             np.savez(tmp / "mhclo.npz", **mhclo)
         if fabric:
