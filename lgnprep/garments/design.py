@@ -10,8 +10,9 @@ alike, point for point, so that sewing them is welding their points (no ease or 
 Skirts are the first category with programs (``garments synth --patterns designed``; the other
 categories keep the shell, :mod:`lgnprep.garments.synth`):
 
-* **pencil**: a front and a back panel, each a quarter of the girth plus ease: the side seam a
-  Bézier from the waist out to the hip, then straight, narrowing to the hem;
+* **straight**: a front and a back panel, each half the girth plus ease: the side seam a
+  Bézier from the hip in to the waist (square to the waist line, as a hip curve is), below the
+  hip straight, narrowing a little to the hem;
 * **A-line**: each panel a sector of an annulus (a cone's development), its flare the widening
   of the hem beyond the hip, at least what the hip needs;
 * **circle**: each panel a half annulus, the two a full circle.
@@ -31,7 +32,7 @@ outward by as much as the row is longer than the hull (a convex curve offset by 
 what the offset does not take of ``v``, so that lengths down the panel are kept too. The side
 seams of the two panels then fall on the same points, and are welded. Where a panel is a cone's
 development (the A-line) this places it at rest; a circle skirt starts as a flat disc at the
-waist and falls; a pencil skirt's waist-to-hip shaping is wrapped as it comes. The drape does
+waist and falls; a straight skirt's waist-to-hip shaping is wrapped as it comes. The drape does
 the rest, holding the waist.
 """
 
@@ -42,7 +43,7 @@ import numpy as np
 from lgnprep.errors import LgnprepError
 
 #: Skirt shapes the program draws.
-SKIRT_SHAPES = ("pencil", "a_line", "circle")
+SKIRT_SHAPES = ("straight", "a_line", "circle")
 #: The waist's ease over the body's hull (m of girth): it sits this far out all round, 2 pi x 8 mm.
 WAIST_EASE = 2.0 * np.pi * 0.008
 #: The placement's smallest offset from the body's hull (m): the cloth's contact radius and more.
@@ -218,17 +219,17 @@ def skirt_pattern(measure, params, spacing):
     hip = (measure.girth(measure.hip_y) + params["hip_ease"]) / 2.0
     design = {"shape": shape, **params, "waist_y": waist_y, "hem_y": hem_y, "length": length, "panel_waist": waist,
               "panel_hip": hip, "measurements": measure.as_dict()}
-    if shape == "pencil":
+    if shape == "straight":
         a, b, c = waist / 2.0, hip / 2.0, hip / 2.0 - params["taper"]
         hip_v = hip_drop
 
         def half(name, sign):  # the side seam, from hem to waist on the right (sign +1)
             if sign > 0:
                 return (line(f"{name}_low", [c, -length], [b, -hip_v], spacing),
-                        bezier(f"{name}_high", [[b, -hip_v], [b, -0.45 * hip_v], [0.5 * (a + b), -0.05 * hip_v], [a, 0.0]],
-                               spacing))
-            return (bezier(f"{name}_high", [[-a, 0.0], [-0.5 * (a + b), -0.05 * hip_v], [-b, -0.45 * hip_v], [-b, -hip_v]],
-                           spacing),
+                        bezier(f"{name}_high", [[b, -hip_v], [b, -0.5 * hip_v], [a + 0.35 * (b - a), -0.35 * hip_v],
+                                                [a, 0.0]], spacing))
+            return (bezier(f"{name}_high", [[-a, 0.0], [-a - 0.35 * (b - a), -0.35 * hip_v], [-b, -0.5 * hip_v],
+                                            [-b, -hip_v]], spacing),
                     line(f"{name}_low", [-b, -hip_v], [-c, -length], spacing))
 
         # one side edge each way, made of two curves: they are sewn as one (joined below)
