@@ -218,3 +218,32 @@ def stretch_summary(vertices, faces, pattern):
     ratio = edge_stretch(vertices, faces, pattern)
     p05, median, p95 = np.percentile(ratio, [5, 50, 95])
     return {"median": float(median), "p05": float(p05), "p95": float(p95), "max": float(ratio.max())}
+
+
+def rim_turning_deg(vertices, faces):
+    """``(R,)`` degrees: at every rim vertex (on a boundary loop) the angle between the rim's
+    edge into it and the edge out of it. A smooth rim of ``n`` even edges turns by about
+    ``360 / n`` at each (a regular polygon: exactly); a sawtooth rim, cut along triangle edges,
+    turns by tens of degrees back and forth."""
+    from lgnprep.garments.repair import boundary_loops
+
+    vertices = np.asarray(vertices, np.float64)
+    angles = []
+    for half_edges, _ in boundary_loops(vertices, np.asarray(faces, np.int64)):
+        following = dict(zip(half_edges[:, 0].tolist(), half_edges[:, 1].tolist()))
+        into = vertices[half_edges[:, 1]] - vertices[half_edges[:, 0]]
+        out = vertices[[following[b] for b in half_edges[:, 1].tolist()]] - vertices[half_edges[:, 1]]
+        cosine = np.einsum("ij,ij->i", into, out) / np.maximum(
+            np.linalg.norm(into, axis=1) * np.linalg.norm(out, axis=1), 1e-300)
+        angles.append(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
+    return np.concatenate(angles) if angles else np.zeros(0)
+
+
+def flat_rim_turning_deg(pattern):
+    """:func:`rim_turning_deg` of the flat panels of ``pattern`` ``(F, 3, 2)``: the outlines as
+    cut, without the drape's folds (a panel's corners turn by their angle; a curve sampled
+    evenly by its edge over its radius; a cut along triangle edges by tens of degrees)."""
+    from lgnprep.garments.engine import panel_points
+
+    points, indices = panel_points(np.asarray(pattern, np.float64))
+    return rim_turning_deg(np.c_[points, np.zeros(len(points))], indices.reshape(-1, 3))

@@ -3,6 +3,7 @@
 from lgnprep.appearance.fabric import face_colours
 from lgnprep.body.anny_body import make_body
 from lgnprep.categories import preview_rgb, variant_of
+from lgnprep.errors import LgnprepError
 from lgnprep.garments.engine import laid_face_by_face
 from lgnprep.garments.library import list_library, load_garment
 from lgnprep.garments.place import unplace
@@ -22,6 +23,82 @@ def panel_meshes(garment, colour):
     front = np.stack([corners[:, 0], corners[:, 1], zeros], axis=1)
     side = np.stack([zeros, corners[:, 1], corners[:, 0]], axis=1)
     return {"front": [(front, faces, colour)], "side": [(side, faces, colour)]}
+
+
+#: Colours of a designed garment's stitches on its panels (one per stitch, in turn).
+STITCH_RGB = ((0.9, 0.2, 0.15), (0.95, 0.7, 0.1), (0.2, 0.7, 0.3), (0.6, 0.25, 0.75), (0.1, 0.75, 0.8))
+
+
+def stitches(faces, pattern):
+    """``[(K, 2, 2, 2) flat segments per stitch]``: the sewn edges of a garment on its flat
+    panels, both sides of each (an edge of the mesh whose two faces lie on different panels),
+    grouped into stitches (runs of such edges joined at their ends), longest first."""
+    import numpy as np
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
+    from lgnprep.garments.engine import pattern_panels
+
+    faces = np.asarray(faces, np.int64)
+    panels = pattern_panels(pattern)
+    corner_edges = np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)  # (3F, 2), face-major
+    key = np.sort(corner_edges, axis=1)
+    order = np.lexsort((key[:, 1], key[:, 0]))
+    key = key[order]
+    pair = np.flatnonzero((key[1:] == key[:-1]).all(axis=1))
+    first, second = order[pair], order[pair + 1]
+    sewn = panels[first // 3] != panels[second // 3]
+    first, second, ends = first[sewn], second[sewn], key[pair][sewn]
+    if not len(ends):
+        return []
+    count = int(faces.max()) + 1
+    graph = scipy.sparse.coo_matrix((np.ones(len(ends)), (ends[:, 0], ends[:, 1])), shape=(count, count))
+    _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
+    group = label[ends[:, 0]]
+
+    def flat(edge_rows):  # (K, 2 points, 2): the corner edge's two flat points
+        face, k = edge_rows // 3, edge_rows % 3
+        return np.stack([pattern[face, k], pattern[face, (k + 1) % 3]], axis=1)
+
+    runs = [np.stack([flat(first[group == g]), flat(second[group == g])], axis=1) for g in np.unique(group)]
+    return sorted(runs, key=lambda run: -len(run))
+
+
+def _strips(segments, width, depth, view):
+    """Thin quads along flat ``segments`` ``(K, 2, 2)``, ``depth`` in front of the panels."""
+    import numpy as np
+
+    a, b = segments[:, 0], segments[:, 1]
+    along = b - a
+    normal = np.stack([-along[:, 1], along[:, 0]], axis=1)
+    normal *= width / 2 / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
+    quad = np.stack([a - normal, a + normal, b + normal, b - normal], axis=1).reshape(-1, 2)
+    zeros = np.full(len(quad), depth)
+    points = (np.stack([quad[:, 0], quad[:, 1], zeros], axis=1) if view == "front"
+              else np.stack([zeros, quad[:, 1], quad[:, 0]], axis=1))
+    base = 4 * np.arange(len(segments))[:, None]
+    faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]])
+    return points, np.concatenate([faces, faces[:, ::-1]])  # both sides
+
+
+def stitch_names(folder):
+    """The stitches of a designed garment's ``pattern.json`` as ``a.edge = b.edge`` (names of
+    letters, digits and underscores, cut to 24 characters), or [] where it has none or it does
+    not read as one."""
+    import json
+    import re
+
+    from lgnprep.io.safety import read_text
+
+    path = folder / "pattern.json"
+    if not path.is_file() or path.is_symlink():
+        return []
+    try:
+        stitches = json.loads(read_text(path, "pattern.json", 1 << 20)).get("stitches", [])
+        clean = lambda text: re.sub(r"[^A-Za-z0-9_]", "", str(text))[:24]  # noqa: E731
+        return [" = ".join(f"{clean(side['panel'])}.{clean(side['edge'])}" for side in pair) for pair in stitches[:8]]
+    except (LgnprepError, ValueError, TypeError, KeyError, AttributeError):
+        return []
 
 
 def library_sheet(library, out):
@@ -50,6 +127,18 @@ def library_sheet(library, out):
         items.append((title, [(body.vertices, body.faces, preview_rgb("body")),
                               (garment.vertices, garment.faces, colour)]))
         if garment.pattern is not None and not laid_face_by_face(garment.pattern):  # a fitted import: no panels
-            items.append((f"{garment.id}\n{cloth['panels'] if cloth else ''} panels", panel_meshes(garment, colour)))
+            views = panel_meshes(garment, colour)
+            sewn = stitches(garment.faces, garment.pattern)
+            names = stitch_names(folder)
+            if names:  # a designed garment: its stitches drawn on its panels, coloured as named
+                width = 0.25 * float(cloth["edge_m"]) if cloth and "edge_m" in cloth else 0.005
+                for k, run in enumerate(sewn):
+                    rgb = STITCH_RGB[k % len(STITCH_RGB)]
+                    for view in views:
+                        views[view].append((*_strips(run.reshape(-1, 2, 2), width, 0.002, view), rgb))
+            label = f"{garment.id}\n{cloth['panels'] if cloth else ''} panels"
+            if names:  # the colours tell the stitches apart; the names say what is sewn to what
+                label += f", {len(names)} stitches (coloured):" + "".join(f"\n{name}" for name in names)
+            items.append((label, views))
     contact_sheet(out, items, columns=min(6, len(items)))
     return len(list_library(library))

@@ -146,12 +146,14 @@ def test_a_skirt_is_sewn_round_the_body_into_one_tube(measure, making_body):
 def test_garments_synth_draws_designed_skirts_and_drapes_them(tmp_path):
     """``garments synth --patterns designed``: a library of designed skirts, each drawn, sewn,
     draped and checked with the cloth limits, written with its readable pattern; its hem hangs
-    where the program put it; a second run resumes (nothing made again)."""
+    where the program put it; its stitches are found again on the written garment and drawn on
+    the library sheet; a second run resumes (nothing made again)."""
     from lgnprep.garments.build import synth_library
     from lgnprep.garments.cloth import ClothConfig
     from lgnprep.garments.drape import DrapeSettings
     from lgnprep.garments.library import load_garment
-    from lgnprep.garments.pattern import stretch_summary
+    from lgnprep.garments.pattern import flat_rim_turning_deg, stretch_summary
+    from lgnprep.garments.show import library_sheet, stitch_names, stitches
 
     cloth = ClothConfig(edge=0.03, drape=DrapeSettings(max_seconds=3.0), patterns="designed")
     lines = []
@@ -170,6 +172,101 @@ def test_garments_synth_draws_designed_skirts_and_drapes_them(tmp_path):
         assert cloth_report["penetration_before_set_off_m"] <= 0.004
         hem = garment.vertices[:, 1].min()
         assert abs(hem - sewing["design"]["hem_y"]) < 0.06, (params["shape"], hem, sewing["design"]["hem_y"])
+        # the stitches, found again on the written garment: two side seams, each's two flat edges
+        # equal in length (within 0.5%), named as the pattern file has them
+        runs = stitches(garment.faces, garment.pattern)
+        assert len(runs) == 2
+        for run in runs:
+            one, other = (np.linalg.norm(run[:, k, 1] - run[:, k, 0], axis=1).sum() for k in (0, 1))
+            assert abs(one - other) <= 0.005 * one and one > 0.3
+        assert stitch_names(folder) == ["front.right = back.left", "front.left = back.right"]
+        # smooth outlines: on the flat panels, only their 8 corners turn by more than 30 degrees
+        assert (flat_rim_turning_deg(garment.pattern) > 30.0).sum() == 8
+    assert library_sheet(tmp_path / "lib", tmp_path / "sheet.png") == 2 and (tmp_path / "sheet.png").stat().st_size > 0
     again = []
     synth_library(tmp_path / "lib", 0, count=2, cloth=cloth, variants=[("skirt", None)], log=again.append)
     assert sum("done already" in line for line in again) == 2
+
+
+@pytest.mark.parametrize("phenotype", [{"gender": 0.0, "weight": 0.7, "height": 0.3},
+                                       {"gender": 1.0, "weight": 0.3, "height": 0.7, "muscle": 0.7},
+                                       {"age": 0.7, "proportions": 0.35, "weight": 0.6}])
+def test_the_waist_sits_at_the_bodys_waist_on_other_bodies(phenotype):
+    """Over other phenotypes, every shape's waist lies within 3 cm of the body's natural waist
+    (the spine03 joint's height), the skirt is sewn clear of the body, and its hip row holds
+    that body's hip girth."""
+    from lgnprep.body.anny_body import make_body
+    from lgnprep.garments.cloth import waist_loop
+    from lgnprep.garments.design import SKIRT_SHAPES, Measurements, row_width, sample_skirt, sew, skirt_pattern
+    from lgnprep.garments.synth import MAKING_POSE, Landmarks
+    from lgnprep.geometry import signed_distance
+
+    body = make_body(phenotype, pose=MAKING_POSE)
+    measure = Measurements(body)
+    natural = Landmarks.from_body(body).waist_y
+    for k, shape in enumerate(SKIRT_SHAPES):
+        pattern = skirt_pattern(measure, sample_skirt(np.random.default_rng(10 + k), shape), 0.03)
+        sewn = sew(pattern, measure, 0.03, shape)
+        waist = sewn.vertices[waist_loop(sewn.vertices, sewn.faces), 1]
+        assert np.abs(waist - natural).max() <= 0.03, (shape, waist.mean() - natural)
+        assert signed_distance(body.vertices, body.faces, sewn.vertices).min() > 0.004
+        hip_v = pattern.design["waist_y"] - measure.hip_y
+        assert 2 * row_width(pattern.panel("front"), hip_v) >= measure.girth(measure.hip_y)
+
+
+def test_the_sewn_panels_and_the_drape_differ_and_a_drape_that_returns_them_fails(making_body, measure):
+    """The 3-D shape is the drape's: a drape that hands back the sewn panels as they were placed,
+    claiming to have settled, is refused (not at rest: an A-line, a cone's development, starts
+    near its rest shape and still falls into folds); the real drape moves them."""
+    from lgnprep.garments import drape as drape_module
+    from lgnprep.garments.cloth import ClothConfig, finish_cloth
+    from lgnprep.garments.design import designed_cut, sample_skirt
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.garments.engine import at_rest
+
+    cloth = ClothConfig(edge=0.03, drape=DrapeSettings(max_seconds=3.0))
+    cut = designed_cut(making_body, measure, "skirt", sample_skirt(np.random.default_rng(4), "a_line"), 0.03, "skirt")
+    settled = {"settled_fraction": 1.0, "simulated_seconds": 1.0, "settings": cloth.drape.as_dict(), "seam_edges": 1}
+    rest = at_rest(cut.scene(cut.vertices, making_body), cloth.drape)
+    with pytest.raises(LgnprepError, match=r"skirt: rejected after draping: .*not at rest"):
+        finish_cloth(cut, cut.vertices.copy(), settled, rest, making_body, cloth, "skirt")
+    draped, report = drape_module.drape(*cut.drape_item(making_body), cloth.drape)
+    assert np.median(np.linalg.norm(draped - cut.vertices, axis=1)) > 0.005
+    finish_cloth(cut, draped, report, at_rest(cut.scene(draped, making_body), cloth.drape), making_body, cloth, "skirt")
+
+
+def test_the_rim_turning_angle_of_a_regular_polygon_and_of_a_sawtooth():
+    """The rim measure (:func:`lgnprep.garments.pattern.rim_turning_deg`) on closed forms: a
+    tube's rims are regular 40-gons, turning 9 degrees at every vertex; raise every other point
+    of one rim by 1 cm (a sawtooth) and it turns by 47 degrees at each of them."""
+    from lgnprep.garments.pattern import rim_turning_deg
+    from tests.garments.test_fit import _tube
+
+    vertices, faces = _tube(around=40, up=2)
+    angles = rim_turning_deg(vertices, faces)
+    assert len(angles) == 80 and np.allclose(angles, 9.0)
+    saw = vertices.copy()
+    saw[:40:2, 1] += 0.01
+    side, rise = 2 * 0.15 * np.sin(np.pi / 40), 0.01  # the 40-gon's side; the tooth
+    # at a raised point: in along the side and up, out along the next side (9 degrees on) and down
+    tooth = np.degrees(np.arccos((side ** 2 * np.cos(np.radians(9.0)) - rise ** 2) / (side ** 2 + rise ** 2)))
+    sawed = rim_turning_deg(saw, faces)
+    assert tooth == pytest.approx(46.8, abs=0.1)
+    assert sawed.max() == pytest.approx(tooth, rel=1e-6) and sawed.min() == pytest.approx(9.0)  # the other rim
+
+
+def test_stitch_names_read_a_strangers_pattern_file_or_nothing(tmp_path):
+    """``garments show`` reads the stitches' names from a garment's pattern.json: odd characters
+    are dropped, and a file that is not one (garbage, wrong types, a link) gives no names."""
+    from lgnprep.garments.show import stitch_names
+
+    good = {"stitches": [[{"panel": "front\n<b>", "edge": "right"}, {"panel": "back", "edge": "left/../x"}]]}
+    (tmp_path / "pattern.json").write_text(json.dumps(good))
+    assert stitch_names(tmp_path) == ["frontb.right = back.leftx"]
+    for bad in ("not json {", json.dumps({"stitches": 3}), json.dumps([1, 2]), json.dumps({"stitches": [[1, 2]]})):
+        (tmp_path / "pattern.json").write_text(bad)
+        assert stitch_names(tmp_path) == []
+    (tmp_path / "pattern.json").unlink()
+    (tmp_path / "elsewhere.json").write_text(json.dumps(good))
+    (tmp_path / "pattern.json").symlink_to(tmp_path / "elsewhere.json")
+    assert stitch_names(tmp_path) == []
