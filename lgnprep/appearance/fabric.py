@@ -11,7 +11,7 @@ import colorsys
 
 import numpy as np
 
-from lgnprep.appearance.colour import MIN_SKIN_DELTA_E, away_from_skin
+from lgnprep.appearance.colour import MIN_SKIN_DELTA_E, away_from_skin, lab_to_rgb, rgb_to_lab
 from lgnprep.errors import LgnprepError
 from lgnprep.io.safety import quote
 
@@ -25,6 +25,31 @@ def _colour(rng, saturation=(0.2, 0.9), value=(0.2, 0.95)):
     return list(colorsys.hsv_to_rgb(rng.uniform(0, 1), rng.uniform(*saturation), rng.uniform(*value)))
 
 
+#: The kinds whose pattern is drawn in two or three colours on a ground (``colours[0]``).
+PATTERNED = ("stripes", "checks", "print")
+#: A patterned fabric's other colours differ from its ground by at least this CIELAB lightness
+#: (Delta L*): drawn independently, a navy print on a black ground vanished in the renders
+#: (issue 40: at 256 px the std of the image's Laplacian over a print layer was 1.2-5.7 grey
+#: levels for 12 of the demo's 16 print layers; with this floor 10.6-19.3).
+MIN_PATTERN_DELTA_L = 35.0
+
+
+def _lightness_apart(ground, colour, delta=MIN_PATTERN_DELTA_L):
+    """``colour`` (sRGB 0-1, a list), or, when its CIELAB lightness lies within ``delta`` of
+    ``ground``'s, the colour of the same hue and chroma made lighter or darker (the way it already
+    leans first) until it does not; black or white where the gamut stops both. Deterministic:
+    no random draw, so the fabric's other draws stay as they were."""
+    base, lab = rgb_to_lab(ground), rgb_to_lab(colour)
+    if abs(lab[0] - base[0]) >= delta:
+        return colour
+    order = (1.0, -1.0) if lab[0] >= base[0] else (-1.0, 1.0)
+    for sign in order:
+        moved = lab_to_rgb([base[0] + sign * (delta + 1.0), lab[1], lab[2]])
+        if abs(rgb_to_lab(moved)[0] - base[0]) >= delta:
+            return [float(v) for v in moved]
+    return [0.0, 0.0, 0.0] if base[0] >= 50 else [1.0, 1.0, 1.0]
+
+
 def sample_fabric(rng):
     """Fabric parameters (a plain dict, stored in ``garment.yaml``)."""
     kind = KINDS[rng.integers(len(KINDS))]
@@ -34,6 +59,9 @@ def sample_fabric(rng):
                                                       rng.uniform(0.25, 0.6))), [0.85, 0.85, 0.88]]
     else:
         fabric["colours"] = [_colour(rng) for _ in range(3)]
+        if kind in PATTERNED:
+            fabric["colours"] = [fabric["colours"][0]] + [_lightness_apart(fabric["colours"][0], c)
+                                                          for c in fabric["colours"][1:]]
     fabric["periods"] = int(rng.integers(3, 26))  # pattern repeats per tile: stripes of 0.5-4 cm
     fabric["across"] = bool(rng.integers(2))  # stripes across the grain (horizontal) or along
     return fabric

@@ -179,6 +179,39 @@ def test_fabric_colours_keep_away_from_the_skin_tone():
     assert moved > 20  # the draws do come near the skin without the guard
 
 
+def test_a_patterned_fabrics_colours_stand_apart_from_its_ground():
+    """Issue 40: a stripe, check or print drawn in a colour of nearly the ground's lightness
+    vanishes in the renders. Every patterned fabric drawn keeps its other colours at least
+    MIN_PATTERN_DELTA_L (CIELAB L*) from its ground, and its tile shows it: the tile's two tones
+    differ by that much. The draw without the floor does come that close, and a colour far
+    enough already is kept as it was."""
+    from lgnprep.appearance.colour import rgb_to_lab
+    from lgnprep.appearance.fabric import MIN_PATTERN_DELTA_L, PATTERNED, _lightness_apart, fabric_texture, sample_fabric
+
+    lightness = lambda colour: float(rgb_to_lab(colour)[0])  # noqa: E731
+    patterned = 0
+    for seed in range(400):
+        fabric = sample_fabric(np.random.default_rng(seed))
+        if fabric["kind"] not in PATTERNED:
+            continue
+        patterned += 1
+        ground = lightness(fabric["colours"][0])
+        assert all(abs(lightness(c) - ground) >= MIN_PATTERN_DELTA_L - 1e-9 for c in fabric["colours"][1:])
+    assert patterned > 150
+    navy, black = [0.1, 0.1, 0.35], [0.05, 0.05, 0.05]
+    assert abs(lightness(navy) - lightness(black)) < 20  # a draw that vanished
+    lifted = _lightness_apart(black, navy)
+    assert lightness(lifted) - lightness(black) >= MIN_PATTERN_DELTA_L
+    assert np.argmax(lifted) == 2  # still blue
+    white = [0.95, 0.95, 0.95]
+    assert _lightness_apart(black, white) is white
+    assert lightness(_lightness_apart(white, [0.9, 0.9, 0.8])) <= lightness(white) - MIN_PATTERN_DELTA_L  # darker where lighter cannot
+    fabric = {"kind": "stripes", "roughness": 0.5, "seed": 1, "periods": 4, "across": False,
+              "colours": [black, lifted, lifted]}
+    tones = np.unique(rgb_to_lab(fabric_texture(fabric, 64).reshape(-1, 3) / 255.0)[:, 0].round(-1))
+    assert tones.max() - tones.min() >= MIN_PATTERN_DELTA_L - 10
+
+
 def test_combined_outfits_wear_fabrics_away_from_their_skin(combined):
     from lgnprep.appearance.colour import MIN_SKIN_DELTA_E, delta_e
 
