@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lgnprep.errors import LgnprepError
+from lgnprep.garments.synth import WAIST_ABOVE
 
 #: Skirt shapes the program draws.
 SKIRT_SHAPES = ("straight", "a_line", "circle")
@@ -199,7 +200,7 @@ def sample_skirt(rng, shape=None):
     ease at the hip (m of girth), the A-line's flare (hem girth over hip girth), where the waist sits."""
     return {"shape": shape or str(rng.choice(SKIRT_SHAPES)), "hem": float(rng.uniform(0.05, 1.0)),
             "hip_ease": float(rng.uniform(0.03, 0.10)), "flare": float(rng.uniform(1.25, 1.8)),
-            "waist_above": float(rng.uniform(-0.03, 0.02)), "taper": float(rng.uniform(0.0, 0.02))}
+            "waist_above": float(rng.uniform(*WAIST_ABOVE)), "taper": float(rng.uniform(0.0, 0.02))}
 
 
 def skirt_pattern(measure, params, spacing):

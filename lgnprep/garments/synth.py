@@ -213,6 +213,13 @@ def _keep_component_near(vertices, faces, point):
     return vertices[used], remap[faces]
 
 
+#: A long sleeve ends this far along the forearm, a long pant leg this far along the shin, and a
+#: skirt's or pant's waist this high above the natural waist (m): the names tell the truth (issue
+#: 40: the cuff and the hem within 3 cm of the wrist and the ankle, the waist within 3 cm).
+LONG_SLEEVE_FRACTION = (0.93, 1.0)
+LONG_LEG_FRACTION = (0.94, 1.0)
+WAIST_ABOVE = (-0.03, 0.02)
+
 #: Looseness ranges per category (m): fitted to loose (docs/garments.md).
 LOOSENESS = {"shirt": (0.005, 0.04), "coat": (0.02, 0.08), "dress": (0.008, 0.04), "pant": (0.005, 0.03),
              "skirt": (0.01, 0.04)}
@@ -243,8 +250,10 @@ def sample_parameters(category, variant, rng, looseness=None, stratum=None):
     if category in SLEEVED:
         p["neck_drop"] = rng.uniform(0.0, 0.05)
         p["neck_tilt"] = np.radians(rng.uniform(0.0, 25.0))  # the front of the neckline lower
+        # short: of the upper arm (shoulder to elbow); long: of the forearm (elbow to wrist), the
+        # cuff within 3 cm of the wrist (a 25-30 cm forearm), as a long sleeve's name says
         p["sleeve_fraction"] = {"none": 0.0, "short": rng.uniform(0.15, 0.85),
-                                "long": rng.uniform(0.45, 0.95)}[variant]
+                                "long": rng.uniform(LONG_SLEEVE_FRACTION[0], LONG_SLEEVE_FRACTION[1])}[variant]
         p["armhole_offset"] = rng.uniform(0.01, 0.04) if variant == "none" else 0.0
         if variant == "none":
             p["armhole_drop"] = rng.uniform(0.0, 0.04)
@@ -258,10 +267,12 @@ def sample_parameters(category, variant, rng, looseness=None, stratum=None):
     if category == "coat":
         p["slit_half_width"] = rng.uniform(0.02, 0.035)
     if category in ("pant", "skirt"):
-        p["waist_above"] = rng.uniform(-0.04, 0.02)  # relative to the waist (spine03) height
+        p["waist_above"] = rng.uniform(*WAIST_ABOVE)  # relative to the natural waist (spine03) height
     if category == "pant":
-        # long: along the shin towards the ankle; short: along the thigh towards the knee
-        p["leg_fraction"] = {"long": rng.uniform(0.55, 0.93), "short": rng.uniform(0.3, 0.95)}[variant]
+        # long: of the shin (knee to ankle), the hem within 3 cm of the ankle (a 40-45 cm shin);
+        # short: along the thigh towards the knee
+        p["leg_fraction"] = {"long": rng.uniform(LONG_LEG_FRACTION[0], LONG_LEG_FRACTION[1]),
+                             "short": rng.uniform(0.3, 0.95)}[variant]
     p["wrinkle_amplitude"] = rng.uniform(*WRINKLE_FRACTION)  # x looseness
     p["wrinkle_wavelength"] = rng.uniform(0.04, 0.09)
     p["wrinkle_seed"] = int(rng.integers(2 ** 31))

@@ -146,3 +146,46 @@ def test_a_batch_retries_a_draw_whose_cut_fails_and_drapes_a_rejected_draw_again
     assert list(rejected["skirt_00"]) == ["skirt_00 (draw 0)"] and "remeshing" in rejected["skirt_00"]["skirt_00 (draw 0)"]
     assert list(rejected["shirt_short_00"]) == ["shirt_short_00 (draw 0)"]
     assert [g for g, *_ in made] == ["skirt_00", "shirt_short_00"]  # the made garment is not reported
+
+
+@pytest.mark.parametrize("phenotype", [{"gender": 0.0, "weight": 0.7, "height": 0.3},
+                                       {"gender": 1.0, "weight": 0.3, "height": 0.7, "muscle": 0.7},
+                                       {"age": 0.7, "proportions": 0.35, "weight": 0.6}])
+def test_long_sleeves_reach_the_wrist_long_pants_the_ankle_and_waists_sit_at_the_waist(phenotype):
+    """Issue 40, names tell the truth, over other phenotypes in the making pose: at either end of
+    its drawn range, a long sleeve's cuff (its opening's centre, along the forearm) lies within 3
+    cm of the wrist, a long pant's hems within 3 cm of the ankles, and a pant's waist within 3 cm
+    of the natural waist; the hands and feet stay out of the cloth and the openings are the
+    category's."""
+    from lgnprep.body.anny_body import make_body
+    from lgnprep.garments.repair import boundary_loops
+    from lgnprep.garments.synth import (LONG_LEG_FRACTION, LONG_SLEEVE_FRACTION, MAKING_POSE, WAIST_ABOVE, BodyDistance,
+                                        Landmarks, extremity_points, sample_parameters, synthesize)
+
+    body = make_body(phenotype, pose=MAKING_POSE)
+    marks = Landmarks.from_body(body)
+    distance = BodyDistance(body, spacing=0.02)
+    for category, key, ends in (("shirt", "sleeve_fraction", LONG_SLEEVE_FRACTION), ("pant", "leg_fraction", LONG_LEG_FRACTION)):
+        for end, waist in zip(ends, WAIST_ABOVE):
+            for draw in range(5):  # as a library does, a draw whose cut is not clean is drawn again
+                params = dict(sample_parameters(category, "long", np.random.default_rng(draw)), **{key: end})
+                if category == "pant":
+                    params["waist_above"] = waist
+                vertices, faces = synthesize(body, distance, params)
+                centres = [vertices[np.unique(h.ravel())].mean(axis=0) for h, _ in boundary_loops(vertices, faces)]
+                if len(centres) == EXPECTED_LOOPS[category]:
+                    break
+            assert len(centres) == EXPECTED_LOOPS[category]
+            ends_at = marks.wrist if category == "shirt" else marks.ankle
+            for k in range(2):
+                centre = min(centres, key=lambda c: np.linalg.norm(c - ends_at[k]))
+                if category == "shirt":
+                    axis = (marks.wrist[k] - marks.elbow[k]) / np.linalg.norm(marks.wrist[k] - marks.elbow[k])
+                    short = (marks.wrist[k] - centre) @ axis
+                else:
+                    short = centre[1] - marks.ankle[k][1]
+                assert -0.01 <= short <= 0.03, (category, end, k, short)
+            if category == "pant":
+                assert abs(max(c[1] for c in centres) - marks.waist_y) <= 0.03 + 1e-9
+            parts = extremity_points(body, marks, category, "long")
+            assert (igl.winding_number(vertices, faces, np.asarray(list(parts.values()))) < 0.5).all(), (category, end)
