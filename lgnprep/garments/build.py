@@ -1,6 +1,7 @@
 """Making garment libraries: synthesis, import of real meshes, import of MakeHuman clothes."""
 
 import json
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -194,7 +195,8 @@ def make_garments(out, batch, todo, seed, spacing, phenotype, cloth):
         pending = []
         if not cuts:
             break
-        drapes = drape_batch([cut.drape_item(body) for _, _, cut in cuts], cloth.drape)
+        drapes = drape_batch([cut.drape_item(body) for _, _, cut in cuts],
+                             batch_settings(cloth.drape, [cut for _, _, cut in cuts]))
         rests = at_rests([cut.scene(draped, body) for (_, _, cut), (draped, _) in zip(cuts, drapes)], cloth.drape)
         for (item, params, cut), (draped, drape_report), rest in zip(cuts, drapes, rests):
             garment_id = item[0]
@@ -210,6 +212,14 @@ def make_garments(out, batch, todo, seed, spacing, phenotype, cloth):
                             mesh_topology(faces, len(vertices)), pattern, report, cloth, mine, garment_id in todo,
                             sewing=cut.sewing)
     return [(g, state[g]["folder"], state[g]["lines"], state[g]["rejected"]) for g, *_ in batch if g in todo]
+
+
+def batch_settings(settings, cuts):
+    """The drape settings of a batch of ``cuts``: ``settings``, its ``max_seconds`` raised to
+    the longest a cut of the batch may need (:attr:`~lgnprep.garments.cloth.Cut.drape_seconds`;
+    each cloth is frozen when it settles, so only an unsettled one runs on)."""
+    longest = max((float(cut.drape_seconds) for cut in cuts), default=0.0)
+    return settings if longest <= settings.max_seconds else replace(settings, max_seconds=longest)
 
 
 def _next_cut(out, item, seed, spacing, body, distance, marks, cloth, mine, write):
@@ -244,9 +254,9 @@ def _next_designed_cut(item, body, cloth, mine):
     its pattern program drawn from the body's measurements (:mod:`lgnprep.garments.design`)."""
     from lgnprep.garments.design import designed_cut
 
-    garment_id, category, variant, item_seed, _ = item
+    garment_id, category, variant, item_seed, stratum = item
     while True:
-        params = garment_parameters(category, variant, item_seed, mine["first"], None, True, designed=True)
+        params = garment_parameters(category, variant, item_seed, mine["first"], None, True, stratum, designed=True)
         try:
             return params, designed_cut(body, _measurements(body), category, params, cloth.edge, garment_id)
         except LgnprepError as error:
@@ -327,8 +337,11 @@ def garment_parameters(category, variant, item_seed, attempt, spacing, cloth=Fal
     if designed:
         from lgnprep.garments.design import design_parameters
 
-        return {"category": category, "variant": variant, "pattern": "designed",
-                **design_parameters(category, np.random.default_rng(seed)), "attempt": attempt}
+        params = {"category": category, "variant": variant, "pattern": "designed",
+                  **design_parameters(category, np.random.default_rng(seed), stratum), "attempt": attempt}
+        if stratum is not None:
+            params["shape_stratum"] = [int(stratum[0]), int(stratum[1])]
+        return params
     params = sample_parameters(category, variant, np.random.default_rng(seed),
                                looseness=CLOTH_LOOSENESS if cloth else None, stratum=stratum)
     params["looseness"] = max(params["looseness"], MIN_LOOSENESS_CELLS * spacing)
@@ -374,13 +387,14 @@ def _already_made(folder, item_seed, spacing, cloth=False, stratum=None):
         return False
     params = meta.get("parameters") or {}
     designed = bool(cloth) and cloth.designed(params.get("category"))
+    placed = "shape_stratum" if designed else "looseness_stratum"  # where the garment's stratum is recorded
     if meta.get("seed") != item_seed or meta.get("grid_spacing_m") != float(spacing) or params != garment_parameters(
             params.get("category"), params.get("variant"), item_seed, params.get("attempt", 0), spacing, bool(cloth),
-            params.get("looseness_stratum"), designed):
+            params.get(placed), designed):
         return False
     if (meta.get("cloth") or {}).get("config") != _cloth_meta(cloth):
         return False
-    if not designed and params.get("looseness_stratum") != (list(stratum) if stratum else None):
+    if params.get(placed) != (list(stratum) if stratum else None):
         return False
     try:
         load_garment(folder)

@@ -175,6 +175,7 @@ class Cut:
     panels: np.ndarray  # (F,) panel of each face
     pinned: np.ndarray  # (P,) the waist of a skirt or pant, held
     sewing: dict = None  # a designed pattern's readable file (lgnprep.garments.design.Pattern.as_dict)
+    drape_seconds: float = 0.0  # simulated seconds its drape may need at least (a circle skirt's flutes settle late)
 
     def drape_item(self, body):
         """The arguments of :func:`~lgnprep.garments.drape.drape` (and of ``drape_batch``)."""

@@ -194,10 +194,20 @@ def _perimeter(polygon):
     return float(np.linalg.norm(polygon - np.roll(polygon, -1, axis=0), axis=1).sum())
 
 
-def sample_skirt(rng, shape=None):
+#: Simulated seconds a shape's drape may need (at 2 cm edges the circle skirt of seed 1 settled
+#: at 3.8 s; within the library's 3 s seeds 1 and 2 were rejected, 96.1% and 94.7% at rest):
+#: a batch holding one drapes up to this long (docs/garments.md).
+SETTLE_SECONDS = {"circle": 5.0}
+
+
+def sample_skirt(rng, shape=None, stratum=None):
     """Seeded style parameters of a skirt: ``shape`` (:data:`SKIRT_SHAPES`), hem height between
     the ankle and above the knee (``hem``: 0 at the ankle, 1 a fifth of the leg above the knee),
-    ease at the hip (m of girth), the A-line's flare (hem girth over hip girth), where the waist sits."""
+    ease at the hip (m of girth), the A-line's flare (hem girth over hip girth), where the waist sits.
+    ``stratum`` ``(k, n)`` with ``n > 1``: the k-th of a library's n skirts takes the shapes in
+    turn (``k`` mod 3), so that 3 or more show all three silhouettes; otherwise the shape is drawn."""
+    if shape is None and stratum is not None and stratum[1] > 1:
+        shape = SKIRT_SHAPES[int(stratum[0]) % len(SKIRT_SHAPES)]
     return {"shape": shape or str(rng.choice(SKIRT_SHAPES)), "hem": float(rng.uniform(0.05, 1.0)),
             "hip_ease": float(rng.uniform(0.03, 0.10)), "flare": float(rng.uniform(1.25, 1.8)),
             "waist_above": float(rng.uniform(*WAIST_ABOVE)), "taper": float(rng.uniform(0.0, 0.02))}
@@ -266,9 +276,10 @@ def skirt_pattern(measure, params, spacing):
 PROGRAMS = {"skirt": (sample_skirt, skirt_pattern)}
 
 
-def design_parameters(category, rng):
-    """The seeded style parameters of a designed garment of ``category``."""
-    return PROGRAMS[category][0](rng)
+def design_parameters(category, rng, stratum=None):
+    """The seeded style parameters of a designed garment of ``category`` (``stratum``: its place
+    ``(k, n)`` among the library's garments of the category)."""
+    return PROGRAMS[category][0](rng, stratum=stratum)
 
 
 def designed_cut(body, measure, category, params, edge, name="garment"):
@@ -280,7 +291,8 @@ def designed_cut(body, measure, category, params, edge, name="garment"):
     pattern = PROGRAMS[category][1](measure, params, edge)
     sewn = sew(pattern, measure, edge, name)
     return Cut(sewn.vertices, sewn.faces, sewn.pattern, sewn.panels,
-               held_vertices(sewn.vertices, sewn.faces, category), sewing=pattern.as_dict())
+               held_vertices(sewn.vertices, sewn.faces, category), sewing=pattern.as_dict(),
+               drape_seconds=SETTLE_SECONDS.get(params.get("shape"), 0.0))
 
 
 def _joined(name, parts):

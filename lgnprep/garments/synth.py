@@ -219,6 +219,7 @@ def _keep_component_near(vertices, faces, point):
 LONG_SLEEVE_FRACTION = (0.93, 1.0)
 LONG_LEG_FRACTION = (0.94, 1.0)
 WAIST_ABOVE = (-0.03, 0.02)
+_WAIST_DRAW = (-0.04, 0.02)
 
 #: Looseness ranges per category (m): fitted to loose (docs/garments.md).
 LOOSENESS = {"shirt": (0.005, 0.04), "coat": (0.02, 0.08), "dress": (0.008, 0.04), "pant": (0.005, 0.03),
@@ -267,7 +268,9 @@ def sample_parameters(category, variant, rng, looseness=None, stratum=None):
     if category == "coat":
         p["slit_half_width"] = rng.uniform(0.02, 0.035)
     if category in ("pant", "skirt"):
-        p["waist_above"] = rng.uniform(*WAIST_ABOVE)  # relative to the natural waist (spine03) height
+        # relative to the natural waist (spine03) height; drawn as before 2026-12-21 (so a library
+        # keeps its garments) and raised to WAIST_ABOVE's lowest where it fell below it
+        p["waist_above"] = max(WAIST_ABOVE[0], rng.uniform(*_WAIST_DRAW))
     if category == "pant":
         # long: of the shin (knee to ankle), the hem within 3 cm of the ankle (a 40-45 cm shin);
         # short: along the thigh towards the knee

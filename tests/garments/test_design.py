@@ -144,10 +144,11 @@ def test_a_skirt_is_sewn_round_the_body_into_one_tube(measure, making_body):
 
 
 def test_garments_synth_draws_designed_skirts_and_drapes_them(tmp_path):
-    """``garments synth --patterns designed``: a library of designed skirts, each drawn, sewn,
-    draped and checked with the cloth limits, written with its readable pattern; its hem hangs
-    where the program put it; its stitches are found again on the written garment and drawn on
-    the library sheet; a second run resumes (nothing made again)."""
+    """``garments synth --patterns designed``: a library of three designed skirts, one of each
+    silhouette (the shapes in turn over the library's skirts), each drawn, sewn, draped and
+    checked with the cloth limits (the circle's batch allowed its longer settle), written with
+    its readable pattern; its hem hangs where the program put it; its stitches are found again on
+    the written garment and drawn on the library sheet; a second run resumes (nothing made again)."""
     from lgnprep.garments.build import synth_library
     from lgnprep.garments.cloth import ClothConfig
     from lgnprep.garments.drape import DrapeSettings
@@ -157,8 +158,9 @@ def test_garments_synth_draws_designed_skirts_and_drapes_them(tmp_path):
 
     cloth = ClothConfig(edge=0.03, drape=DrapeSettings(max_seconds=3.0), patterns="designed")
     lines = []
-    folders = synth_library(tmp_path / "lib", 0, count=2, cloth=cloth, variants=[("skirt", None)], log=lines.append)
-    assert len(folders) == 2
+    folders = synth_library(tmp_path / "lib", 0, count=3, cloth=cloth, variants=[("skirt", None)], log=lines.append)
+    assert len(folders) == 3
+    assert {load_garment(folder).meta["parameters"]["shape"] for folder in folders} == {"straight", "a_line", "circle"}
     for folder in folders:
         garment = load_garment(folder)
         params, cloth_report = garment.meta["parameters"], garment.meta["cloth"]
@@ -182,10 +184,10 @@ def test_garments_synth_draws_designed_skirts_and_drapes_them(tmp_path):
         assert stitch_names(folder) == ["front.right = back.left", "front.left = back.right"]
         # smooth outlines: on the flat panels, only their 8 corners turn by more than 30 degrees
         assert (flat_rim_turning_deg(garment.pattern) > 30.0).sum() == 8
-    assert library_sheet(tmp_path / "lib", tmp_path / "sheet.png") == 2 and (tmp_path / "sheet.png").stat().st_size > 0
+    assert library_sheet(tmp_path / "lib", tmp_path / "sheet.png") == 3 and (tmp_path / "sheet.png").stat().st_size > 0
     again = []
-    synth_library(tmp_path / "lib", 0, count=2, cloth=cloth, variants=[("skirt", None)], log=again.append)
-    assert sum("done already" in line for line in again) == 2
+    synth_library(tmp_path / "lib", 0, count=3, cloth=cloth, variants=[("skirt", None)], log=again.append)
+    assert sum("done already" in line for line in again) == 3
 
 
 @pytest.mark.parametrize("phenotype", [{"gender": 0.0, "weight": 0.7, "height": 0.3},
@@ -270,3 +272,33 @@ def test_stitch_names_read_a_strangers_pattern_file_or_nothing(tmp_path):
     (tmp_path / "elsewhere.json").write_text(json.dumps(good))
     (tmp_path / "pattern.json").symlink_to(tmp_path / "elsewhere.json")
     assert stitch_names(tmp_path) == []
+
+
+def test_a_batch_holding_a_circle_skirt_may_drape_longer():
+    """The circle skirt's flutes settle late (3.8 s at 2 cm): a batch holding one drapes up to
+    SETTLE_SECONDS; a batch without one keeps the library's settings, the very same object."""
+    from lgnprep.garments.build import batch_settings
+    from lgnprep.garments.cloth import Cut
+    from lgnprep.garments.design import SETTLE_SECONDS
+    from lgnprep.garments.drape import DrapeSettings
+
+    settings = DrapeSettings(max_seconds=3.0)
+    plain = Cut(*(np.zeros((0, 3)),) * 5)
+    circle = Cut(*(np.zeros((0, 3)),) * 5, drape_seconds=SETTLE_SECONDS["circle"])
+    assert batch_settings(settings, [plain, plain]) is settings
+    longer = batch_settings(settings, [plain, circle])
+    assert longer.max_seconds == SETTLE_SECONDS["circle"] > settings.max_seconds
+    assert longer.as_dict() == dict(settings.as_dict(), max_seconds=SETTLE_SECONDS["circle"])
+    assert batch_settings(DrapeSettings(max_seconds=8.0), [circle]).max_seconds == 8.0
+
+
+def test_a_librarys_skirts_take_the_shapes_in_turn():
+    """Three or more skirts in a library take the three shapes in turn, in the order of their
+    strata; a lone skirt's shape is drawn; a shape asked for is kept."""
+    from lgnprep.garments.design import SKIRT_SHAPES, sample_skirt
+
+    shapes = [sample_skirt(np.random.default_rng(7), stratum=(k, 4))["shape"] for k in range(4)]
+    assert shapes == [*SKIRT_SHAPES, SKIRT_SHAPES[0]]
+    drawn = {sample_skirt(np.random.default_rng(seed), stratum=(0, 1))["shape"] for seed in range(20)}
+    assert drawn == set(SKIRT_SHAPES)
+    assert sample_skirt(np.random.default_rng(7), "circle", stratum=(0, 4))["shape"] == "circle"
