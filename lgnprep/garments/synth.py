@@ -215,9 +215,11 @@ def _keep_component_near(vertices, faces, point):
 
 #: A long sleeve ends this far along the forearm, a long pant leg this far along the shin, and a
 #: skirt's or pant's waist this high above the natural waist (m): the names tell the truth (issue
-#: 40: the cuff and the hem within 3 cm of the wrist and the ankle, the waist within 3 cm).
-LONG_SLEEVE_FRACTION = (0.93, 1.0)
-LONG_LEG_FRACTION = (0.94, 1.0)
+#: 40: the cuff and the hem within 3 cm of the wrist and the ankle, the waist within 3 cm). Not
+#: at the joint itself: cut at the wrist, a loose coat's shell kept the left fingertips wrapped
+#: (winding 0.86) and a seed-5 library lost its long coat in 5 draws.
+LONG_SLEEVE_FRACTION = (0.93, 0.98)
+LONG_LEG_FRACTION = (0.94, 0.98)
 WAIST_ABOVE = (-0.03, 0.02)
 _WAIST_DRAW = (-0.04, 0.02)
 
@@ -252,7 +254,7 @@ def sample_parameters(category, variant, rng, looseness=None, stratum=None):
         p["neck_drop"] = rng.uniform(0.0, 0.05)
         p["neck_tilt"] = np.radians(rng.uniform(0.0, 25.0))  # the front of the neckline lower
         # short: of the upper arm (shoulder to elbow); long: of the forearm (elbow to wrist), the
-        # cuff within 3 cm of the wrist (a 25-30 cm forearm), as a long sleeve's name says
+        # cuff 0.5-2 cm short of the wrist (a 25-30 cm forearm), as a long sleeve's name says
         p["sleeve_fraction"] = {"none": 0.0, "short": rng.uniform(0.15, 0.85),
                                 "long": rng.uniform(LONG_SLEEVE_FRACTION[0], LONG_SLEEVE_FRACTION[1])}[variant]
         p["armhole_offset"] = rng.uniform(0.01, 0.04) if variant == "none" else 0.0
@@ -272,7 +274,7 @@ def sample_parameters(category, variant, rng, looseness=None, stratum=None):
         # keeps its garments) and raised to WAIST_ABOVE's lowest where it fell below it
         p["waist_above"] = max(WAIST_ABOVE[0], rng.uniform(*_WAIST_DRAW))
     if category == "pant":
-        # long: of the shin (knee to ankle), the hem within 3 cm of the ankle (a 40-45 cm shin);
+        # long: of the shin (knee to ankle), the hem 1-3 cm above the ankle (a 40-45 cm shin);
         # short: along the thigh towards the knee
         p["leg_fraction"] = {"long": rng.uniform(LONG_LEG_FRACTION[0], LONG_LEG_FRACTION[1]),
                              "short": rng.uniform(0.3, 0.95)}[variant]

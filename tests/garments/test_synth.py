@@ -118,7 +118,8 @@ def test_a_batch_retries_a_draw_whose_cut_fails_and_drapes_a_rejected_draw_again
         if name == "skirt_00" and draws[name] == 0:
             draws[name] += 1
             raise LgnprepError(f"{name}: remeshing changed the cloth")
-        return SimpleNamespace(name=name, drape_item=lambda body: name, scene=lambda draped, body: name)
+        return SimpleNamespace(name=name, drape_item=lambda body: name, scene=lambda draped, body: name, drape_seconds=0.0,
+                               sewing=None)
 
     rounds, draws, written = [], {"skirt_00": 0}, []
     monkeypatch.setattr(build, "cut_cloth", cut)
@@ -136,7 +137,7 @@ def test_a_batch_retries_a_draw_whose_cut_fails_and_drapes_a_rejected_draw_again
 
     monkeypatch.setattr(build, "finish_cloth", finish)
     monkeypatch.setattr(build, "mesh_topology", lambda faces, count: None)
-    monkeypatch.setattr(build, "_finish_garment", lambda out, item, *a: written.append((item[0], a[-1])))
+    monkeypatch.setattr(build, "_finish_garment", lambda out, item, *a, **k: written.append((item[0], a[-1])))
     batch = [("skirt_00", "skirt", None, 1, None), ("shirt_short_00", "shirt", "short", 2, None),
              ("pant_long_00", "pant", "long", 3, None)]
     made = build.make_garments("/nowhere", batch, ["skirt_00", "shirt_short_00"], 0, 0.02, None, build.ClothConfig())
