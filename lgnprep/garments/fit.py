@@ -47,6 +47,7 @@ from lgnprep.garments.cloth import (BODY_CLEARANCE, SHORT_EDGE, ClothConfig, che
 from lgnprep.garments.drape import DrapeSettings, drape
 from lgnprep.garments.engine import Cloth, Scene, at_rest
 from lgnprep.garments.pattern import stretch_summary
+from lgnprep.garments.repair import face_areas
 from lgnprep.geometry import mesh_topology, signed_distance
 from lgnprep.geometry.triangles import self_intersecting_faces
 
@@ -87,8 +88,7 @@ def cloth_mesh(vertices, faces, name="garment", edge=FIT_EDGE):
     equilateral triangle of its mean face area: slivers' long sides do not count); refused by ``name`` when
     the remesh changes its count of openings or leaves it non-manifold at every share of
     :data:`MERGES`."""
-    corners = vertices[faces]
-    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+    area = face_areas(vertices, faces)
     own = float(np.sqrt(4.0 / np.sqrt(3.0) * area.mean()))  # the file's density: the equilateral edge of its mean face
     target = max(float(edge), own)
     smallest = float(smallest_angles(vertices, faces).min())
@@ -109,8 +109,7 @@ def cloth_mesh(vertices, faces, name="garment", edge=FIT_EDGE):
                            f"{after.boundary_loops} openings (the file {before.boundary_loops}) and "
                            f"{after.non_manifold_edges} non-manifold edges: openings narrower than the cloth's "
                            "triangles? (--no-fit imports it as placed)")
-    corners = out[out_faces]
-    out_area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1).sum()
+    out_area = face_areas(out, out_faces).sum()
     report.update(remeshed=True, why=", ".join(why), edge_m=target, merge=merge, faces=int(len(out_faces)),
                   area_m2=float(out_area),
                   smallest_angle_deg=float(smallest_angles(out, out_faces).min()))

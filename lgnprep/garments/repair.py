@@ -38,7 +38,8 @@ ORIENTATION_GRID = 24
 ENCLOSED_MIN = 0.002
 
 
-def _areas(vertices, faces):
+def face_areas(vertices, faces):
+    """``(F,)`` each triangle's area."""
     tri = vertices[faces]
     return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
 
@@ -159,7 +160,7 @@ def _drop_pieces(vertices, faces, piece_fraction):
     import scipy.spatial
 
     labels = face_components(faces)
-    area = np.bincount(labels, weights=_areas(vertices, faces))
+    area = np.bincount(labels, weights=face_areas(vertices, faces))
     small = area < piece_fraction * area.sum()
     kept = faces[~small[labels]]
     dropped = []
