@@ -338,7 +338,8 @@ def garment_parameters(category, variant, item_seed, attempt, spacing, cloth=Fal
         from lgnprep.garments.design import design_parameters
 
         params = {"category": category, "variant": variant, "pattern": "designed",
-                  **design_parameters(category, np.random.default_rng(seed), stratum), "attempt": attempt}
+                  **design_parameters(category, np.random.default_rng(seed), stratum, variant),
+                  "attempt": attempt}
         if stratum is not None:
             params["shape_stratum"] = [int(stratum[0]), int(stratum[1])]
         return params

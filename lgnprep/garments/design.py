@@ -157,6 +157,7 @@ class Measurements:
         from lgnprep.garments.synth import Landmarks
 
         marks = Landmarks.from_body(body)
+        self.body = body
         self.waist_y = float(marks.waist_y)
         self.crotch_y = float(marks.crotch_y)
         self.knee_y = float(marks.knee[:, 1].mean())
@@ -164,11 +165,15 @@ class Measurements:
         self.floor_y = float(body.vertices[:, 1].min())
         mesh = trimesh.Trimesh(body.vertices, body.faces, process=False)
         self.heights = np.arange(self.waist_y + 0.1, self.ankle_y - step / 2, -step)
-        self._hulls = []
+        self._hulls, self._sections = [], []
         for y in self.heights:
             section = mesh.section(plane_origin=[0.0, y, 0.0], plane_normal=[0.0, 1.0, 0.0])
             points = np.asarray(section.vertices)[:, [0, 2]]
+            self._sections.append(points)
             self._hulls.append(points[ConvexHull(points).vertices])  # counter-clockwise in (x, z)
+        self._leg_hulls = {}
+        self.profile = _middle_profile(mesh)
+        self.crotch_point = self.profile[np.argmin(self.profile[:, 1])]  # (z, y): the torso's lowest at x = 0
         self._girths = np.array([_perimeter(h) for h in self._hulls])
         above = (self.heights > self.crotch_y) & (self.heights < self.waist_y)
         self.hip_y = float(self.heights[above][np.argmax(self._girths[above])])
@@ -185,9 +190,62 @@ class Measurements:
         """The hull's perimeter at height ``y`` (linear between the measured heights)."""
         return float(np.interp(-y, -self.heights, self._girths))
 
+    def leg_hull(self, y):
+        """``(K, 2)`` ``(x, z)``: the convex hull of the left leg's cross-section (the body's
+        section at x > 0) nearest height ``y``, counter-clockwise."""
+        from scipy.spatial import ConvexHull
+
+        k = self._index(y)
+        if k not in self._leg_hulls:
+            points = self._sections[k]
+            points = points[points[:, 0] > 0.0]
+            self._leg_hulls[k] = points[ConvexHull(points).vertices]
+        return self._leg_hulls[k]
+
+    def leg_girth(self, y):
+        """The leg hull's perimeter nearest height ``y``."""
+        return _perimeter(self.leg_hull(y))
+
+    def rise_paths(self, waist_y, gap):
+        """``(front, back)`` ``(n, 3)``: the body's middle (its section at x = 0) offset out by
+        ``gap``, from the front and from the back at height ``waist_y`` down to the crotch."""
+        profile = self.profile  # (z, y), closed, counter-clockwise in (z, y)
+        tangent = np.roll(profile, -1, axis=0) - np.roll(profile, 1, axis=0)
+        normal = np.stack([tangent[:, 1], -tangent[:, 0]], axis=1)  # outward for a counter-clockwise loop
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
+        out = profile + gap * normal
+        low = int(np.argmin(profile[:, 1]))
+        paths = []
+        for direction in (1, -1):
+            k, walk = low, [out[low]]
+            while out[k, 1] < waist_y:
+                k = (k + direction) % len(profile)
+                walk.append(out[k])
+                if len(walk) > len(profile):
+                    raise LgnprepError("pant: the body's middle does not reach its waist")
+            walk = np.array(walk[::-1])  # from the waist down
+            above, below = walk[0], walk[1]
+            s = (waist_y - below[1]) / (above[1] - below[1]) if above[1] != below[1] else 0.0
+            walk[0] = below + s * (above - below)
+            paths.append(np.c_[np.zeros(len(walk)), walk[:, 1], walk[:, 0]])
+        front, back = sorted(paths, key=lambda path: -path[:, 2].mean())
+        return front, back
+
     def as_dict(self):
         return {"waist_y": self.waist_y, "hip_y": self.hip_y, "crotch_y": self.crotch_y, "knee_y": self.knee_y,
                 "ankle_y": self.ankle_y, "waist_girth": self.girth(self.waist_y), "hip_girth": self.girth(self.hip_y)}
+
+
+def _middle_profile(mesh):
+    """``(n, 2)`` ``(z, y)``: the body's section at x = 0 (its largest loop: the torso and head),
+    counter-clockwise in (z, y)."""
+    section = mesh.section(plane_origin=[0.0, 0.0, 0.0], plane_normal=[1.0, 0.0, 0.0])
+    loops = [np.asarray(section.vertices)[entity.points][:, [2, 1]] for entity in section.entities]
+    loop = max(loops, key=len)
+    if np.allclose(loop[0], loop[-1]):
+        loop = loop[:-1]
+    area = 0.5 * np.sum(loop[:, 0] * np.roll(loop[:, 1], -1) - np.roll(loop[:, 0], -1) * loop[:, 1])
+    return loop if area > 0 else loop[::-1]
 
 
 def _perimeter(polygon):
@@ -272,13 +330,11 @@ def skirt_pattern(measure, params, spacing):
     return Pattern("skirt", panels, stitches, design)
 
 
-#: The categories that have pattern programs: their style draw and their program.
-PROGRAMS = {"skirt": (sample_skirt, skirt_pattern)}
-
-
-def design_parameters(category, rng, stratum=None):
+def design_parameters(category, rng, stratum=None, variant=None):
     """The seeded style parameters of a designed garment of ``category`` (``stratum``: its place
-    ``(k, n)`` among the library's garments of the category)."""
+    ``(k, n)`` among the library's garments of the category; ``variant``: a pant's length)."""
+    if category == "pant":
+        return sample_pant(rng, variant, stratum=stratum)
     return PROGRAMS[category][0](rng, stratum=stratum)
 
 
@@ -365,9 +421,11 @@ def row_width(panel, v):
     return 2.0 * np.interp(-v, right[order, 1], right[order, 0])
 
 
-def _offset_curve(hull, distance, count=512):
+def _offset_curve(hull, distance, count=512, start="front"):
     """``(count, 2)`` ``(x, z)``: the convex ``hull`` grown by ``distance``, resampled at even
-    arc length from the front's middle (x = 0, z > 0) towards +X."""
+    arc length clockwise (from +Z towards +X), from the front's middle (x = 0, z > 0), or
+    (``start="inner"``, a left leg's hull) from its inner side (where it crosses its centre's z
+    at smaller x) towards the front."""
     from scipy.spatial import ConvexHull
 
     circle = np.stack([np.cos(np.linspace(0, 2 * np.pi, 64, endpoint=False)),
@@ -377,12 +435,17 @@ def _offset_curve(hull, distance, count=512):
     ring = ring[::-1]  # clockwise in (x, z): from +Z (the front) towards +X
     # start where the ring crosses x = 0 at its front
     closed = np.vstack([ring, ring[:1]])
+    if start == "inner":
+        centre = hull.mean(axis=0)
+        axis, level, across = 1, centre[1], lambda a, b: a[0] + b[0] < 2.0 * centre[0]  # noqa: E731
+    else:
+        axis, level, across = 0, 0.0, lambda a, b: a[1] + b[1] > 0  # noqa: E731
     for k in range(len(ring)):
-        x0, x1 = closed[k, 0], closed[k + 1, 0]
-        if x0 <= 0.0 < x1 and closed[k, 1] + closed[k + 1, 1] > 0:
+        x0, x1 = closed[k, axis] - level, closed[k + 1, axis] - level
+        if x0 <= 0.0 < x1 and across(closed[k], closed[k + 1]):
             s = -x0 / (x1 - x0)
-            start = closed[k] + s * (closed[k + 1] - closed[k])
-            ring = np.vstack([start, closed[k + 1:-1], closed[:k + 1]])
+            point = closed[k] + s * (closed[k + 1] - closed[k])
+            ring = np.vstack([point, closed[k + 1:-1], closed[:k + 1]])
             break
     closed = np.vstack([ring, ring[:1]])
     steps = np.linalg.norm(np.diff(closed, axis=0), axis=1)
@@ -439,25 +502,26 @@ class Sewn:
     pattern: np.ndarray  # (F, 3, 2): each face's corners on its flat panel (panels laid side by side)
     panels: np.ndarray  # (F,) panel of each face
     stitched: int  # points welded
+    widest_gap: float = 0.0  # m: the farthest a stitch's two points lay apart where placed
+    set_off: int = 0  # vertices the placement left inside the body, set out of it
 
 
 def sew(pattern, measure, spacing, name="garment"):
-    """Mesh every panel (:func:`mesh_panel`), place it round the body (:func:`place_rows`) and
-    weld its stitches: a :class:`Sewn`. Refused by name where a stitch's two points do not meet
-    (more than a millimetre apart after the placement)."""
+    """Mesh every panel (:func:`mesh_panel`), place it round the body (:data:`PLACERS`: a skirt's
+    rows, :func:`place_rows`; a pant's, :func:`place_pant`) and weld its stitches: a
+    :class:`Sewn`. A stitch's two edges meet where they are placed (refused by name where their
+    points lie more than a millimetre apart); what a pant's placement leaves inside the body
+    (its crotch's rows cut across between the legs) is set out of it, and counted."""
     check_stitches(pattern)
     meshed = {panel.name: mesh_panel(panel, spacing, name) for panel in pattern.panels}
-    length = pattern.design["length"] + spacing
-    vs, curves = place_rows(pattern, measure, length)
+    place, set_off_body = PLACERS[pattern.category]
+    positions = place(pattern, measure, {key: value[0] for key, value in meshed.items()}, spacing)
     vertices, faces, flat, labels, starts = [], [], [], [], {}
     shift = 0.0
     for number, panel in enumerate(pattern.panels):
         points, panel_faces, _ = meshed[panel.name]
-        v, t = rows_of(panel, points)
-        # the front's right (+1) and the back's left (-1) meet at +X, a quarter of the way round
-        sigma = 0.25 * t if panel.side == "front" else 0.5 + 0.25 * t
         starts[panel.name] = sum(len(p) for p in vertices)
-        vertices.append(_on_rows(vs, curves, v, sigma))
+        vertices.append(positions[panel.name])
         faces.append(panel_faces + starts[panel.name])
         width = points[:, 0].max() - points[:, 0].min()
         flat.append(points[panel_faces] + [shift - points[:, 0].min(), 0.0])  # side by side, apart
@@ -467,6 +531,7 @@ def sew(pattern, measure, spacing, name="garment"):
     faces = np.concatenate(faces)
     # weld: the second edge's points onto the first's, point for point, in reverse
     target = np.arange(len(vertices))
+    widest = 0.0
     for (a, ea), (b, eb) in pattern.stitches:
         _, _, index_a = meshed[a]
         _, _, index_b = meshed[b]
@@ -476,13 +541,19 @@ def sew(pattern, measure, spacing, name="garment"):
         if gap > 0.001:
             raise LgnprepError(f"{name}: stitch {a}.{ea} - {b}.{eb}: its points lie {gap * 100:.1f} cm apart where "
                                "the panels are placed")
+        widest = max(widest, float(gap))
         target[ib] = ia
     while not np.array_equal(target, target[target]):
         target = target[target]
     faces = target[faces]
     used, inverse = np.unique(faces, return_inverse=True)
-    return Sewn(vertices[used], inverse.reshape(faces.shape).astype(np.int64), np.concatenate(flat),
-                np.concatenate(labels), int(len(vertices) - len(used)))
+    vertices, set_off = vertices[used], 0
+    if set_off_body:  # the placement's shortcuts (the crotch's rows) out of the body
+        from lgnprep.garments.cloth import clear_body
+
+        vertices, set_off = clear_body(vertices, measure.body, 0.5 * MIN_GAP)
+    return Sewn(vertices, inverse.reshape(faces.shape).astype(np.int64), np.concatenate(flat),
+                np.concatenate(labels), int(len(target) - len(used)), widest, int(set_off))
 
 
 def _edge_slice(panel, edge_name):
@@ -494,3 +565,322 @@ def _edge_slice(panel, edge_name):
             return np.arange(start, start + count + 1) % len(panel.outline)
         start += count
     raise KeyError(edge_name)
+
+
+# --- pants ----------------------------------------------------------------------------------------
+
+#: The hem of a long pant this far along the shin (knee to ankle), of a short one along the
+#: inseam (the crotch seam to the knee): at least a quarter of it, so every body's shorts have legs.
+PANT_LENGTHS = {"long": (0.94, 0.98), "short": (0.25, 0.95)}
+#: Leg fits: the hem's ease over the leg's girth where it ends (m of girth).
+PANT_FITS = {"slim": (0.05, 0.09), "straight": (0.11, 0.17), "wide": (0.22, 0.32)}
+#: The shares of the crotch's extension (what the thigh needs beyond the hip's quarters) taken by
+#: the front and the back panels: a back panel's crotch curve reaches further, round the seat.
+EXTENSION_SHARE = {"front": 0.38, "back": 0.62}
+#: A leg's every row holds at least this much more than the body's leg girth (m of girth):
+#: the placement's smallest offset all round and 2 cm.
+LEG_EASE = 2.0 * np.pi * MIN_GAP + 0.02
+#: The pant panels: name, side, leg; those drawn mirrored (seen from behind, or the right leg).
+PANT_PANELS = (("front_left", "front", "left"), ("back_left", "back", "left"),
+               ("front_right", "front", "right"), ("back_right", "back", "right"))
+_MIRRORED = {"back_left", "front_right"}
+PANT_STITCHES = ((("front_left", "side"), ("back_left", "side")), (("front_left", "inseam"), ("back_left", "inseam")),
+                 (("front_right", "side"), ("back_right", "side")), (("front_right", "inseam"), ("back_right", "inseam")),
+                 (("front_left", "crotch"), ("front_right", "crotch")), (("back_left", "crotch"), ("back_right", "crotch")))
+
+
+def sample_pant(rng, variant="long", stratum=None):
+    """Seeded style parameters of a pant: ``variant`` long or short (its hem along the shin or
+    the inseam, :data:`PANT_LENGTHS`), ``fit`` slim, straight or wide (the hem's ease,
+    :data:`PANT_FITS`; a library's pants take the fits in turn by ``stratum``), ease at the hip
+    and the thigh (m of girth), how far the crotch seam hangs below the body's crotch, where the
+    waist sits."""
+    variant = variant or "long"
+    if variant not in PANT_LENGTHS:
+        raise LgnprepError(f"pant variant {variant!r}: expected one of {', '.join(PANT_LENGTHS)}")
+    fits = tuple(PANT_FITS)
+    u = rng.uniform()
+    fit = fits[int(stratum[0]) % len(fits)] if stratum is not None and stratum[1] > 1 else fits[min(2, int(3 * u))]
+    return {"variant": variant, "fit": fit, "leg_fraction": float(rng.uniform(*PANT_LENGTHS[variant])),
+            "hem_ease": float(rng.uniform(*PANT_FITS[fit])), "hip_ease": float(rng.uniform(0.04, 0.09)),
+            "thigh_ease": float(rng.uniform(0.05, 0.10)), "crotch_drop": float(rng.uniform(0.015, 0.035)),
+            "waist_above": float(rng.uniform(*WAIST_ABOVE))}
+
+
+def _curve(name, spec, spacing):
+    kind, points = spec
+    return line(name, *points, spacing) if kind == "line" else bezier(name, points, spacing)
+
+
+def _pant_edges(d, spacing, mirrored):
+    """A pant panel's edges, counter-clockwise, from its dimensions ``d`` (:func:`pant_pattern`):
+    drawn as the left leg's front (the centre front at x = 0, the side seam towards +x, the
+    crotch's extension towards -x: hem, side up, waist, crotch down, inseam down), or
+    ``mirrored`` in x (the left leg's back seen from behind, the right leg's front)."""
+    w, hip, hv, rise, e, length, side_hem, inner_hem = (d[k] for k in ("waist", "hip", "hip_v", "rise", "extension",
+                                                                     "length", "side_hem", "inner_hem"))
+    specs = [("hem", [("line", ([-inner_hem, -length], [side_hem, -length]))]),
+             ("side", [("line", ([side_hem, -length], [hip, -hv])),
+                       ("bezier", ([hip, -hv], *d["side_controls"], [w, 0.0]))]),
+             ("waist", [("line", ([w, 0.0], [0.0, 0.0]))]),
+             ("crotch", [(part["kind"], (part["from"], part["to"]) if part["kind"] == "line" else part["controls"])
+                         for part in _crotch_curve(rise, e, spacing).spec["parts"]]),
+             ("inseam", [("line", ([-e, -rise], [-inner_hem, -length]))])]
+    if mirrored:
+        flip = lambda spec: (spec[0], [[-x, y] for x, y in spec[1][::-1]])  # noqa: E731
+        specs = [(name, [flip(part) for part in parts[::-1]]) for name, parts in specs[::-1]]
+        specs = specs[-1:] + specs[:-1]  # from the hem
+    edges = []
+    for name, parts in specs:
+        curves = [_curve(f"{name}_{k}", part, spacing) for k, part in enumerate(parts)]
+        edges.append(curves[0] if len(curves) == 1 else _joined(name, curves))
+    return tuple(Edge(name, edge.kind, edge.points, edge.spec) for (name, _), edge in zip(specs, edges))
+
+
+def pant_pattern(measure, params, spacing):
+    """The four panels of a pant drawn from ``measure`` (:class:`Measurements`) and ``params``
+    (:func:`sample_pant`): for each leg a front and a back, sewn at the side seam and the inseam,
+    the two fronts and the two backs at the crotch seam. Each panel's waist is a quarter of the
+    waist's girth and ease, its hip a quarter of the seat's; the crotch's extensions (front and
+    back) give the thigh its girth and ease where the leg starts, just below the crotch; the side
+    seam and the inseam then run straight to the hem, each taking half its narrowing, no row
+    holding less than the leg's girth and :data:`LEG_EASE`."""
+    variant = params.get("variant") or "long"
+    waist_y = measure.waist_y + params["waist_above"]
+    seam_y = measure.crotch_point[1] - params["crotch_drop"]  # where the crotch seam hangs
+    if variant == "long":
+        hem_y = measure.knee_y + params["leg_fraction"] * (measure.ankle_y - measure.knee_y)
+    else:
+        hem_y = seam_y + params["leg_fraction"] * (measure.knee_y - seam_y)
+    rise, length = waist_y - seam_y, waist_y - hem_y
+    if length < rise + 0.05:
+        raise LgnprepError(f"pant: a hem {(seam_y - hem_y) * 100:.0f} cm below the crotch leaves no leg")
+    seat = [y for y in measure.heights if seam_y < y < waist_y]
+    seat_y = max(seat, key=measure.girth)
+    hip_v = max(0.05, waist_y - seat_y)
+    w = (measure.girth(waist_y) + WAIST_EASE) / 4.0
+    hip = (measure.girth(seat_y) + params["hip_ease"]) / 4.0
+    leg_top = [y for y in measure.heights if seam_y - 0.06 <= y <= seam_y]
+    thigh = max(measure.leg_girth(y) for y in leg_top) + params["thigh_ease"]
+    hem_total = measure.leg_girth(hem_y) + params["hem_ease"]
+    rows = [y for y in measure.heights if hem_y <= y < seam_y]
+    need = np.array([measure.leg_girth(y) + LEG_EASE for y in rows])
+    v = waist_y - np.array(rows)
+    along_side, along_inseam = (v - hip_v) / (length - hip_v), (v - rise) / (length - rise)
+    # the crotch seam, front and back, at least as long as the body's middle from the front waist
+    # down under the crotch and up to the back waist, offset by the placement's gap (about 2.5 cm
+    # longer than on the skin, a tailor's crotch ease): the smallest extension (in the shares)
+    # that gives it
+    front_path, back_path = measure.rise_paths(waist_y, MIN_GAP)
+    shortest = _shortest_extension(rise, _polyline_length(front_path) + _polyline_length(back_path), spacing)
+    a = 0.0
+    for _ in range(8):  # the side seam and the inseam each move in by a at the hem; the thigh's extension
+        extension = max(0.04, shortest, thigh - 2.0 * (hip - a * (rise - hip_v) / (length - hip_v)))
+        extensions = {side: EXTENSION_SHARE[side] * extension for side in EXTENSION_SHARE}
+        a = (2.0 * hip + extension - hem_total) / 4.0
+        a = min(a, float(np.min((2.0 * hip + extension - need) / (2.0 * along_side + 2.0 * along_inseam + 1e-9))))
+    controls, misfit = _fit_side(measure, waist_y, w, hip, hip_v, params["hip_ease"])
+    dims = {"waist": w, "hip": hip, "hip_v": hip_v, "rise": rise, "length": length, "side_hem": hip - a,
+            "side_controls": controls}
+    panels = []
+    for name, side, leg in PANT_PANELS:
+        e = extensions[side]
+        edges = _pant_edges({**dims, "extension": e, "inner_hem": e - a}, spacing, name in _MIRRORED)
+        panels.append(Panel(name, edges, {"kind": "band", "leg": leg, "mirror": name in _MIRRORED,
+                                           "extension": float(e)}, side))
+    design = {**params, "waist_y": waist_y, "hem_y": hem_y, "crotch_y": seam_y, "length": length, "rise": rise,
+              "body_rise_front_m": _polyline_length(front_path), "body_rise_back_m": _polyline_length(back_path),
+              "panel_waist": w, "panel_hip": hip, "seat_y": float(seat_y), "extension": float(extension),
+              "hem_inset": float(a), "thigh_row": float(thigh), "side_misfit_m": misfit,
+              "measurements": measure.as_dict()}
+    pattern = Pattern("pant", tuple(panels), PANT_STITCHES, design)
+    for panel in panels:
+        design[f"{panel.name}_crotch_m"] = panel.edge("crotch").length
+    return pattern
+
+
+def _polyline_length(points):
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+def _crotch_curve(rise, extension, spacing):
+    """A pant panel's crotch seam in its front layout (:func:`_pant_edges`), from the waist down."""
+    bend = 0.45 * rise
+    return _joined("crotch", (line("crotch_0", [0.0, 0.0], [0.0, -bend], spacing),
+                              bezier("crotch_1", [[0.0, -bend], [0.0, -bend - 0.5 * (rise - bend)],
+                                                  [-0.4 * extension, -rise + 0.12 * extension], [-extension, -rise]],
+                                     spacing)))
+
+
+def _shortest_extension(rise, length, spacing):
+    """The crotch extension (front and back together, in :data:`EXTENSION_SHARE`) whose two
+    seams (:func:`_crotch_curve`) are ``length`` long together (0 if the straight drops are long
+    enough already; at most 40 cm)."""
+    def total(extension):
+        return sum(_crotch_curve(rise, share * extension, spacing).length for share in EXTENSION_SHARE.values())
+
+    low, high = 0.0, 0.4
+    if total(low) >= length:
+        return 0.0
+    for _ in range(30):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if total(middle) < length else (low, middle)
+    return high
+
+
+def _fit_side(measure, waist_y, waist, hip, hip_v, hip_ease, samples=24):
+    """The inner controls of the side seam's Bézier from the hip ``(hip, -hip_v)`` up to the
+    waist ``(waist, 0)`` (a pant panel's front layout), fitted (least squares) to a quarter of the
+    body's girth and ease at each height between, the ease growing from the waist's to the hip's;
+    the seam leaves the hip straight up. ``(controls, the largest misfit in m)``."""
+    from scipy.optimize import least_squares
+
+    v = np.linspace(0.0, hip_v, samples)
+    ease = WAIST_EASE + (hip_ease - WAIST_EASE) * v / hip_v
+    target = np.array([(measure.girth(waist_y - depth) + e) / 4.0 for depth, e in zip(v, ease)])
+    t = np.linspace(0.0, 1.0, 400)[:, None]
+
+    def curve(x):
+        p = np.array([[hip, -hip_v], [hip, -hip_v + x[0]], [x[1], -x[2]], [waist, 0.0]])
+        return (1 - t) ** 3 * p[0] + 3 * (1 - t) ** 2 * t * p[1] + 3 * (1 - t) * t ** 2 * p[2] + t ** 3 * p[3]
+
+    def misfit(x):
+        points = curve(x)
+        return np.interp(-v, points[:, 1], points[:, 0]) - target if np.all(np.diff(points[:, 1]) > 0) \
+            else np.full(samples, 1.0)
+
+    start = [0.5 * hip_v, waist + 0.35 * (hip - waist), 0.35 * hip_v]
+    lows, highs = [0.05 * hip_v, min(waist, hip) - 0.03, 0.02 * hip_v], [0.95 * hip_v, max(waist, hip) + 0.03, 0.95 * hip_v]
+    best = least_squares(misfit, start, bounds=(lows, highs))
+    x = best.x
+    return [[hip, -hip_v + x[0]], [x[1], -x[2]]], float(np.abs(misfit(x)).max())
+
+
+def _band_sides(panel):
+    """The panel's crotch-side edge (crotch and inseam, top to bottom) and its side seam (top to
+    bottom), as polylines in the left leg's front layout (mirrored panels mirrored back)."""
+    sign = -1.0 if panel.rows["mirror"] else 1.0
+    crotch, inseam, side = (panel.edge(name).points * [sign, 1.0] for name in ("crotch", "inseam", "side"))
+    crotch = crotch if crotch[0, 1] > crotch[-1, 1] else crotch[::-1]
+    inseam = inseam if inseam[0, 1] > inseam[-1, 1] else inseam[::-1]
+    side = side if side[0, 1] > side[-1, 1] else side[::-1]
+    return np.concatenate([crotch, inseam[1:]]), side, len(crotch)
+
+
+def _across(polyline, v):
+    """x of a top-to-bottom ``polyline`` at depth ``v`` below the waist (y = -v)."""
+    return np.interp(v, -polyline[:, 1], polyline[:, 0])
+
+
+def _open_ring(ring, start, closed=True):
+    """A ring's points from index ``start`` on, once round (and back to the start: ``closed``)."""
+    ring = np.vstack([ring[start:], ring[:start]])
+    return np.vstack([ring, ring[:1]]) if closed else ring
+
+
+def _at_fraction(polyline, fraction):
+    """Points at arc-length ``fraction`` (0 to 1) along a polyline."""
+    steps = np.linalg.norm(np.diff(polyline, axis=0), axis=1)
+    along = np.concatenate([[0.0], np.cumsum(steps)])
+    at = np.clip(fraction, 0.0, 1.0) * along[-1]
+    return np.stack([np.interp(at, along, polyline[:, k]) for k in range(polyline.shape[1])], axis=-1)
+
+
+def place_pant(pattern, measure, points_of, step=0.005):
+    """The 3-D start of every pant panel's flat points (``points_of``: panel name to ``(n, 2)``),
+    laid row by row like a skirt's (:func:`place_rows`): a row at depth ``v`` below the waist lies
+    at height ``waist - v``. Above the crotch seam a leg's front and back rows together run from
+    the front crotch seam's point, across the body's hull at that height (half of it, offset out
+    by as much as the rows are longer) to the back crotch seam's point; the crotch seams' points
+    follow the body's middle (its section at x = 0, offset out) by their share of the seam's
+    length, down to the crotch. Below it, the rows go round the leg's own hull, from the inseam by
+    the front to the side seam and on by the back. Each row is split between front and back by
+    their lengths. The right leg is the left's mirror image."""
+    design = pattern.design
+    waist_y, rise = design["waist_y"], design["rise"]
+    panels = {panel.name: panel for panel in pattern.panels}
+    sides = {name: _band_sides(panel) for name, panel in panels.items()}
+    front_path, back_path = measure.rise_paths(waist_y, MIN_GAP)
+    step = rise / max(1, round(rise / step))  # rows at the waist and at the crotch seam
+    placed = {}
+    for leg in ("left", "right"):
+        front, back = panels[f"front_{leg}"], panels[f"back_{leg}"]
+        (fc, fs, fn), (bc, bs, bn) = sides[front.name], sides[back.name]
+        crotch_f, crotch_b = fc[:fn], bc[:bn]
+        lengths_f = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(crotch_f, axis=0), axis=1))])
+        lengths_b = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(crotch_b, axis=0), axis=1))])
+        rows = {}
+
+        def row(k):  # the k-th row: k steps below the crotch seam's row
+            if k in rows:
+                return rows[k]
+            v = rise + k * step
+            y = waist_y - v
+            width_f = _across(fs, v) - _across(fc, v)
+            width_b = _across(bs, v) - _across(bc, v)
+            if v <= rise + 1e-9:
+                ext_f, ext_b = max(0.0, -_across(fc, v)), max(0.0, -_across(bc, v))
+                offset = max(MIN_GAP, (width_f + width_b - ext_f - ext_b - measure.girth(y) / 2.0) / np.pi)
+                half = _half_ring(_offset_curve(measure.hull(y), offset))
+                p_f = _at_fraction(front_path, np.interp(v, -crotch_f[:, 1], lengths_f) / lengths_f[-1])
+                p_b = _at_fraction(back_path, np.interp(v, -crotch_b[:, 1], lengths_b) / lengths_b[-1])
+                curve = np.vstack([[p_f[[0, 2]]], half, [p_b[[0, 2]]]])
+                heights = np.concatenate([[p_f[1]], np.full(len(half), y), [p_b[1]]])
+            else:
+                hull = measure.leg_hull(y)
+                offset = max(MIN_GAP, (width_f + width_b - _perimeter(hull)) / (2.0 * np.pi))
+                ring = _offset_curve(hull, offset, start="inner")
+                curve = np.vstack([ring, ring[:1]])
+                heights = np.full(len(curve), y)
+            rows[k] = (np.c_[curve[:, 0], heights, curve[:, 1]], width_f / (width_f + width_b))
+            return rows[k]
+
+        for panel, (crotch_side, side, _) in ((front, sides[front.name]), (back, sides[back.name])):
+            sign = -1.0 if panel.rows["mirror"] else 1.0
+            flat = points_of[panel.name] * [sign, 1.0]
+            out = np.zeros((len(flat), 3))
+            for n, (x, y) in enumerate(flat):
+                v = -y
+                inner, outer = _across(crotch_side, v), _across(side, v)
+                u = np.clip((x - inner) / (outer - inner), 0.0, 1.0)
+                place = (v - rise) / step
+                k = int(np.floor(place + 1e-9))
+                w = place - k
+                for row_k, weight in ((k, 1.0 - w), (k + 1, w)):
+                    if weight > 1e-9:
+                        curve, share = row(row_k)
+                        fraction = share * u if panel.side == "front" else 1.0 - (1.0 - share) * u
+                        out[n] += weight * _at_fraction(curve, fraction)
+            if leg == "right":
+                out[:, 0] *= -1.0
+            placed[panel.name] = out
+    return placed
+
+
+def _half_ring(ring):
+    """The part of an :func:`_offset_curve` ring (from the front's middle towards +X) up to where
+    it crosses x = 0 at the back, that crossing included."""
+    for k in range(1, len(ring) - 1):
+        if ring[k, 0] > 0.0 >= ring[k + 1, 0]:
+            s = ring[k, 0] / (ring[k, 0] - ring[k + 1, 0])
+            return np.vstack([ring[:k + 1], ring[k] + s * (ring[k + 1] - ring[k])])
+    raise LgnprepError("pant: the body's hull does not cross its middle at the back")
+
+
+def _place_skirt(pattern, measure, points_of, spacing):
+    """A skirt panel's flat points on the rows of :func:`place_rows`: the front's right (+1) and
+    the back's left (-1) meet at +X, a quarter of the way round."""
+    vs, curves = place_rows(pattern, measure, pattern.design["length"] + spacing)
+    placed = {}
+    for panel in pattern.panels:
+        v, t = rows_of(panel, points_of[panel.name])
+        sigma = 0.25 * t if panel.side == "front" else 0.5 + 0.25 * t
+        placed[panel.name] = _on_rows(vs, curves, v, sigma)
+    return placed
+
+
+#: The categories that have pattern programs: their style draw and their program.
+PROGRAMS = {"skirt": (sample_skirt, skirt_pattern), "pant": (sample_pant, pant_pattern)}
+#: How each program's panels are placed round the body: (placer, whether what it leaves inside
+#: the body is set out of it).
+PLACERS = {"skirt": (_place_skirt, False), "pant": (lambda p, m, pts, s: place_pant(p, m, pts), True)}

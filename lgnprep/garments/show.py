@@ -32,7 +32,8 @@ STITCH_RGB = ((0.9, 0.2, 0.15), (0.95, 0.7, 0.1), (0.2, 0.7, 0.3), (0.6, 0.25, 0
 def stitches(faces, pattern):
     """``[(K, 2, 2, 2) flat segments per stitch]``: the sewn edges of a garment on its flat
     panels, both sides of each (an edge of the mesh whose two faces lie on different panels),
-    grouped into stitches (runs of such edges joined at their ends), longest first."""
+    grouped into stitches (runs of such edges between one pair of panels, joined at their ends),
+    longest first."""
     import numpy as np
     import scipy.sparse
     import scipy.sparse.csgraph
@@ -52,9 +53,17 @@ def stitches(faces, pattern):
     if not len(ends):
         return []
     count = int(faces.max()) + 1
-    graph = scipy.sparse.coo_matrix((np.ones(len(ends)), (ends[:, 0], ends[:, 1])), shape=(count, count))
-    _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
-    group = label[ends[:, 0]]
+    # a stitch joins two panels: its edges, those of one pair of panels joined end to end (a pant's
+    # inseams and crotch seams meet at the crotch, each its own stitch)
+    pairs = np.sort(np.stack([panels[first // 3], panels[second // 3]], axis=1), axis=1)
+    _, pair_of = np.unique(pairs, axis=0, return_inverse=True)
+    pair_of = pair_of.reshape(-1)
+    group = np.zeros(len(ends), np.int64)
+    for p in np.unique(pair_of):
+        mine = pair_of == p
+        graph = scipy.sparse.coo_matrix((np.ones(int(mine.sum())), (ends[mine, 0], ends[mine, 1])), shape=(count, count))
+        _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
+        group[mine] = p * count + label[ends[mine, 0]]
 
     def flat(edge_rows):  # (K, 2 points, 2): the corner edge's two flat points
         face, k = edge_rows // 3, edge_rows % 3
@@ -138,7 +147,16 @@ def library_sheet(library, out):
                         views[view].append((*_strips(run.reshape(-1, 2, 2), width, 0.002, view), rgb))
             label = f"{garment.id}\n{cloth['panels'] if cloth else ''} panels"
             if names:  # the colours tell the stitches apart; the names say what is sewn to what
-                label += f", {len(names)} stitches (coloured):" + "".join(f"\n{name}" for name in names)
+                label += f", {len(names)} stitches (coloured):" + "".join(f"\n{_short(name)}" for name in names)
             items.append((label, views))
     contact_sheet(out, items, columns=min(6, len(items)))
     return len(list_library(library))
+
+
+def _short(name):
+    """A stitch's name for a sheet's title: ``"side: front_left = back_left"`` where both its
+    edges have one name, else as it is (``"front.right = back.left"``)."""
+    parts = [part.strip().rpartition(".") for part in name.split("=")]
+    if len(parts) == 2 and parts[0][2] == parts[1][2] and parts[0][0] and parts[1][0]:
+        return f"{parts[0][2]}: {parts[0][0]} = {parts[1][0]}"
+    return name
