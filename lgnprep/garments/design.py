@@ -114,11 +114,12 @@ class Pattern:
 
 
 def _even(dense, spacing):
-    """``dense`` ``(M, 2)`` resampled at even arc length into ``round(length / spacing)`` (at
-    least 1) pieces; its ends kept."""
+    """``dense`` ``(M, 2)`` resampled at even arc length into ``round(length / spacing)`` pieces,
+    and at least 1 and none longer than 1.3 spacings (a longer boundary edge would be split by the
+    panel's remesh, and its new point not sewn); its ends kept."""
     steps = np.linalg.norm(np.diff(dense, axis=0), axis=1)
     along = np.concatenate([[0.0], np.cumsum(steps)])
-    count = max(1, int(round(along[-1] / spacing)))
+    count = max(1, int(round(along[-1] / spacing)), int(np.ceil(along[-1] / (1.3 * spacing))))
     at = np.linspace(0.0, along[-1], count + 1)
     return np.stack([np.interp(at, along, dense[:, k]) for k in range(2)], axis=1)
 
@@ -177,6 +178,15 @@ class Measurements:
         self._girths = np.array([_perimeter(h) for h in self._hulls])
         above = (self.heights > self.crotch_y) & (self.heights < self.waist_y)
         self.hip_y = float(self.heights[above][np.argmax(self._girths[above])])
+
+    @property
+    def top(self):
+        """A top's measurements of the same body (:class:`lgnprep.garments.design_top.TopMeasurements`), once."""
+        if not hasattr(self, "_top"):
+            from lgnprep.garments.design_top import TopMeasurements
+
+            self._top = TopMeasurements(self.body)
+        return self._top
 
     def _index(self, y):
         return int(np.clip(np.round((self.heights[0] - y) / (self.heights[0] - self.heights[1])), 0,
@@ -333,8 +343,8 @@ def skirt_pattern(measure, params, spacing):
 def design_parameters(category, rng, stratum=None, variant=None):
     """The seeded style parameters of a designed garment of ``category`` (``stratum``: its place
     ``(k, n)`` among the library's garments of the category; ``variant``: a pant's length)."""
-    if category == "pant":
-        return sample_pant(rng, variant, stratum=stratum)
+    if category in ("pant", "shirt"):
+        return PROGRAMS[category][0](rng, variant, stratum=stratum)
     return PROGRAMS[category][0](rng, stratum=stratum)
 
 
@@ -386,7 +396,22 @@ def mesh_panel(panel, spacing, name="garment"):
     faces = np.asarray(mesh.face_matrix(), np.int64)
     distance, index = cKDTree(vertices).query(outline)
     if distance.max() > 1e-9 or len(np.unique(index)) != len(outline):
+        # a short edge by a sharp corner (a strap's shoulder seam) was collapsed: again, collapsing nothing
+        meshes = pymeshlab.MeshSet()
+        meshes.add_mesh(pymeshlab.Mesh(np.c_[outline, np.zeros(len(outline))], triangles.astype(np.int32)))
+        meshes.meshing_isotropic_explicit_remeshing(targetlen=pymeshlab.PureValue(spacing), iterations=10,
+                                                    featuredeg=30, collapseflag=False)
+        mesh = meshes.current_mesh()
+        vertices = np.asarray(mesh.vertex_matrix(), np.float64)[:, :2]
+        faces = np.asarray(mesh.face_matrix(), np.int64)
+        distance, index = cKDTree(vertices).query(outline)
+    if distance.max() > 1e-9 or len(np.unique(index)) != len(outline):
         raise LgnprepError(f"{name}: panel {panel.name}: the remesh moved its outline ({distance.max() * 1000:.2f} mm)")
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    _, uses = np.unique(edges, axis=0, return_counts=True)
+    if int((uses == 1).sum()) != len(outline):  # a point added on the outline would not be sewn
+        raise LgnprepError(f"{name}: panel {panel.name}: the remesh split its outline "
+                           f"({int((uses == 1).sum())} edges round it, {len(outline)} points)")
     first, second = vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]]
     area = first[:, 0] * second[:, 1] - first[:, 1] * second[:, 0]
     if (area <= 0).all():
@@ -879,8 +904,29 @@ def _place_skirt(pattern, measure, points_of, spacing):
     return placed
 
 
-#: The categories that have pattern programs: their style draw and their program.
-PROGRAMS = {"skirt": (sample_skirt, skirt_pattern), "pant": (sample_pant, pant_pattern)}
+def _sample_top(rng, variant=None, stratum=None):
+    from lgnprep.garments.design_top import sample_top
+
+    return sample_top(rng, variant, stratum)
+
+
+def _top_pattern(measure, params, spacing):
+    from lgnprep.garments.design_top import top_pattern
+
+    return top_pattern(measure.top, params, spacing)
+
+
+def _place_top(pattern, measure, points_of, spacing):
+    from lgnprep.garments.design_top import place_top
+
+    return place_top(pattern, measure.top, points_of)
+
+
+#: The categories that have pattern programs: their style draw and their program (a shirt's in
+#: :mod:`lgnprep.garments.design_top`).
+PROGRAMS = {"skirt": (sample_skirt, skirt_pattern), "pant": (sample_pant, pant_pattern),
+            "shirt": (_sample_top, _top_pattern)}
 #: How each program's panels are placed round the body: (placer, whether what it leaves inside
 #: the body is set out of it).
-PLACERS = {"skirt": (_place_skirt, False), "pant": (lambda p, m, pts, s: place_pant(p, m, pts), True)}
+PLACERS = {"skirt": (_place_skirt, False), "pant": (lambda p, m, pts, s: place_pant(p, m, pts), True),
+           "shirt": (_place_top, True)}

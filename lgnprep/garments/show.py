@@ -31,7 +31,7 @@ STITCH_RGB = ((0.9, 0.2, 0.15), (0.95, 0.7, 0.1), (0.2, 0.7, 0.3), (0.6, 0.25, 0
 
 def stitches(faces, pattern):
     """``[(K, 2, 2, 2) flat segments per stitch]``: the sewn edges of a garment on its flat
-    panels, both sides of each (an edge of the mesh whose two faces lie on different panels),
+    panels, both sides of each (an edge of the mesh whose two faces lay it flat in different places),
     grouped into stitches (runs of such edges between one pair of panels, joined at their ends),
     longest first."""
     import numpy as np
@@ -48,7 +48,17 @@ def stitches(faces, pattern):
     key = key[order]
     pair = np.flatnonzero((key[1:] == key[:-1]).all(axis=1))
     first, second = order[pair], order[pair + 1]
-    sewn = panels[first // 3] != panels[second // 3]
+
+    def flat(edge_rows):  # (K, 2 points, 2): the corner edge's two flat points
+        face, k = edge_rows // 3, edge_rows % 3
+        return np.stack([pattern[face, k], pattern[face, (k + 1) % 3]], axis=1)
+
+    # sewn: the edge's two faces lay it flat in different places (two panels, or one panel's two
+    # edges, as a sleeve's underarm seam joins them)
+    one, other = flat(first), flat(second)
+    same_way = corner_edges[first, 0] == corner_edges[second, 0]
+    other = np.where(same_way[:, None, None], other, other[:, ::-1])
+    sewn = ~np.all(np.isclose(one, other, rtol=0.0, atol=1e-12), axis=(1, 2))
     first, second, ends = first[sewn], second[sewn], key[pair][sewn]
     if not len(ends):
         return []
@@ -64,10 +74,6 @@ def stitches(faces, pattern):
         graph = scipy.sparse.coo_matrix((np.ones(int(mine.sum())), (ends[mine, 0], ends[mine, 1])), shape=(count, count))
         _, label = scipy.sparse.csgraph.connected_components(graph, directed=False)
         group[mine] = p * count + label[ends[mine, 0]]
-
-    def flat(edge_rows):  # (K, 2 points, 2): the corner edge's two flat points
-        face, k = edge_rows // 3, edge_rows % 3
-        return np.stack([pattern[face, k], pattern[face, (k + 1) % 3]], axis=1)
 
     runs = [np.stack([flat(first[group == g]), flat(second[group == g])], axis=1) for g in np.unique(group)]
     return sorted(runs, key=lambda run: -len(run))
@@ -92,7 +98,7 @@ def _strips(segments, width, depth, view):
 
 def stitch_names(folder):
     """The stitches of a designed garment's ``pattern.json`` as ``a.edge = b.edge`` (names of
-    letters, digits and underscores, cut to 24 characters), or [] where it has none or it does
+    letters, digits and underscores, cut to 24 characters; the first 32), or [] where it has none or it does
     not read as one."""
     import json
     import re
@@ -105,7 +111,7 @@ def stitch_names(folder):
     try:
         stitches = json.loads(read_text(path, "pattern.json", 1 << 20)).get("stitches", [])
         clean = lambda text: re.sub(r"[^A-Za-z0-9_]", "", str(text))[:24]  # noqa: E731
-        return [" = ".join(f"{clean(side['panel'])}.{clean(side['edge'])}" for side in pair) for pair in stitches[:8]]
+        return [" = ".join(f"{clean(side['panel'])}.{clean(side['edge'])}" for side in pair) for pair in stitches[:32]]
     except (LgnprepError, ValueError, TypeError, KeyError, AttributeError):
         return []
 
@@ -147,10 +153,23 @@ def library_sheet(library, out):
                         views[view].append((*_strips(run.reshape(-1, 2, 2), width, 0.002, view), rgb))
             label = f"{garment.id}\n{cloth['panels'] if cloth else ''} panels"
             if names:  # the colours tell the stitches apart; the names say what is sewn to what
-                label += f", {len(names)} stitches (coloured):" + "".join(f"\n{_short(name)}" for name in names)
+                label += f", {len(names)} stitches (coloured):" + "".join(f"\n{line}" for line in _stitch_lines(names))
             items.append((label, views))
     contact_sheet(out, items, columns=min(6, len(items)))
     return len(list_library(library))
+
+
+def _stitch_lines(names, most=6):
+    """A sheet title's lines for a garment's stitches: each (:func:`_short`), or past ``most`` of
+    them, each kind of stitch once with its count (``"side x2"``, ``"armhole = cap_front x2"``)."""
+    if len(names) <= most:
+        return [_short(name) for name in names]
+    kinds = {}
+    for name in names:
+        ends = [part.strip().rpartition(".")[2] for part in name.split("=")]
+        kind = ends[0] if len(set(ends)) == 1 else " = ".join(ends)
+        kinds[kind] = kinds.get(kind, 0) + 1
+    return [f"{kind} x{count}" if count > 1 else kind for kind, count in kinds.items()]
 
 
 def _short(name):
