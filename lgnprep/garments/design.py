@@ -7,8 +7,9 @@ arcs, cubic Béziers, each sampled evenly at the cloth's edge length), and a lis
 pairs of edges that are sewn together. A stitch's two edges are equal in length and sampled
 alike, point for point, so that sewing them is welding their points (no ease or gather yet).
 
-Skirts are the first category with programs (``garments synth --patterns designed``; the other
-categories keep the shell, :mod:`lgnprep.garments.synth`):
+Skirts, pants (below, :func:`pant_pattern`) and tops (:mod:`lgnprep.garments.design_top`) have
+programs (``garments synth --patterns designed``; dresses and coats keep the shell,
+:mod:`lgnprep.garments.synth`). Skirts:
 
 * **straight**: a front and a back panel, each half the girth plus ease: the side seam a
   Bézier from the hip in to the waist (square to the waist line, as a hip curve is), below the
