@@ -22,7 +22,7 @@ from lgnprep.garments.design_top import sample_top
 from lgnprep.garments.drape import DrapeSettings
 from lgnprep.garments.engine import at_rest
 from lgnprep.garments.pattern import flat_rim_turning_deg, rim_turning_deg, stretch_summary
-from lgnprep.garments.show import GARMENT_RGB, STITCH_RGB, _strips, stitches
+from lgnprep.garments.show import GARMENT_RGB, draw_stitches, flat_panels, stitches
 from lgnprep.garments.synth import MAKING_POSE, Landmarks
 from lgnprep.viz.meshes import contact_sheet
 
@@ -65,14 +65,7 @@ def main(out):
                           "design": {k: design[k] for k in ("fit", "variant") if k in design}}), flush=True)
         items.append((f"{name}\nsewn round the body", [skin, (cut.vertices, faces, (0.55, 0.65, 0.95))]))
         items.append((f"{name}\ndraped", [skin, (vertices, faces, GARMENT_RGB)]))
-        corners = pattern.reshape(-1, 2)
-        flat_faces = np.arange(len(corners)).reshape(-1, 3)
-        zeros = np.zeros(len(corners))
-        views = {"front": [(np.stack([corners[:, 0], corners[:, 1], zeros], 1), flat_faces, GARMENT_RGB)],
-                 "side": [(np.stack([zeros, corners[:, 1], corners[:, 0]], 1), flat_faces, GARMENT_RGB)]}
-        for k, run in enumerate(stitches(faces, pattern)):
-            for view in views:
-                views[view].append((*_strips(run.reshape(-1, 2, 2), 0.02, 0.002, view), STITCH_RGB[k % len(STITCH_RGB)]))
+        views = draw_stitches(flat_panels(pattern, GARMENT_RGB), stitches(faces, pattern), 0.02)
         panels.append((f"{name}: {len(cut.sewing['panels'])} panels,\n{len(cut.sewing['stitches'])} stitches coloured",
                        views))
     contact_sheet(out, items + panels, columns=5, views=("front",))

@@ -15,9 +15,14 @@ GARMENT_RGB = (0.3, 0.5, 0.85)
 def panel_meshes(garment, colour):
     """The garment's flat sewing panels as meshes facing each view (front: the x-y plane, side:
     the z-y plane)."""
+    return flat_panels(garment.pattern, colour)
+
+
+def flat_panels(pattern, colour):
+    """Flat sewing panels ``pattern`` ``(F, 3, 2)`` as meshes facing each view (:func:`panel_meshes`)."""
     import numpy as np
 
-    corners = garment.pattern.reshape(-1, 2)
+    corners = pattern.reshape(-1, 2)
     faces = np.arange(len(corners)).reshape(-1, 3)
     zeros = np.zeros(len(corners))
     front = np.stack([corners[:, 0], corners[:, 1], zeros], axis=1)
@@ -147,16 +152,23 @@ def library_sheet(library, out):
             names = stitch_names(folder)
             if names:  # a designed garment: its stitches drawn on its panels, coloured as named
                 width = 0.25 * float(cloth["edge_m"]) if cloth and "edge_m" in cloth else 0.005
-                for k, run in enumerate(sewn):
-                    rgb = STITCH_RGB[k % len(STITCH_RGB)]
-                    for view in views:
-                        views[view].append((*_strips(run.reshape(-1, 2, 2), width, 0.002, view), rgb))
+                draw_stitches(views, sewn, width)
             label = f"{garment.id}\n{cloth['panels'] if cloth else ''} panels"
             if names:  # the colours tell the stitches apart; the names say what is sewn to what
                 label += f", {len(names)} stitches (coloured):" + "".join(f"\n{line}" for line in _stitch_lines(names))
             items.append((label, views))
     contact_sheet(out, items, columns=min(6, len(items)))
     return len(list_library(library))
+
+
+def draw_stitches(views, runs, width):
+    """Append to ``views`` (:func:`flat_panels`) each stitch of ``runs`` (:func:`stitches`) as thin
+    strips ``width`` wide along both its edges, a colour a stitch (:data:`STITCH_RGB` in turn)."""
+    for k, run in enumerate(runs):
+        rgb = STITCH_RGB[k % len(STITCH_RGB)]
+        for view in views:
+            views[view].append((*_strips(run.reshape(-1, 2, 2), width, 0.002, view), rgb))
+    return views
 
 
 def _stitch_lines(names, most=6):

@@ -88,6 +88,17 @@ def test_a_pants_panels_hold_the_body_and_its_stitches_match(measure):
         assert back.rows["extension"] > front.rows["extension"] > 0
 
 
+def assert_one_piece(sewn, openings, panels, gap):
+    """A sewn garment is one manifold piece with ``openings`` boundary loops, its flat pattern
+    ``panels`` panels, its stitches' points placed within ``gap`` of each other."""
+    from lgnprep.geometry import mesh_topology
+
+    topology = mesh_topology(sewn.faces, len(sewn.vertices))
+    assert (topology.components, topology.boundary_loops, topology.non_manifold_edges) == (1, openings, 0)
+    assert sewn.widest_gap < gap
+    assert sewn.panels.max() + 1 == panels and sewn.pattern.shape == (len(sewn.faces), 3, 2)
+
+
 def test_a_pant_is_sewn_round_the_body_into_trousers(measure, making_body):
     """Sewn: one piece with three openings (the waist and two hems), every stitch welded point for
     point where it was placed, the waist at the design's height, each hem round its own leg at
@@ -96,16 +107,13 @@ def test_a_pant_is_sewn_round_the_body_into_trousers(measure, making_body):
     from lgnprep.garments.cloth import waist_loop
     from lgnprep.garments.design import sew
     from lgnprep.garments.pattern import flat_rim_turning_deg
-    from lgnprep.geometry import mesh_topology, signed_distance
     from lgnprep.garments.repair import boundary_loops
+    from lgnprep.geometry import signed_distance
 
     for variant, seed in VARIANTS[:2]:
         pattern = _pattern(measure, variant, seed)
         sewn = sew(pattern, measure, SPACING, "pant")
-        topology = mesh_topology(sewn.faces, len(sewn.vertices))
-        assert (topology.components, topology.boundary_loops, topology.non_manifold_edges) == (1, 3, 0), variant
-        assert sewn.widest_gap < 1e-9
-        assert sewn.panels.max() == 3 and sewn.pattern.shape == (len(sewn.faces), 3, 2)
+        assert_one_piece(sewn, openings=3, panels=4, gap=1e-9)
         waist = waist_loop(sewn.vertices, sewn.faces)
         assert np.allclose(sewn.vertices[waist, 1], pattern.design["waist_y"], atol=1e-6)
         hems = sorted((np.unique(half) for half, _ in boundary_loops(sewn.vertices, sewn.faces)),
@@ -153,10 +161,8 @@ def test_garments_synth_draws_designed_pants_and_drapes_them(tmp_path, making_bo
     each's two flat edges equal in length; the drape moved the cloth, and a drape that hands
     back the sewn panels is refused; a second run resumes."""
     from lgnprep.garments.build import synth_library
-    from lgnprep.garments.cloth import ClothConfig, finish_cloth
-    from lgnprep.garments.design import Measurements, designed_cut
+    from lgnprep.garments.cloth import ClothConfig
     from lgnprep.garments.drape import DrapeSettings
-    from lgnprep.garments.engine import at_rest
     from lgnprep.garments.library import load_garment
     from lgnprep.garments.pattern import stretch_summary
     from lgnprep.garments.show import library_sheet, stitch_names, stitches
@@ -188,14 +194,24 @@ def test_garments_synth_draws_designed_pants_and_drapes_them(tmp_path, making_bo
     again = []
     synth_library(tmp_path / "lib", 0, count=3, cloth=cloth, variants=[("pant", "long")], log=again.append)
     assert sum("done already" in line for line in again) == 3
-    # the drape moves the sewn panels; handing them back as they were placed is refused
-    measure = Measurements(making_body)
-    params = load_garment(folders[0]).meta["parameters"]
-    cut = designed_cut(making_body, measure, "pant", params, 0.03, "pant")
-    garment = load_garment(folders[0])
+    assert_the_drape_moved_it_and_a_no_op_is_refused(folders[0], making_body, cloth, 0.005)
+
+
+def assert_the_drape_moved_it_and_a_no_op_is_refused(folder, body, cloth, moved):
+    """The written garment of ``folder`` lies a median ``moved`` m or more from where its panels
+    were sewn round ``body`` (made again from its parameters, face for face); a drape that hands
+    the sewn panels back, claiming to have settled, is refused."""
+    from lgnprep.garments.cloth import finish_cloth
+    from lgnprep.garments.design import Measurements, designed_cut
+    from lgnprep.garments.engine import at_rest
+    from lgnprep.garments.library import load_garment
+
+    garment = load_garment(folder)
+    category = garment.category
+    cut = designed_cut(body, Measurements(body), category, garment.meta["parameters"], cloth.edge, category)
     assert np.array_equal(cut.faces, garment.faces)
-    assert np.median(np.linalg.norm(garment.vertices - cut.vertices, axis=1)) > 0.005
+    assert np.median(np.linalg.norm(garment.vertices - cut.vertices, axis=1)) > moved
     settled = {"settled_fraction": 1.0, "simulated_seconds": 1.0, "settings": cloth.drape.as_dict(), "seam_edges": 1}
-    rest = at_rest(cut.scene(cut.vertices, making_body), cloth.drape)
-    with pytest.raises(LgnprepError, match=r"pant: rejected after draping"):
-        finish_cloth(cut, cut.vertices.copy(), settled, rest, making_body, cloth, "pant")
+    rest = at_rest(cut.scene(cut.vertices, body), cloth.drape)
+    with pytest.raises(LgnprepError, match=rf"{category}: rejected after draping"):
+        finish_cloth(cut, cut.vertices.copy(), settled, rest, body, cloth, category)

@@ -121,14 +121,13 @@ def test_a_top_is_sewn_round_the_body(measure, making_body):
     from lgnprep.garments.design import sew
     from lgnprep.garments.pattern import flat_rim_turning_deg
     from lgnprep.garments.repair import boundary_loops
-    from lgnprep.geometry import mesh_topology, signed_distance
+    from lgnprep.geometry import signed_distance
+    from tests.garments.test_design_pants import assert_one_piece
 
     for variant, seed in VARIANTS[:3]:
         pattern = _pattern(measure, variant, seed)
         sewn = sew(pattern, measure, SPACING, "shirt")
-        topology = mesh_topology(sewn.faces, len(sewn.vertices))
-        assert (topology.components, topology.boundary_loops, topology.non_manifold_edges) == (1, 4, 0), variant
-        assert sewn.widest_gap < 1e-6
+        assert_one_piece(sewn, openings=4, panels=4 if variant == "none" else 6, gap=1e-6)
         assert signed_distance(making_body.vertices, making_body.faces, sewn.vertices).min() > 0.0
         loops = [np.unique(half) for half, _ in boundary_loops(sewn.vertices, sewn.faces)]
         hem = min(loops, key=lambda loop: sewn.vertices[loop, 1].mean())
@@ -174,13 +173,12 @@ def test_garments_synth_draws_designed_tops_and_drapes_them(tmp_path, making_bod
     too), its two flat edges equal; the drape moved the cloth, and a drape that hands back the
     sewn panels is refused."""
     from lgnprep.garments.build import synth_library
-    from lgnprep.garments.cloth import ClothConfig, finish_cloth
-    from lgnprep.garments.design import Measurements, designed_cut
+    from lgnprep.garments.cloth import ClothConfig
     from lgnprep.garments.drape import DrapeSettings
-    from lgnprep.garments.engine import at_rest
     from lgnprep.garments.library import load_garment
     from lgnprep.garments.pattern import stretch_summary
     from lgnprep.garments.show import stitches
+    from tests.garments.test_design_pants import assert_the_drape_moved_it_and_a_no_op_is_refused
 
     cloth = ClothConfig(edge=0.03, drape=DrapeSettings(max_seconds=3.0), patterns="designed")
     variants = [("shirt", "none"), ("shirt", "short"), ("shirt", "long")]
@@ -201,12 +199,4 @@ def test_garments_synth_draws_designed_tops_and_drapes_them(tmp_path, making_bod
         for run in runs:
             one, other = (np.linalg.norm(run[:, k, 1] - run[:, k, 0], axis=1).sum() for k in (0, 1))
             assert abs(one - other) <= 0.005 * one
-    measure = Measurements(making_body)
-    garment = load_garment(folders[-1])
-    cut = designed_cut(making_body, measure, "shirt", garment.meta["parameters"], 0.03, "shirt")
-    assert np.array_equal(cut.faces, garment.faces)
-    assert np.median(np.linalg.norm(garment.vertices - cut.vertices, axis=1)) > 0.002
-    settled = {"settled_fraction": 1.0, "simulated_seconds": 1.0, "settings": cloth.drape.as_dict(), "seam_edges": 1}
-    rest = at_rest(cut.scene(cut.vertices, making_body), cloth.drape)
-    with pytest.raises(LgnprepError, match=r"shirt: rejected after draping"):
-        finish_cloth(cut, cut.vertices.copy(), settled, rest, making_body, cloth, "shirt")
+    assert_the_drape_moved_it_and_a_no_op_is_refused(folders[-1], making_body, cloth, 0.002)
