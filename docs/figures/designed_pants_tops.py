@@ -1,6 +1,7 @@
 """The figure and table of docs/garments.md's designed pants and tops: on the default anny body in
 the making pose, 2 cm edges, a long (slim) and a short (wide) pant (``sample_pant`` seed 1) and a
-sleeveless (fitted), a short-sleeved (loose) and a long-sleeved (fitted) top (``sample_top`` seed 1), each sewn, draped (up to ``MAX_SECONDS``
+sleeveless (fitted), a short-sleeved (loose) and a long-sleeved (fitted) top (``sample_top`` seed 1)
+and a short-sleeved dress with an A-line skirt (``sample_dress`` seed 1), each sewn, draped (up to ``MAX_SECONDS``
 simulated) and checked with the cloth limits; its flat panels with their stitches coloured. Prints
 each garment's measures as JSON.
 
@@ -18,7 +19,7 @@ from lgnprep.categories import preview_rgb
 from lgnprep.garments import drape as drape_module
 from lgnprep.garments.cloth import ClothConfig, finish_cloth
 from lgnprep.garments.design import Measurements, designed_cut, sample_pant
-from lgnprep.garments.design_top import sample_top
+from lgnprep.garments.design_top import sample_dress, sample_top
 from lgnprep.garments.drape import DrapeSettings
 from lgnprep.garments.engine import at_rest
 from lgnprep.garments.pattern import flat_rim_turning_deg, rim_turning_deg, stretch_summary
@@ -30,7 +31,7 @@ SEED, EDGE, MAX_SECONDS = 1, 0.02, 3.0
 #: (category, variant, style draw, stratum: which fit, as a library's garments take them in turn)
 GARMENTS = (("pant", "long", sample_pant, (0, 3)), ("pant", "short", sample_pant, (2, 3)),
             ("shirt", "none", sample_top, (0, 2)), ("shirt", "short", sample_top, (1, 2)),
-            ("shirt", "long", sample_top, (0, 2)))
+            ("shirt", "long", sample_top, (0, 2)), ("dress", "short", sample_dress, (1, 3)))
 
 
 def main(out):
@@ -42,7 +43,7 @@ def main(out):
     items, panels = [], []
     for category, variant, sample, stratum in GARMENTS:
         params = sample(np.random.default_rng(SEED), variant, stratum=stratum)
-        name = f"{category} {variant}, {params['fit']}"
+        name = f"{category} {variant}, {params['fit']}" + (f", {params['skirt']['shape']}" if "skirt" in params else "")
         cut = designed_cut(body, measure, category, params, EDGE, category)
         start = time.perf_counter()
         draped, report = drape_module.drape(*cut.drape_item(body), cloth.drape)
@@ -68,7 +69,7 @@ def main(out):
         views = draw_stitches(flat_panels(pattern, GARMENT_RGB), stitches(faces, pattern), 0.02)
         panels.append((f"{name}: {len(cut.sewing['panels'])} panels,\n{len(cut.sewing['stitches'])} stitches coloured",
                        views))
-    contact_sheet(out, items + panels, columns=5, views=("front",))
+    contact_sheet(out, items + panels, columns=6, views=("front",))
 
 
 if __name__ == "__main__":

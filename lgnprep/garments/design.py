@@ -7,8 +7,8 @@ arcs, cubic Béziers, each sampled evenly at the cloth's edge length), and a lis
 pairs of edges that are sewn together. A stitch's two edges are equal in length and sampled
 alike, point for point, so that sewing them is welding their points (no ease or gather yet).
 
-Skirts, pants (below, :func:`pant_pattern`) and tops (:mod:`lgnprep.garments.design_top`) have
-programs (``garments synth --patterns designed``; dresses and coats keep the shell,
+Skirts, pants (below, :func:`pant_pattern`), tops and dresses (:mod:`lgnprep.garments.design_top`)
+have programs (``garments synth --patterns designed``; coats keep the shell,
 :mod:`lgnprep.garments.synth`). Skirts:
 
 * **straight**: a front and a back panel, each half the girth plus ease: the side seam a
@@ -295,7 +295,8 @@ def skirt_pattern(measure, params, spacing):
     hip_drop = max(0.05, waist_y - measure.hip_y)
     if length <= hip_drop + 0.05:
         raise LgnprepError(f"skirt: a hem {length * 100:.0f} cm below the waist does not pass the hip")
-    waist = (measure.girth(waist_y) + WAIST_EASE) / 2.0  # each panel's waist
+    # each panel's waist (a dress's skirt: as long as its bodice's hem, ``panel_waist``)
+    waist = params.get("panel_waist") or (measure.girth(waist_y) + WAIST_EASE) / 2.0
     hip = (measure.girth(measure.hip_y) + params["hip_ease"]) / 2.0
     design = {"shape": shape, **params, "waist_y": waist_y, "hem_y": hem_y, "length": length, "panel_waist": waist,
               "panel_hip": hip, "measurements": measure.as_dict()}
@@ -315,8 +316,11 @@ def skirt_pattern(measure, params, spacing):
         # one side edge each way, made of two curves: they are sewn as one (joined below)
         right = _joined("right", half("right", 1))
         left = _joined("left", half("left", -1))
-        edges = (line("hem", [-c, -length], [c, -length], spacing), right,
-                 line("waist", [a, 0.0], [-a, 0.0], spacing), left)
+        waist_edges = (line("waist", [a, 0.0], [-a, 0.0], spacing),)
+        if params.get("split_waist"):  # sewn to two bodice halves: the waist in two edges, right and left
+            waist_edges = (line("waist_right", [a, 0.0], [0.0, 0.0], spacing),
+                           line("waist_left", [0.0, 0.0], [-a, 0.0], spacing))
+        edges = (line("hem", [-c, -length], [c, -length], spacing), right, *waist_edges, left)
         rows = {"kind": "straight"}
     else:
         # a sector of an annulus: the waist an arc of radius r1, rows arcs about the apex (0, r1)
@@ -330,9 +334,13 @@ def skirt_pattern(measure, params, spacing):
         apex = [0.0, r1]
         half_angle = theta / 2.0
         corner = lambda radius, angle: [radius * np.sin(angle), r1 - radius * np.cos(angle)]  # noqa: E731
+        waist_edges = (arc("waist", apex, r1, half_angle, -half_angle, spacing),)
+        if params.get("split_waist"):
+            waist_edges = (arc("waist_right", apex, r1, half_angle, 0.0, spacing),
+                           arc("waist_left", apex, r1, 0.0, -half_angle, spacing))
         edges = (arc("hem", apex, r2, -half_angle, half_angle, spacing),
                  line("right", corner(r2, half_angle), corner(r1, half_angle), spacing),
-                 arc("waist", apex, r1, half_angle, -half_angle, spacing),
+                 *waist_edges,
                  line("left", corner(r1, -half_angle), corner(r2, -half_angle), spacing))
         rows = {"kind": "sector", "r1": float(r1), "theta": float(theta)}
         design["flare_angle_deg"] = float(np.degrees(np.arcsin(min(1.0, theta / np.pi))))
@@ -344,7 +352,7 @@ def skirt_pattern(measure, params, spacing):
 def design_parameters(category, rng, stratum=None, variant=None):
     """The seeded style parameters of a designed garment of ``category`` (``stratum``: its place
     ``(k, n)`` among the library's garments of the category; ``variant``: a pant's length)."""
-    if category in ("pant", "shirt"):
+    if category in ("pant", "shirt", "dress"):
         return PROGRAMS[category][0](rng, variant, stratum=stratum)
     return PROGRAMS[category][0](rng, stratum=stratum)
 
@@ -359,7 +367,7 @@ def designed_cut(body, measure, category, params, edge, name="garment"):
     sewn = sew(pattern, measure, edge, name)
     return Cut(sewn.vertices, sewn.faces, sewn.pattern, sewn.panels,
                held_vertices(sewn.vertices, sewn.faces, category), sewing=pattern.as_dict(),
-               drape_seconds=SETTLE_SECONDS.get(params.get("shape"), 0.0))
+               drape_seconds=SETTLE_SECONDS.get(params.get("shape") or (params.get("skirt") or {}).get("shape"), 0.0))
 
 
 def _joined(name, parts):
@@ -540,7 +548,8 @@ def sew(pattern, measure, spacing, name="garment"):
     (its crotch's rows cut across between the legs) is set out of it, and counted."""
     check_stitches(pattern)
     meshed = {panel.name: mesh_panel(panel, spacing, name) for panel in pattern.panels}
-    place, set_off_body = PLACERS[pattern.category]
+    place, set_off_body, *meet = PLACERS[pattern.category]
+    meet = meet[0] if meet else 0.0  # how far apart a stitch's points may be placed, then met half way
     positions = place(pattern, measure, {key: value[0] for key, value in meshed.items()}, spacing)
     vertices, faces, flat, labels, starts = [], [], [], [], {}
     shift = 0.0
@@ -564,10 +573,12 @@ def sew(pattern, measure, spacing, name="garment"):
         ia = starts[a] + index_a[_edge_slice(pattern.panel(a), ea)]
         ib = starts[b] + index_b[_edge_slice(pattern.panel(b), eb)][::-1]
         gap = np.linalg.norm(vertices[ia] - vertices[ib], axis=1).max()
-        if gap > 0.001:
+        if gap > max(0.001, meet):
             raise LgnprepError(f"{name}: stitch {a}.{ea} - {b}.{eb}: its points lie {gap * 100:.1f} cm apart where "
                                "the panels are placed")
         widest = max(widest, float(gap))
+        if gap > 0.001:  # placed apart (a dress's waist seam): the two edges meet half way
+            vertices[ia] = vertices[ib] = 0.5 * (vertices[ia] + vertices[ib])
         target[ib] = ia
     while not np.array_equal(target, target[target]):
         target = target[target]
@@ -923,11 +934,29 @@ def _place_top(pattern, measure, points_of, spacing):
     return place_top(pattern, measure.top, points_of)
 
 
+def _sample_dress(rng, variant=None, stratum=None):
+    from lgnprep.garments.design_top import sample_dress
+
+    return sample_dress(rng, variant, stratum)
+
+
+def _dress_pattern(measure, params, spacing):
+    from lgnprep.garments.design_top import dress_pattern
+
+    return dress_pattern(measure, params, spacing)
+
+
+def _place_dress(pattern, measure, points_of, spacing):
+    from lgnprep.garments.design_top import place_dress
+
+    return place_dress(pattern, measure, points_of, spacing)
+
+
 #: The categories that have pattern programs: their style draw and their program (a shirt's in
 #: :mod:`lgnprep.garments.design_top`).
 PROGRAMS = {"skirt": (sample_skirt, skirt_pattern), "pant": (sample_pant, pant_pattern),
-            "shirt": (_sample_top, _top_pattern)}
+            "shirt": (_sample_top, _top_pattern), "dress": (_sample_dress, _dress_pattern)}
 #: How each program's panels are placed round the body: (placer, whether what it leaves inside
 #: the body is set out of it).
 PLACERS = {"skirt": (_place_skirt, False), "pant": (lambda p, m, pts, s: place_pant(p, m, pts), True),
-           "shirt": (_place_top, True)}
+           "shirt": (_place_top, True), "dress": (_place_dress, True, 0.04)}

@@ -27,6 +27,11 @@ the centre line maps by its share onto the half hull (a neckline's row starts pa
 sleeve's rows lie round the arm, in planes across its bones (the upper arm's, then the
 forearm's, turned smoothly at the elbow), from the underarm by the front; its cap row is the
 armholes' placed points themselves, so that every stitch's two edges meet where they are placed.
+
+**Dresses** (:func:`dress_pattern`): such a bodice ending at a waist seam (where a skirt's waist
+sits), sewn to a skirt's two panels (:func:`lgnprep.garments.design.skirt_pattern`), each
+panel's waist in two halves as long as the bodice halves' hems; placed as a top and as a skirt,
+the waist seam's two sides meeting half way.
 """
 
 import numpy as np
@@ -288,7 +293,7 @@ def top_pattern(measure, params, spacing):
     variant, fit, ease = params["variant"], params["fit"], params["chest_ease"]
     sleeved = variant != "none"
     top = measure.neck_y  # v = 0: the neck's side point's height
-    hem_y = measure.crotch_y + params["hem_above_crotch"]
+    hem_y = params["hem_y"] if "hem_y" in params else measure.crotch_y + params["hem_above_crotch"]
     inset = 0.0 if sleeved else params["armhole_inset"]
     # the underarm 1.5 cm below the armpit (and a strap's armhole lower still): its rows clear of
     # those clipped at the arm's root
@@ -321,6 +326,8 @@ def top_pattern(measure, params, spacing):
     line_x = np.interp(below, [v for _, v in side_points], [x for x, _ in side_points])
     lift = float(max(0.0, (need - line_x).max()))
     side_points = [(x + lift, v) for x, v in side_points]
+    if "hem_x" in params:  # a dress's bodice: its hem as long as its skirt's waist, to the micrometre
+        side_points[-1] = (float(params["hem_x"]), side_points[-1][1])
     side_top = side_points[0][0]
     half = {}
     for side in ("front", "back"):
@@ -338,7 +345,8 @@ def top_pattern(measure, params, spacing):
                             ("front_right", "front", "right"), ("back_right", "back", "right")):
         h, nx, nv = half[side], neck_x[side], necks[side]
         sx = h["shoulder_x"]
-        specs = [("hem", [("line", ([0.0, -length], [side_points[-1][0], -length]))]),
+        hem = ("line", ([0.0, -length], [side_points[-1][0], -length]))
+        specs = [("hem", [(*hem, int(params["hem_count"])) if "hem_count" in params else hem]),
                  ("side", [("line", ([x0, -v0], [x1, -v1])) for (x0, v0), (x1, v1) in
                            zip(side_points[::-1][:-1], side_points[::-1][1:])]),
                  ("armhole", [("bezier", h["armhole"])]),
@@ -526,3 +534,56 @@ def _by_y(edge):
     """``(ys, xs)`` of an edge's points in increasing y (for np.interp)."""
     order = np.argsort(edge[:, 1])
     return edge[order, 1], edge[order, 0]
+
+
+def sample_dress(rng, variant="none", stratum=None):
+    """Seeded style parameters of a dress: its bodice's (:func:`sample_top`: the sleeve, the fit)
+    and its skirt's (:func:`lgnprep.garments.design.sample_skirt`: the shape, taken in turn by a
+    library's dresses through ``stratum``, the hem, the ease, and where the waist seam sits: 3 cm
+    below to 2 cm above the natural waist)."""
+    from lgnprep.garments.design import sample_skirt
+
+    bodice = sample_top(rng, variant)
+    skirt = sample_skirt(rng, stratum=stratum)
+    return {**bodice, "skirt": skirt}
+
+
+def dress_pattern(measure, params, spacing):
+    """A dress's panels: a top's bodice (:func:`top_pattern`) ending at the waist seam, and a
+    skirt's two panels (:func:`lgnprep.garments.design.skirt_pattern`) whose waist, in two halves
+    each, is as long as the bodice halves' hems (equal to the micrometre, sampled alike), sewn
+    to them (``measure``: :class:`lgnprep.garments.design.Measurements`)."""
+    from lgnprep.garments.design import Panel, Pattern, skirt_pattern
+
+    skirt_params = dict(params["skirt"])
+    waist_y = measure.waist_y + skirt_params["waist_above"]
+    bodice_params = {k: v for k, v in params.items() if k != "skirt"}
+    bodice = top_pattern(measure.top, {**bodice_params, "hem_y": waist_y}, spacing)
+    quarter = bodice.design["side"][-1][0]
+    skirt = skirt_pattern(measure, {**skirt_params, "panel_waist": 2.0 * quarter, "split_waist": True}, spacing)
+    half = skirt.panel("front").edge("waist_right")
+    bodice = top_pattern(measure.top, {**bodice_params, "hem_y": waist_y, "hem_x": half.length,
+                                       "hem_count": len(half.points) - 1}, spacing)
+    panels = bodice.panels + tuple(Panel(f"skirt_{p.name}", p.edges, p.rows, p.side) for p in skirt.panels)
+    stitches = bodice.stitches + (
+        (("skirt_front", "right"), ("skirt_back", "left")), (("skirt_front", "left"), ("skirt_back", "right")),
+        (("front_left", "hem"), ("skirt_front", "waist_right")), (("front_right", "hem"), ("skirt_front", "waist_left")),
+        (("back_left", "hem"), ("skirt_back", "waist_left")), (("back_right", "hem"), ("skirt_back", "waist_right")))
+    design = {**bodice.design, "skirt": skirt.design, "hem_y": skirt.design["hem_y"], "waist_y": waist_y}
+    return Pattern("dress", panels, stitches, design)
+
+
+def place_dress(pattern, measure, points_of, spacing):
+    """A dress's flat points round the body: its bodice as a top's (:func:`place_top`), its skirt
+    as a skirt's (``design.place_rows``); the waist seam, placed by the two within a few
+    centimetres, meets half way (``design.sew``)."""
+    from lgnprep.garments.design import Panel, Pattern, _place_skirt
+
+    bodice = Pattern("shirt", tuple(p for p in pattern.panels if not p.name.startswith("skirt_")), (),
+                     {**pattern.design, "hem_y": pattern.design["waist_y"]})
+    skirt = Pattern("skirt", tuple(Panel(p.name[len("skirt_"):], p.edges, p.rows, p.side) for p in pattern.panels
+                                   if p.name.startswith("skirt_")), (), pattern.design["skirt"])
+    placed = place_top(bodice, measure.top, points_of)
+    below = _place_skirt(skirt, measure, {p.name: points_of[f"skirt_{p.name}"] for p in skirt.panels}, spacing)
+    placed.update({f"skirt_{name}": points for name, points in below.items()})
+    return placed

@@ -1,5 +1,6 @@
 """Issue 40: tops (shirts) drawn by a pattern program from the body's measurements: four half
-bodices and two sleeves, sewn round the T-pose body and draped (lgnprep/garments/design_top.py)."""
+bodices and two sleeves, sewn round the T-pose body and draped; and dresses, such a bodice sewn
+to a skirt at the waist (lgnprep/garments/design_top.py)."""
 
 import json
 
@@ -200,3 +201,64 @@ def test_garments_synth_draws_designed_tops_and_drapes_them(tmp_path, making_bod
             one, other = (np.linalg.norm(run[:, k, 1] - run[:, k, 0], axis=1).sum() for k in (0, 1))
             assert abs(one - other) <= 0.005 * one
     assert_the_drape_moved_it_and_a_no_op_is_refused(folders[-1], making_body, cloth, 0.002)
+
+
+def test_a_dress_is_a_bodice_sewn_to_a_skirt(measure, making_body):
+    """A dress: a top's bodice ending at the waist seam and a skirt's two panels (the three shapes
+    in turn), each skirt panel's waist in two halves as long as the bodice halves' hems (to the
+    micrometre, sampled alike) and sewn to them; sewn, one piece with the hem, the neck and two
+    cuffs or armholes open, the waist seam's two sides (placed by two programs) met within 4 cm,
+    the hem within 2 cm of the skirt's (a placed row that moves out falls by less; a circle skirt
+    starts as a disc), clear of the body."""
+    from lgnprep.garments.design import PROGRAMS, SKIRT_SHAPES, check_stitches, sew
+    from lgnprep.garments.design_top import sample_dress
+    from lgnprep.geometry import signed_distance
+    from tests.garments.test_design_pants import assert_one_piece
+
+    shapes = set()
+    for k, variant in enumerate(("none", "short", "long")):
+        params = sample_dress(np.random.default_rng(k), variant, stratum=(k, 3))
+        pattern = PROGRAMS["dress"][1](measure, params, 0.03)
+        check_stitches(pattern)
+        shapes.add(pattern.design["skirt"]["shape"])
+        bodice = 4 if variant == "none" else 6
+        assert len(pattern.panels) == bodice + 2 and len(pattern.stitches) == (6 if variant == "none" else 12) + 6
+        for half, waist in (("front_left", "waist_right"), ("front_right", "waist_left"), ("back_left", "waist_left"),
+                            ("back_right", "waist_right")):
+            side = "skirt_front" if half.startswith("front") else "skirt_back"
+            assert pattern.panel(half).edge("hem").length == pytest.approx(pattern.panel(side).edge(waist).length, abs=1e-9)
+        sewn = sew(pattern, measure, 0.03, "dress")
+        assert_one_piece(sewn, openings=4, panels=bodice + 2, gap=0.04)
+        if pattern.design["skirt"]["shape"] != "circle":  # a circle starts as a disc at the waist, and falls
+            assert sewn.vertices[:, 1].min() == pytest.approx(pattern.design["skirt"]["hem_y"], abs=0.02)
+        assert signed_distance(making_body.vertices, making_body.faces, sewn.vertices).min() > 0.0
+    assert shapes == set(SKIRT_SHAPES)
+
+
+def test_garments_synth_draws_designed_dresses_and_drapes_them(tmp_path):
+    """``garments synth --patterns designed``: a library's three dresses, one of each skirt shape
+    (a circle's batch allowed its longer settle), drawn, sewn, draped and checked with the cloth
+    limits, every stitch found again on the written garment with its two flat edges equal."""
+    from lgnprep.garments.build import synth_library
+    from lgnprep.garments.cloth import ClothConfig
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.garments.library import load_garment
+    from lgnprep.garments.pattern import stretch_summary
+    from lgnprep.garments.show import stitches
+
+    cloth = ClothConfig(edge=0.03, drape=DrapeSettings(max_seconds=3.0), patterns="designed")
+    folders = synth_library(tmp_path / "lib", 0, count=3, cloth=cloth, variants=[("dress", "none")], log=[].append)
+    assert len(folders) == 3
+    assert {load_garment(f).meta["parameters"]["skirt"]["shape"] for f in folders} == {"straight", "a_line", "circle"}
+    for folder in folders:
+        garment = load_garment(folder)
+        sewing = json.loads((folder / "pattern.json").read_text())
+        assert len(sewing["panels"]) == 6 and len(sewing["stitches"]) == 12
+        stretch = stretch_summary(garment.vertices, garment.faces, garment.pattern)
+        assert 0.97 <= stretch["median"] <= 1.04 and stretch["p95"] <= 1.10 and stretch["max"] <= 2.0
+        assert garment.meta["cloth"]["penetration_before_set_off_m"] <= 0.004
+        runs = stitches(garment.faces, garment.pattern)
+        assert len(runs) == 12
+        for run in runs:
+            one, other = (np.linalg.norm(run[:, k, 1] - run[:, k, 0], axis=1).sum() for k in (0, 1))
+            assert abs(one - other) <= 0.005 * one
