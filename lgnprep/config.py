@@ -160,8 +160,8 @@ class GarmentsConfig(_Section):
     # garments draped together in one model, laid apart (the CPU's cost is in kernel launches,
     # shared: six drapes in one model cost about two alone; docs/garments.md)
     drape_batch: int = 6
-    # skirts, pants, tops and dresses drawn by pattern programs from the body's measurements
-    # (lgnprep.garments.design), or cut from the offset shell (coats are cut from it either way)
+    # every category drawn by pattern programs from the body's measurements
+    # (lgnprep.garments.design), or cut from the offset shell
     patterns: str = "shell"
 
     def check(self, where):

@@ -26,7 +26,7 @@ def register(commands):
                                                      f"(default {GarmentsConfig.spacing})")
     synth.add_argument("--edge", type=float, help=f"edge length of the cloth mesh in metres (default {GarmentsConfig.edge})")
     synth.add_argument("--patterns", choices=("shell", "designed"),
-                       help="skirts, pants, tops and dresses drawn by pattern programs from the body's measurements (designed), or cut from "
+                       help="garments drawn by pattern programs from the body's measurements (designed), or cut from "
                             "the offset shell (default: the config's, shell)")
     synth.add_argument("--no-drape", action="store_true",
                        help="write the cut's offset shells, not cloth cut from patterns and draped")

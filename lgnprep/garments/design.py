@@ -7,9 +7,9 @@ arcs, cubic Béziers, each sampled evenly at the cloth's edge length), and a lis
 pairs of edges that are sewn together. A stitch's two edges are equal in length and sampled
 alike, point for point, so that sewing them is welding their points (no ease or gather yet).
 
-Skirts, pants (below, :func:`pant_pattern`), tops and dresses (:mod:`lgnprep.garments.design_top`)
-have programs (``garments synth --patterns designed``; coats keep the shell,
-:mod:`lgnprep.garments.synth`). Skirts:
+Every category has a program (``garments synth --patterns designed``; the default is the shell,
+:mod:`lgnprep.garments.synth`): skirts, pants (below, :func:`pant_pattern`), and tops, dresses and
+coats (:mod:`lgnprep.garments.design_top`). Skirts:
 
 * **straight**: a front and a back panel, each half the girth plus ease: the side seam a
   Bézier from the hip in to the waist (square to the waist line, as a hip curve is), below the
@@ -352,7 +352,7 @@ def skirt_pattern(measure, params, spacing):
 def design_parameters(category, rng, stratum=None, variant=None):
     """The seeded style parameters of a designed garment of ``category`` (``stratum``: its place
     ``(k, n)`` among the library's garments of the category; ``variant``: a pant's length)."""
-    if category in ("pant", "shirt", "dress"):
+    if category in ("pant", "shirt", "dress", "coat"):
         return PROGRAMS[category][0](rng, variant, stratum=stratum)
     return PROGRAMS[category][0](rng, stratum=stratum)
 
@@ -934,6 +934,18 @@ def _place_top(pattern, measure, points_of, spacing):
     return place_top(pattern, measure.top, points_of)
 
 
+def _sample_coat(rng, variant=None, stratum=None):
+    from lgnprep.garments.design_top import sample_coat
+
+    return sample_coat(rng, variant, stratum)
+
+
+def _coat_pattern(measure, params, spacing):
+    from lgnprep.garments.design_top import coat_pattern
+
+    return coat_pattern(measure, params, spacing)
+
+
 def _sample_dress(rng, variant=None, stratum=None):
     from lgnprep.garments.design_top import sample_dress
 
@@ -955,8 +967,9 @@ def _place_dress(pattern, measure, points_of, spacing):
 #: The categories that have pattern programs: their style draw and their program (a shirt's in
 #: :mod:`lgnprep.garments.design_top`).
 PROGRAMS = {"skirt": (sample_skirt, skirt_pattern), "pant": (sample_pant, pant_pattern),
-            "shirt": (_sample_top, _top_pattern), "dress": (_sample_dress, _dress_pattern)}
+            "shirt": (_sample_top, _top_pattern), "dress": (_sample_dress, _dress_pattern),
+            "coat": (_sample_coat, _coat_pattern)}
 #: How each program's panels are placed round the body: (placer, whether what it leaves inside
 #: the body is set out of it).
 PLACERS = {"skirt": (_place_skirt, False), "pant": (lambda p, m, pts, s: place_pant(p, m, pts), True),
-           "shirt": (_place_top, True), "dress": (_place_dress, True, 0.04)}
+           "shirt": (_place_top, True), "dress": (_place_dress, True, 0.04), "coat": (_place_top, True)}

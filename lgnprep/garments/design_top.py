@@ -31,7 +31,8 @@ armholes' placed points themselves, so that every stitch's two edges meet where 
 **Dresses** (:func:`dress_pattern`): such a bodice ending at a waist seam (where a skirt's waist
 sits), sewn to a skirt's two panels (:func:`lgnprep.garments.design.skirt_pattern`), each
 panel's waist in two halves as long as the bodice halves' hems; placed as a top and as a skirt,
-the waist seam's two sides meeting half way.
+the waist seam's two sides meeting half way. **Coats** (:func:`coat_pattern`): a top's panels,
+open at the front (the fronts not sewn at the centre, their edges short of it), longer and looser.
 """
 
 import numpy as np
@@ -345,14 +346,16 @@ def top_pattern(measure, params, spacing):
                             ("front_right", "front", "right"), ("back_right", "back", "right")):
         h, nx, nv = half[side], neck_x[side], necks[side]
         sx = h["shoulder_x"]
-        hem = ("line", ([0.0, -length], [side_points[-1][0], -length]))
+        # a coat's fronts stop short of the centre line (``front_slit``): open, their edges apart
+        c = float(params.get("front_slit", 0.0)) if side == "front" else 0.0
+        hem = ("line", ([c, -length], [side_points[-1][0], -length]))
         specs = [("hem", [(*hem, int(params["hem_count"])) if "hem_count" in params else hem]),
                  ("side", [("line", ([x0, -v0], [x1, -v1])) for (x0, v0), (x1, v1) in
                            zip(side_points[::-1][:-1], side_points[::-1][1:])]),
                  ("armhole", [("bezier", h["armhole"])]),
                  ("shoulder", [("line", ([sx, -v_sp], [nx, 0.0]))]),
-                 ("neckline", [("bezier", ([nx, 0.0], [nx, -0.55 * nv], [0.45 * nx, -nv], [0.0, -nv]))]),
-                 ("centre", [("line", ([0.0, -nv], [0.0, -length]))])]
+                 ("neckline", [("bezier", ([nx, 0.0], [nx, -0.55 * nv], [max(0.45 * nx, c), -nv], [c, -nv]))]),
+                 ("centre", [("line", ([c, -nv], [c, -length]))])]
         edges = _edges(specs, spacing, name in _MIRRORED)
         sides_v, sides_x = [v for _, v in side_points], [x for x, _ in side_points]
 
@@ -368,10 +371,11 @@ def top_pattern(measure, params, spacing):
         rows = {"kind": "bodice", "leg": leg, "mirror": name in _MIRRORED,
                 "full": [[float(v), round(whole(v), 6)] for v in depths]}
         panels.append(Panel(name, edges, rows, side))
-    stitches = [(("front_left", "centre"), ("front_right", "centre")), (("back_left", "centre"), ("back_right", "centre")),
-                (("front_left", "side"), ("back_left", "side")), (("front_right", "side"), ("back_right", "side")),
-                (("front_left", "shoulder"), ("back_left", "shoulder")),
-                (("front_right", "shoulder"), ("back_right", "shoulder"))]
+    stitches = [(("front_left", "centre"), ("front_right", "centre"))] if "front_slit" not in params else []
+    stitches += [(("back_left", "centre"), ("back_right", "centre")),
+                 (("front_left", "side"), ("back_left", "side")), (("front_right", "side"), ("back_right", "side")),
+                 (("front_left", "shoulder"), ("back_left", "shoulder")),
+                 (("front_right", "shoulder"), ("back_right", "shoulder"))]
     design = {**params, "neck_y": top, "hem_y": hem_y, "length": length, "pit_y": pit_y, "shoulder_y": top - v_sp,
               "x_cut": measure.x_cut, "side": [[x, -v] for x, v in side_points],
               "armhole_misfit_m": max(half[s]["misfit"] for s in half)}
@@ -587,3 +591,30 @@ def place_dress(pattern, measure, points_of, spacing):
     below = _place_skirt(skirt, measure, {p.name: points_of[f"skirt_{p.name}"] for p in skirt.panels}, spacing)
     placed.update({f"skirt_{name}": points for name, points in below.items()})
     return placed
+
+
+#: A coat's fronts stop this far short of the centre line (m: its opening, as the shell coat's
+#: slit), its chest's ease (m of girth: it goes over a top), its hem from 5 cm above to 30 cm
+#: below the knee (as the shell coat's).
+COAT_SLIT = (0.02, 0.035)
+COAT_EASE = {"fitted": (0.12, 0.18), "loose": (0.20, 0.32)}
+
+
+def sample_coat(rng, variant="long", stratum=None):
+    """Seeded style parameters of a coat: a top's (:func:`sample_top`: the sleeve, the fit in
+    turn by ``stratum``), with a coat's ease, its hem by the knee and its open front."""
+    params = sample_top(rng, variant or "long", stratum)
+    params.update({"chest_ease": float(rng.uniform(*COAT_EASE[params["fit"]])),
+                   "hem_above_knee": float(rng.uniform(-0.05, 0.3)), "front_slit": float(rng.uniform(*COAT_SLIT))})
+    return params
+
+
+def coat_pattern(measure, params, spacing):
+    """A coat's panels: a top's (:func:`top_pattern`) whose fronts are open (not sewn at the
+    centre, their edges ``front_slit`` short of it), its hem by the knee (``measure``:
+    :class:`lgnprep.garments.design.Measurements`)."""
+    from lgnprep.garments.design import Pattern
+
+    hem_y = measure.knee_y + params["hem_above_knee"]
+    top = top_pattern(measure.top, {**params, "hem_y": hem_y}, spacing)
+    return Pattern("coat", top.panels, top.stitches, top.design)

@@ -262,3 +262,53 @@ def test_garments_synth_draws_designed_dresses_and_drapes_them(tmp_path):
         for run in runs:
             one, other = (np.linalg.norm(run[:, k, 1] - run[:, k, 0], axis=1).sum() for k in (0, 1))
             assert abs(one - other) <= 0.005 * one
+
+
+def test_a_coat_is_a_top_open_at_the_front(measure, making_body):
+    """A coat: a top's panels with its fronts not sewn at the centre, their edges ``front_slit``
+    short of it (its opening), its hem by the knee and more ease; sewn, one piece with two openings
+    besides the cuffs or armholes merged into one (hem, front and neck), clear of the body; the
+    front edges lie the slit either side of the body's middle."""
+    from lgnprep.garments.design import PROGRAMS, check_stitches, sew
+    from lgnprep.garments.design_top import COAT_SLIT, sample_coat
+    from lgnprep.geometry import signed_distance
+    from tests.garments.test_design_pants import assert_one_piece
+
+    for k, variant in enumerate(("none", "long")):
+        params = sample_coat(np.random.default_rng(k), variant, stratum=(k, 2))
+        assert COAT_SLIT[0] <= params["front_slit"] <= COAT_SLIT[1]
+        pattern = PROGRAMS["coat"][1](measure, params, 0.03)
+        check_stitches(pattern)
+        assert (("front_left", "centre"), ("front_right", "centre")) not in pattern.stitches
+        assert pattern.design["hem_y"] == pytest.approx(measure.knee_y + params["hem_above_knee"])
+        sewn = sew(pattern, measure, 0.03, "coat")
+        assert_one_piece(sewn, openings=3, panels=4 if variant == "none" else 6, gap=1e-6)
+        assert signed_distance(making_body.vertices, making_body.faces, sewn.vertices).min() > 0.0
+        front = pattern.panel("front_left").edge("centre").points
+        assert np.allclose(front[:, 0], params["front_slit"])
+
+
+def test_garments_synth_draws_designed_coats_and_drapes_them(tmp_path):
+    """``garments synth --patterns designed``: a library's two long-sleeved coats, fitted and
+    loose, drawn, sewn, draped and checked with the cloth limits, open at the front (no stitch
+    there: 11 found again on the written garment, each's two flat edges equal)."""
+    from lgnprep.garments.build import synth_library
+    from lgnprep.garments.cloth import ClothConfig
+    from lgnprep.garments.drape import DrapeSettings
+    from lgnprep.garments.library import load_garment
+    from lgnprep.garments.pattern import stretch_summary
+    from lgnprep.garments.show import stitches
+
+    cloth = ClothConfig(edge=0.03, drape=DrapeSettings(max_seconds=3.0), patterns="designed")
+    folders = synth_library(tmp_path / "lib", 0, count=2, cloth=cloth, variants=[("coat", "long")], log=[].append)
+    assert {load_garment(f).meta["parameters"]["fit"] for f in folders} == {"fitted", "loose"}
+    for folder in folders:
+        garment = load_garment(folder)
+        stretch = stretch_summary(garment.vertices, garment.faces, garment.pattern)
+        assert 0.97 <= stretch["median"] <= 1.04 and stretch["p95"] <= 1.10 and stretch["max"] <= 2.0
+        assert garment.meta["cloth"]["penetration_before_set_off_m"] <= 0.004
+        runs = stitches(garment.faces, garment.pattern)
+        assert len(runs) == len(json.loads((folder / "pattern.json").read_text())["stitches"]) == 11
+        for run in runs:
+            one, other = (np.linalg.norm(run[:, k, 1] - run[:, k, 0], axis=1).sum() for k in (0, 1))
+            assert abs(one - other) <= 0.005 * one
