@@ -210,6 +210,8 @@ class Measurements:
         if k not in self._leg_hulls:
             points = self._sections[k]
             points = points[points[:, 0] > 0.0]
+            if len(points) < 3 or np.ptp(points, axis=0).min() < 1e-6:
+                raise LgnprepError(f"the body has no leg section at height {float(self.heights[k]):.3f} m")
             self._leg_hulls[k] = points[ConvexHull(points).vertices]
         return self._leg_hulls[k]
 
@@ -544,8 +546,10 @@ def sew(pattern, measure, spacing, name="garment"):
     """Mesh every panel (:func:`mesh_panel`), place it round the body (:data:`PLACERS`: a skirt's
     rows, :func:`place_rows`; a pant's, :func:`place_pant`) and weld its stitches: a
     :class:`Sewn`. A stitch's two edges meet where they are placed (refused by name where their
-    points lie more than a millimetre apart); what a pant's placement leaves inside the body
-    (its crotch's rows cut across between the legs) is set out of it, and counted."""
+    points lie more than a millimetre apart), or, where :data:`PLACERS` allows it (a dress's waist
+    seam, placed by two programs: up to 4 cm), meet half way; what a pant's or a top's placement
+    leaves inside the body (the crotch's rows cut across between the legs) is set out of it, and
+    counted."""
     check_stitches(pattern)
     meshed = {panel.name: mesh_panel(panel, spacing, name) for panel in pattern.panels}
     place, set_off_body, *meet = PLACERS[pattern.category]
@@ -693,6 +697,8 @@ def pant_pattern(measure, params, spacing):
     if length < rise + 0.05:
         raise LgnprepError(f"pant: a hem {(seam_y - hem_y) * 100:.0f} cm below the crotch leaves no leg")
     seat = [y for y in measure.heights if seam_y < y < waist_y]
+    if not seat:
+        raise LgnprepError(f"pant: a rise of {rise * 100:.1f} cm from the waist to the crotch leaves no seat")
     seat_y = max(seat, key=measure.girth)
     hip_v = max(0.05, waist_y - seat_y)
     w = (measure.girth(waist_y) + WAIST_EASE) / 4.0
@@ -970,6 +976,6 @@ PROGRAMS = {"skirt": (sample_skirt, skirt_pattern), "pant": (sample_pant, pant_p
             "shirt": (_sample_top, _top_pattern), "dress": (_sample_dress, _dress_pattern),
             "coat": (_sample_coat, _coat_pattern)}
 #: How each program's panels are placed round the body: (placer, whether what it leaves inside
-#: the body is set out of it).
+#: the body is set out of it[, how far apart (m) a stitch's points may be placed, then met half way]).
 PLACERS = {"skirt": (_place_skirt, False), "pant": (lambda p, m, pts, s: place_pant(p, m, pts), True),
            "shirt": (_place_top, True), "dress": (_place_dress, True, 0.04), "coat": (_place_top, True)}

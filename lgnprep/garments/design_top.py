@@ -19,7 +19,8 @@ the ease: the side seam straight (loose) or through the girths at the armpit, th
 hem (fitted), the same for front and back; the armhole a Bézier fitted to the rows between the
 armpit and the shoulder; the shoulder seam a line to the neck's side point, as long at the back as
 at the front; the neckline a Bézier down to the centre. The sleeve's cap is as long as the two
-armholes together, and the sleeve narrows to its cuff, no row below the arm's girth and ease.
+armholes together, and the sleeve narrows to its cuff, no row past 6 cm from its root below the
+arm's girth and ease.
 
 **Placing.** A bodice row at depth ``v`` below the neck's side point lies at that height, along
 the clipped section's hull offset out by as much as the rows are longer; its flat length from
@@ -231,6 +232,8 @@ def _nearest_loop(mesh, origin, normal, near):
     if section is None:
         raise LgnprepError("shirt: the body has no section where a measurement needs one")
     loops = [np.asarray(p) for p in section.discrete]
+    if not loops:
+        raise LgnprepError("shirt: the body has no section where a measurement needs one")
     return min(loops, key=lambda p: np.linalg.norm(p.mean(axis=0) - near))
 
 
@@ -255,8 +258,8 @@ def _fit_curve(start, end, depth, target):
         return np.interp(-depth, points[:, 1], points[:, 0]) - target
 
     rise = end[1] - start[1]
-    first = [float(np.interp(-start[1] - 0.2 * rise, depth[::-1], target[::-1])), start[1] + 0.15 * rise,
-             float(np.interp(-start[1] - 0.8 * rise, depth[::-1], target[::-1])), start[1] + 0.85 * rise]
+    first = [float(np.interp(-start[1] - 0.2 * rise, depth, target)), start[1] + 0.15 * rise,
+             float(np.interp(-start[1] - 0.8 * rise, depth, target)), start[1] + 0.85 * rise]
     bounds = ([low_x, start[1] + 0.01 * rise, low_x, start[1] + 0.01 * rise],
               [high_x, end[1] - 0.01 * rise, high_x, end[1] - 0.01 * rise])
     first = np.clip(first, np.array(bounds[0]) + 1e-9, np.array(bounds[1]) - 1e-9)
@@ -303,7 +306,7 @@ def top_pattern(measure, params, spacing):
     if not sleeved:  # the strap ends on the shoulder's ridge, inset from the arm's root (higher up its slope)
         slope = (top - measure.root_top_y) / max(measure.x_cut - measure.neck_girth / (2.0 * np.pi), 0.02)
         v_sp -= inset * slope
-    if v_pit <= v_sp + 0.05 or length <= v_pit + 0.05:
+    if v_sp <= 0.01 or v_pit <= v_sp + 0.05 or length <= v_pit + 0.05:
         raise LgnprepError("shirt: the body's armpit, shoulder and hem do not leave a bodice")
 
     def ease_at(v):  # the shoulder's is the neck's; the chest's from the armpit down
@@ -387,7 +390,8 @@ def top_pattern(measure, params, spacing):
         sleeve = upper * params["sleeve_fraction"] if variant == "short" else upper + lower * params["sleeve_fraction"]
         cap = a_f + a_b
         cuff = measure.arm_girth(sleeve) + params["cuff_ease"]
-        steps = np.arange(1.5 * CAP_BLEND, sleeve + 1e-9, 0.01)  # nearer the root the rows pass from the armhole's loop
+        # nearer the root the rows pass from the armhole's loop (a sleeve shorter than that: its cuff's row)
+        steps = np.append(np.arange(1.5 * CAP_BLEND, sleeve, 0.01), sleeve)
         need = np.array([measure.arm_girth(s) + ARM_EASE for s in steps])
         # the sleeve narrows linearly from the cap to the cuff, no row below the arm's need
         taper = min((cap - cuff) / 2.0, float(np.min((cap - need) / (2.0 * steps / sleeve))))
@@ -413,7 +417,7 @@ def _edge_fraction_points(panel, name, sign):
     return points, along / along[-1]
 
 
-def place_top(pattern, measure, points_of, meshed_index=None, step=0.005):
+def place_top(pattern, measure, points_of, step=0.005):
     """The 3-D start of every top panel's flat points (``points_of``: panel name to ``(n, 2)``)
     (module docstring); the right side is the left's mirror image."""
     design = pattern.design
@@ -547,7 +551,7 @@ def sample_dress(rng, variant="none", stratum=None):
     below to 2 cm above the natural waist)."""
     from lgnprep.garments.design import sample_skirt
 
-    bodice = sample_top(rng, variant)
+    bodice = sample_top(rng, variant or "none")
     skirt = sample_skirt(rng, stratum=stratum)
     return {**bodice, "skirt": skirt}
 

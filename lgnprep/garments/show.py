@@ -117,7 +117,7 @@ def stitch_names(folder):
         stitches = json.loads(read_text(path, "pattern.json", 1 << 20)).get("stitches", [])
         clean = lambda text: re.sub(r"[^A-Za-z0-9_]", "", str(text))[:24]  # noqa: E731
         return [" = ".join(f"{clean(side['panel'])}.{clean(side['edge'])}" for side in pair) for pair in stitches[:32]]
-    except (LgnprepError, ValueError, TypeError, KeyError, AttributeError):
+    except (LgnprepError, OSError, RecursionError, ValueError, TypeError, KeyError, AttributeError):
         return []
 
 
@@ -150,7 +150,7 @@ def library_sheet(library, out):
             views = panel_meshes(garment, colour)
             sewn = stitches(garment.faces, garment.pattern)
             names = stitch_names(folder)
-            if names:  # a designed garment: its stitches drawn on its panels, coloured as named
+            if names:  # a designed garment: its stitches drawn on its panels, a colour each (the names listed)
                 width = 0.25 * float(cloth["edge_m"]) if cloth and "edge_m" in cloth else 0.005
                 draw_stitches(views, sewn, width)
             label = f"{garment.id}\n{cloth['panels'] if cloth else ''} panels"
