@@ -450,11 +450,11 @@ def place_top(pattern, measure, points_of, step=0.005):
             sign = -1.0 if panel.rows["mirror"] else 1.0
             flat = points_of[panel.name] * [sign, 1.0]
             out = np.zeros((len(flat), 3))
+            whole = np.array(panel.rows["full"])
             for n, (x, y) in enumerate(flat):
                 v = float(np.clip(-y, 0.0, nodes[-1]))
                 k = int(np.clip(np.searchsorted(nodes, v + 1e-9) - 1, 0, len(nodes) - 2))
                 w = (v - nodes[k]) / (nodes[k + 1] - nodes[k])
-                whole = np.array(panel.rows["full"])
                 share = x / float(np.interp(v, whole[:, 0], whole[:, 1]))  # of the row's whole length, at its depth
                 for key, weight in ((k, 1.0 - w), (k + 1, w)):
                     if weight > 1e-9:
@@ -476,6 +476,8 @@ def place_top(pattern, measure, points_of, step=0.005):
 def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
     """A sleeve's flat points round the arm: its cap row on the armholes' placed points (by
     their share of the armholes' flat length), its rows further on round the arm's loops."""
+    from scipy.spatial import cKDTree
+
     design = pattern.design
     sign = -1.0 if sleeve.rows["mirror"] else 1.0
     # the armhole loop: the front's from the armpit up, then the back's down, as placed (left side)
@@ -486,8 +488,6 @@ def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
         flat = points_of[name] * [s, 1.0]
         edge = panel.edge("armhole").points * [s, 1.0]
         edge = edge if edge[0, 1] < edge[-1, 1] else edge[::-1]  # from the armpit up
-        from scipy.spatial import cKDTree
-
         _, index = cKDTree(flat).query(edge)
         points = placed[name][index]
         if side == "back":
@@ -504,14 +504,13 @@ def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
     _, root_along = measure.arm_frame(0.0)
     flat = points_of[sleeve.name] * [sign, 1.0]
     left_edge, right_edge = sleeve.edge("underarm_front").points * [sign, 1.0], sleeve.edge("underarm_back").points * [sign, 1.0]
+    left_by_y, right_by_y = _by_y(left_edge), _by_y(right_edge)
     loops = {}
 
     def arm_row(key):
         if key not in loops:
             s = min(key * 0.005, sleeve_length)
-            x_left = np.interp(-s, *_by_y(left_edge))
-            x_right = np.interp(-s, *_by_y(right_edge))
-            width = x_right - x_left
+            width = np.interp(-s, *right_by_y) - np.interp(-s, *left_by_y)
             ring, girth = measure.arm_loop(s, 0.0)
             offset = max(MIN_GAP, (width - girth) / (2.0 * np.pi))
             ring, _ = measure.arm_loop(s, offset)
@@ -521,8 +520,8 @@ def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
     out = np.zeros((len(flat), 3))
     for n, (x, y) in enumerate(flat):
         s = -y
-        x_left = np.interp(-s, *_by_y(left_edge))
-        x_right = np.interp(-s, *_by_y(right_edge))
+        x_left = np.interp(-s, *left_by_y)
+        x_right = np.interp(-s, *right_by_y)
         fraction = float(np.clip((x - x_left) / (x_right - x_left), 0.0, 1.0))
         on_cap = np.stack([np.interp(fraction * cap, cap_along, cap_curve[:, k]) for k in range(3)]) + s * root_along
         w = float(np.clip(s / CAP_BLEND, 0.0, 1.0))
