@@ -160,9 +160,9 @@ class GarmentsConfig(_Section):
     # garments draped together in one model, laid apart (the CPU's cost is in kernel launches,
     # shared: six drapes in one model cost about two alone; docs/garments.md)
     drape_batch: int = 6
-    # every category drawn by pattern programs from the body's measurements
-    # (lgnprep.garments.design), or cut from the offset shell
-    patterns: str = "shell"
+    # every category drawn by pattern programs from the body's measurements, sewn and draped
+    # (lgnprep.garments.design; issue 40), or "shell": cut from the offset shell and laid flat
+    patterns: str = "designed"
 
     def check(self, where):
         if self.patterns not in ("shell", "designed"):

@@ -26,8 +26,8 @@ def register(commands):
                                                      f"(default {GarmentsConfig.spacing})")
     synth.add_argument("--edge", type=float, help=f"edge length of the cloth mesh in metres (default {GarmentsConfig.edge})")
     synth.add_argument("--patterns", choices=("shell", "designed"),
-                       help="garments drawn by pattern programs from the body's measurements (designed), or cut from "
-                            "the offset shell (default: the config's, shell)")
+                       help="garments drawn by pattern programs from the body's measurements, sewn and draped "
+                            "(designed), or cut from the offset shell and laid flat (default: the config's, designed)")
     synth.add_argument("--no-drape", action="store_true",
                        help="write the cut's offset shells, not cloth cut from patterns and draped")
     synth.add_argument("--workers", type=int,

@@ -51,7 +51,7 @@ class ClothConfig:
     edge: float = 0.02  # m, target edge length of the cloth mesh
     drape: DrapeSettings = DrapeSettings()
     batch: int = 6  # garments draped together in one model (``garments.drape_batch``)
-    patterns: str = "shell"  # or "designed": every category from pattern programs (``garments.patterns``)
+    patterns: str = "designed"  # every category from pattern programs, or "shell" (``garments.patterns``)
 
     @classmethod
     def of(cls, section):

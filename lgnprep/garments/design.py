@@ -7,8 +7,8 @@ arcs, cubic Béziers, each sampled evenly at the cloth's edge length), and a lis
 pairs of edges that are sewn together. A stitch's two edges are equal in length and sampled
 alike, point for point, so that sewing them is welding their points (no ease or gather yet).
 
-Every category has a program (``garments synth --patterns designed``; the default is the shell,
-:mod:`lgnprep.garments.synth`): skirts, pants (below, :func:`pant_pattern`), and tops, dresses and
+Every category has a program (``garments.patterns: designed``, the default; ``shell`` cuts the
+offset shell of :mod:`lgnprep.garments.synth` instead): skirts, pants (below, :func:`pant_pattern`), and tops, dresses and
 coats (:mod:`lgnprep.garments.design_top`). Skirts:
 
 * **straight**: a front and a back panel, each half the girth plus ease: the side seam a

@@ -3,8 +3,9 @@ the making pose (the T-pose), placed round it and sewn (:mod:`lgnprep.garments.d
 
 **Panels.** Each half of the front and of the back is a panel (a centre-front seam, as a shirt's
 button stand has, and a centre-back seam): hem, side seam, armhole, shoulder seam, neckline and
-centre line; a sleeve is one panel, its cap a straight edge (the T-pose's arm is level, so the
-cap that fits it is flat, as a dropped-shoulder or kimono sleeve's is), sewn along the underarm.
+centre line; a sleeve is one panel sewn along the underarm, its cap two curves that rise from
+the underarm to a crown at the top of the arm (a set-in sleeve's cap, drawn for an arm 15-25
+degrees below the level: :data:`CAP_ANGLES_DEG`), each as long as its armhole.
 
 **Measurements** (:class:`TopMeasurements`): the arm's root is the plane ``x = ARM_CUT`` times
 the shoulder joint's; the body's horizontal sections are clipped there (the arms left out), and
@@ -19,7 +20,8 @@ the ease: the side seam straight (loose) or through the girths at the armpit, th
 hem (fitted), the same for front and back; the armhole a Bézier fitted to the rows between the
 armpit and the shoulder; the shoulder seam a line to the neck's side point, as long at the back as
 at the front; the neckline a Bézier down to the centre. The sleeve's cap is as long as the two
-armholes together, and the sleeve narrows to its cuff, no row past 6 cm from its root below the
+armholes together (its crown's rise makes the sleeve a little narrower than that), and the
+sleeve narrows to its cuff, no row past 6 cm from its root below the
 arm's girth and ease.
 
 **Placing.** A bodice row at depth ``v`` below the neck's side point lies at that height, along
@@ -28,6 +30,9 @@ the centre line maps by its share onto the half hull (a neckline's row starts pa
 sleeve's rows lie round the arm, in planes across its bones (the upper arm's, then the
 forearm's, turned smoothly at the elbow), from the underarm by the front; its cap row is the
 armholes' placed points themselves, so that every stitch's two edges meet where they are placed.
+The crown's rise is taken up evenly between the cap and the cuff (the level arm needs less at
+the top than an arm that comes down): the top of the sleeve starts gathered, and the drape
+lets it out.
 
 **Dresses** (:func:`dress_pattern`): such a bodice ending at a waist seam (where a skirt's waist
 sits), sewn to a skirt's two panels (:func:`lgnprep.garments.design.skirt_pattern`), each
@@ -39,7 +44,7 @@ open at the front (the fronts not sewn at the centre, their edges short of it), 
 import numpy as np
 
 from lgnprep.errors import LgnprepError
-from lgnprep.garments.design import (MIN_GAP, Edge, Panel, Pattern, _at_fraction, _joined, _offset_curve,
+from lgnprep.garments.design import (_DENSE, MIN_GAP, Edge, Panel, Pattern, _at_fraction, _joined, _offset_curve,
                                      _perimeter, _polyline_length, bezier, line)
 from lgnprep.garments.synth import LONG_SLEEVE_FRACTION
 
@@ -55,6 +60,13 @@ TOP_FITS = {"fitted": (0.05, 0.09), "loose": (0.14, 0.24)}
 ARM_EASE = 2.0 * np.pi * MIN_GAP + 0.02
 #: Over this far from the armhole the sleeve's rows pass from the armhole's loop to the arm's.
 CAP_BLEND = 0.04
+#: The arm's angle below the level (degrees) that a sleeve's cap is drawn for: its crown rises
+#: by that angle (in radians) times the arm's root's height, the length the top of a sleeve needs
+#: over its underarm when the arm comes down by it, at most CAP_RISE_SHARE of the sleeve's length.
+#: The rest pose holds the arms about 40 degrees down: a flat cap (0, the T-pose's) pulled the
+#: shoulders' cloth there to 1.09-1.10 times its length.
+CAP_ANGLES_DEG = (15.0, 25.0)
+CAP_RISE_SHARE = 0.2
 #: The neck's: its ease over the neck's girth where the shoulder seams meet it.
 NECK_EASE = 2.0 * np.pi * MIN_GAP
 _MIRRORED = {"back_left", "front_right", "sleeve_right"}
@@ -74,7 +86,8 @@ def sample_top(rng, variant="short", stratum=None):
     return {"variant": variant, "fit": fit, "chest_ease": float(rng.uniform(*TOP_FITS[fit])),
             "hem_above_crotch": float(rng.uniform(-0.08, 0.08)), "neck_drop": float(rng.uniform(0.0, 0.06)),
             "sleeve_fraction": float(rng.uniform(*SLEEVE_LENGTHS[variant])) if variant != "none" else 0.0,
-            "cuff_ease": float(rng.uniform(0.04, 0.12)), "armhole_inset": float(rng.uniform(0.01, 0.025))}
+            "cuff_ease": float(rng.uniform(0.04, 0.12)), "armhole_inset": float(rng.uniform(0.01, 0.025)),
+            "cap_angle_deg": float(rng.uniform(*CAP_ANGLES_DEG))}
 
 
 def _clipped_hull(mesh, y, x_cut):
@@ -267,11 +280,36 @@ def _fit_curve(start, end, depth, target):
     return controls(best.x).tolist(), float(np.abs(misfit(best.x)).max())
 
 
-def _counted(name, points, count):
-    """A line in ``count`` even pieces (a sleeve's cap, sampled as its armhole is)."""
-    start, end = (np.asarray(p, np.float64) for p in points)
-    return Edge(name, "line", start + np.linspace(0.0, 1.0, count + 1)[:, None] * (end - start),
-                {"from": start.tolist(), "to": end.tolist()})
+def _counted(name, points, count, kind="line"):
+    """A line, or a cubic Bézier through its four control ``points``, in ``count`` even pieces
+    (a sleeve's cap, sampled as its armhole is)."""
+    p = np.asarray(points, np.float64)
+    if kind == "line":
+        return Edge(name, "line", p[0] + np.linspace(0.0, 1.0, count + 1)[:, None] * (p[1] - p[0]),
+                    {"from": p[0].tolist(), "to": p[1].tolist()})
+    t = np.linspace(0.0, 1.0, _DENSE)[:, None]
+    dense = (1 - t) ** 3 * p[0] + 3 * (1 - t) ** 2 * t * p[1] + 3 * (1 - t) * t ** 2 * p[2] + t ** 3 * p[3]
+    along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+    at = np.linspace(0.0, along[-1], count + 1)
+    return Edge(name, "bezier", np.stack([np.interp(at, along, dense[:, k]) for k in range(2)], axis=1),
+                {"controls": p.tolist()})
+
+
+def _crown(width, rise):
+    """A cap's half from its crown ``(width, rise)`` down to the underarm ``(0, 0)``: level at both."""
+    return [[width, rise], [0.5 * width, rise], [0.5 * width, 0.0], [0.0, 0.0]]
+
+
+def _crown_width(length, rise, count):
+    """The width of the cap's half (:func:`_crown`) that ``count`` even pieces make ``length`` long."""
+    lo, hi = 0.0, length
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if _counted("cap", _crown(mid, rise), count, "bezier").length < length:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 def _edges(specs, spacing, mirrored):
@@ -283,7 +321,7 @@ def _edges(specs, spacing, mirrored):
         specs = specs[-1:] + specs[:-1]
     edges = []
     for name, parts in specs:
-        curves = [_counted(f"{name}_{k}", part[1], part[2]) if len(part) > 2 else
+        curves = [_counted(f"{name}_{k}", part[1], part[2], part[0]) if len(part) > 2 else
                   line(f"{name}_{k}", *part[1], spacing) if part[0] == "line" else bezier(f"{name}_{k}", part[1], spacing)
                   for k, part in enumerate(parts)]
         edge = curves[0] if len(curves) == 1 else _joined(name, curves)
@@ -389,18 +427,28 @@ def top_pattern(measure, params, spacing):
         upper, lower = measure.arm_length()
         sleeve = upper * params["sleeve_fraction"] if variant == "short" else upper + lower * params["sleeve_fraction"]
         cap = a_f + a_b
+        count_f, count_b = len(front_hole.points) - 1, len(back_hole.points) - 1
+        # the cap's crown, at the top of the arm, rises for an arm that comes down by cap_angle_deg
+        # (CAP_ANGLES_DEG); its two halves as long as their armholes, so the sleeve's width (the
+        # halves' widths) is a little less than the cap
+        rise = min(np.radians(params.get("cap_angle_deg", 0.0)) * (measure.root_top_y - measure.pit_y),
+                   CAP_RISE_SHARE * sleeve)
+        w_f, w_b = (_crown_width(a_f, rise, count_f), _crown_width(a_b, rise, count_b)) if rise > 0 else (a_f, a_b)
+        width = w_f + w_b
         cuff = measure.arm_girth(sleeve) + params["cuff_ease"]
         # nearer the root the rows pass from the armhole's loop (a sleeve shorter than that: its cuff's row)
         steps = np.append(np.arange(1.5 * CAP_BLEND, sleeve, 0.01), sleeve)
         need = np.array([measure.arm_girth(s) + ARM_EASE for s in steps])
         # the sleeve narrows linearly from the cap to the cuff, no row below the arm's need
-        taper = min((cap - cuff) / 2.0, float(np.min((cap - need) / (2.0 * steps / sleeve))))
-        design.update({"sleeve_length": sleeve, "cap": cap, "cuff": cap - 2.0 * taper, "armhole_front": a_f,
-                       "armhole_back": a_b})
-        specs = [("cuff", [("line", ([taper, -sleeve], [cap - taper, -sleeve]))]),
-                 ("underarm_back", [("line", ([cap - taper, -sleeve], [cap, 0.0]))]),
-                 ("cap_back", [("line", ([cap, 0.0], [a_f, 0.0]), len(back_hole.points) - 1)]),
-                 ("cap_front", [("line", ([a_f, 0.0], [0.0, 0.0]), len(front_hole.points) - 1)]),
+        taper = min((width - cuff) / 2.0, float(np.min((width - need) / (2.0 * steps / sleeve))))
+        design.update({"sleeve_length": sleeve, "cap": cap, "cap_rise": float(rise), "sleeve_width": float(width),
+                       "cuff": width - 2.0 * taper, "armhole_front": a_f, "armhole_back": a_b})
+        back_half = [[width - x, y] for x, y in _crown(w_b, rise)][::-1]  # from the back's underarm up to the crown
+        specs = [("cuff", [("line", ([taper, -sleeve], [width - taper, -sleeve]))]),
+                 ("underarm_back", [("line", ([width - taper, -sleeve], [width, 0.0]))]),
+                 ("cap_back", [("bezier", back_half, count_b) if rise > 0 else ("line", ([width, 0.0], [w_f, 0.0]), count_b)]),
+                 ("cap_front", [("bezier", _crown(w_f, rise), count_f) if rise > 0 else
+                                ("line", ([w_f, 0.0], [0.0, 0.0]), count_f)]),
                  ("underarm_front", [("line", ([0.0, 0.0], [taper, -sleeve]))])]
         for name, leg in (("sleeve_left", "left"), ("sleeve_right", "right")):
             panels.append(Panel(name, _edges(specs, spacing, name in _MIRRORED),
@@ -499,12 +547,19 @@ def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
         lengths.append(np.full(count, length / count))
     cap_curve = np.concatenate(loop)
     cap_along = np.concatenate([[0.0], np.cumsum(np.concatenate(lengths))])
-    cap = design["cap"]
     sleeve_length = design["sleeve_length"]
     _, root_along = measure.arm_frame(0.0)
     flat = points_of[sleeve.name] * [sign, 1.0]
     left_edge, right_edge = sleeve.edge("underarm_front").points * [sign, 1.0], sleeve.edge("underarm_back").points * [sign, 1.0]
     left_by_y, right_by_y = _by_y(left_edge), _by_y(right_edge)
+    # the flat cap from the front's underarm over the crown to the back's: its x, its height and
+    # how far along it each point lies (the armhole loop's length at the same point)
+    front_cap, back_cap = (sleeve.edge(name).points * [sign, 1.0] for name in ("cap_front", "cap_back"))
+    front_cap = front_cap if front_cap[0, 0] < front_cap[-1, 0] else front_cap[::-1]
+    back_cap = back_cap if back_cap[0, 0] < back_cap[-1, 0] else back_cap[::-1]
+    flat_cap = np.concatenate([front_cap, back_cap[1:]])
+    flat_along = cap_along  # point for point: the cap's k-th point is the armhole's
+    width = float(flat_cap[-1, 0] - flat_cap[0, 0])
     loops = {}
 
     def arm_row(key):
@@ -519,11 +574,16 @@ def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
 
     out = np.zeros((len(flat), 3))
     for n, (x, y) in enumerate(flat):
-        s = -y
-        x_left = np.interp(-s, *left_by_y)
-        x_right = np.interp(-s, *right_by_y)
+        x_left = np.interp(y, *left_by_y)
+        x_right = np.interp(y, *right_by_y)
         fraction = float(np.clip((x - x_left) / (x_right - x_left), 0.0, 1.0))
-        on_cap = np.stack([np.interp(fraction * cap, cap_along, cap_curve[:, k]) for k in range(3)]) + s * root_along
+        # below the cap's height there, the crown's rise taken up evenly down to the cuff: the cap
+        # row on the armhole, the cuff's across the arm (in the level arm, the top of the sleeve
+        # starts gathered by as much as it needs for an arm that comes down)
+        rise = float(np.interp(fraction * width, flat_cap[:, 0], flat_cap[:, 1]))
+        s = max(0.0, rise - y) * sleeve_length / (sleeve_length + rise)
+        along_cap = float(np.interp(fraction * width, flat_cap[:, 0], flat_along))
+        on_cap = np.stack([np.interp(along_cap, cap_along, cap_curve[:, k]) for k in range(3)]) + s * root_along
         w = float(np.clip(s / CAP_BLEND, 0.0, 1.0))
         w = w * w * (3 - 2 * w)
         if w <= 0.0:

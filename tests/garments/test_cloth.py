@@ -84,7 +84,9 @@ def test_panels_are_discs_without_slivers(making_body):
 
 @pytest.fixture(scope="module")
 def cloth_library(tmp_path_factory, anny_available):
-    """A skirt and a shirt cut from patterns and draped, in a fresh drape cache."""
+    """A skirt and a shirt cut from the offset shell's patterns and draped, in a fresh drape cache:
+    the shell's path (``patterns="shell"``), which these tests and the layered drape's were
+    measured on; the designed garments' drapes are tests/garments/test_design*.py's."""
     import os
 
     from lgnprep.garments.build import synth_library
@@ -104,7 +106,7 @@ def cloth_library(tmp_path_factory, anny_available):
         if os.path.isdir(os.path.join(real, "anny")):
             (cache / "anny").symlink_to(os.path.join(real, "anny"))
         assert cache_dir() == cache
-        config = ClothConfig(edge=EDGE, drape=DrapeSettings(max_seconds=2.0))
+        config = ClothConfig(edge=EDGE, drape=DrapeSettings(max_seconds=2.0), patterns="shell")
         messages = []
         folders = synth_library(root / "lib", seed=3, spacing=0.02, cloth=config, log=messages.append,
                                 variants=[("skirt", None), ("shirt", "short")])

@@ -140,7 +140,8 @@ def test_a_batch_retries_a_draw_whose_cut_fails_and_drapes_a_rejected_draw_again
     monkeypatch.setattr(build, "_finish_garment", lambda out, item, *a, **k: written.append((item[0], a[-1])))
     batch = [("skirt_00", "skirt", None, 1, None), ("shirt_short_00", "shirt", "short", 2, None),
              ("pant_long_00", "pant", "long", 3, None)]
-    made = build.make_garments("/nowhere", batch, ["skirt_00", "shirt_short_00"], 0, 0.02, None, build.ClothConfig())
+    made = build.make_garments("/nowhere", batch, ["skirt_00", "shirt_short_00"], 0, 0.02, None,
+                               build.ClothConfig(patterns="shell"))
     assert rounds == [["skirt_00", "shirt_short_00", "pant_long_00"], ["shirt_short_00"]]
     assert written == [("skirt_00", True), ("pant_long_00", False), ("shirt_short_00", True)]
     rejected = {g: r for g, _, _, r in made}
