@@ -36,7 +36,7 @@ inputs:
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247
     licence: same as lgnprep
   - path: pipelines/demo.yaml
-    sha256: 40cfdee8657036eb3324034f787fc80e52457809b6dc7c1fc4c766b7165e063d
+    sha256: 4fd7019268bcf941005dfa9dd47c9cdb3f7094339c80327306bb5094b15b6297
     licence: same as lgnprep
   - path: lgnprep/presets/tiny.yaml
     sha256: ddaedefc10d524a3ef04a48d6dbbecd1f295be57e214297ae1ec954c83e69156

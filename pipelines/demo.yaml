@@ -27,6 +27,10 @@ combine:
   count: 12       # 12 combinations drawn (some rejected), the last held out: 6 trained on over-fitted (docs/speed.md)
   clearance: 0.003
   body_params: random   # an anny phenotype drawn per combination (recorded in outfit.json)
+  # each outfit draped as cloth on its body, in its pose, inside out (docs/outfits.md); the
+  # command's own default is the paper's skin path. On designed garments (2026-12-21): 19 of 24
+  # written, the guard moving the cloth at most 1.2 cm, 254 s wall on 2 workers
+  posing: drape
 sample_fields:
   surface_count: 4096
   gif_count: 4096

@@ -189,12 +189,21 @@ def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
     body = (layers[0]["vertices"], layers[0]["faces"])
     patterns = [layers[k]["pattern"][0] for k in range(1, len(layers))]
     names = [f"layer {k} ({layers[k]['name']})" for k in range(1, len(layers))]
-    stages, problems = [], []
+    stages, problems, cinched = [], [], {}
     for j in range(1, len(layers)):
         start = time.perf_counter()
         if j > 1:  # the layers under it moved: push it outside them as they now lie
-            inners = [surfaces[i] for (outer, i) in pairs if outer == j]
             held = held_vertices(surfaces[j].vertices, layers[j]["faces"], layers[j]["category"])
+            if len(held):
+                # a held waist starts where it was carried to, not where the first correction (against
+                # the inner layers before they were draped) pushed it: held, it cannot give, and over a
+                # loose shirt that push stretched the skirt's waist ring to 1.04-2.0 times its length;
+                # the tucked garment is gathered under it instead, and kept off the body
+                surfaces[j] = surfaces[j].with_vertices(np.asarray(layers[j]["vertices"], np.float64))
+                _cinch_under(surfaces, [i for (outer, i) in pairs if outer == j and i > 0], j, held,
+                             (surfaces[j].vertices, layers[j]["faces"]),
+                             2.0 * settings.particle_radius + correction[0], correction, timings, cinched)
+            inners = [surfaces[i] for (outer, i) in pairs if outer == j]
             surfaces[j] = _correct_held(surfaces[j], inners, held, correction, timings)
         _tick(timings, "correction", start)
         start = time.perf_counter()
@@ -209,7 +218,21 @@ def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
             problems.append(f"{names[j - 1]}: {_unsettled(simulation, settings)}")
     record, checked = _check_drape(job, surfaces, settings, timings)
     record["stages"] = stages
+    record["cinched"] = {str(k): n for k, n in sorted(cinched.items())}
     return record, problems + checked
+
+
+def _cinch_under(surfaces, inner, j, held, cover, gap, correction, timings, cinched):
+    """The layers ``inner`` (indices into ``surfaces``) gathered under layer ``j``'s held waist
+    (its vertices ``held``; ``cover``: its vertices and faces, :func:`cinch`), then pushed back
+    outside the body (``surfaces[0]``) where that drew them in; ``cinched`` counts the vertices
+    moved per layer."""
+    for i in inner:
+        vertices, moved = cinch(surfaces[i].vertices, cover[0][held], gap, cover, CINCH_BAND, CINCH_DEPTH, CINCH_MOST)
+        if moved:
+            cinched[i] = cinched.get(i, 0) + moved
+            surfaces[i] = correct_and_untangle(surfaces[i].with_vertices(vertices), [surfaces[0]], *correction,
+                                               timings)[0]
 
 
 def _check_drape(job, surfaces, settings, timings):
@@ -268,6 +291,77 @@ def widen_ring(ring, corrected, margin, window=3):
     widened = ring.copy()
     widened[:, [0, 2]] = ring[:, [0, 2]] + unit * out[:, None]
     return widened
+
+
+#: A tucked garment is gathered under the held waist that covers it (the making drape): its cloth
+#: from CINCH_BAND above the waist ring down to CINCH_DEPTH below it is drawn in under the cover
+#: (smoothstepped to none at both ends).
+CINCH_BAND = 0.04
+CINCH_DEPTH = 0.25
+#: and by at most this much (m): a loose shirt gathered by 7.5 cm under a fitted skirt's waist
+#: sprang back through the skirt in the drape (o0011 of the demo plan); the held waist is widened
+#: over what is left
+CINCH_MOST = 0.03
+
+
+def _smooth(t):
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def cinch(vertices, ring, gap, cover=None, band=CINCH_BAND, depth=CINCH_DEPTH, most=CINCH_MOST):
+    """``vertices`` of a garment under a held waist ``ring (W, 3)`` (a loop round the body) drawn
+    in, in the horizontal plane towards the ring's centre: at the ring's height and above it to at
+    most the ring's radius at their angle less ``gap`` (interpolated round the ring); below it, to
+    at most the first hit of that horizontal ray on ``cover`` ((vertices, faces): the garment the
+    ring belongs to) less ``gap``. Fully from the ring's height down to ``depth`` below it less
+    4 cm, smoothly to none at ``band`` above it and at ``depth`` below it; where the ray misses
+    the cover, or meets it nearer than half the ring's radius (a pant's inner leg), nothing moves.
+    What lies inside already does not move. Returns ``(vertices, moved)``.
+
+    Without it the correction pushes the waist out over the tucked cloth instead, and a held waist
+    cannot give: over a loose shirt the skirt's waist ring stretched to 1.04-2.0 times its
+    pattern's length (median 1.16; o0008 of the demo plan, designed garments)."""
+    vertices = np.asarray(vertices, np.float64)
+    centre = ring.mean(axis=0)[[0, 2]]
+    around = ring[:, [0, 2]] - centre
+    angle = np.arctan2(around[:, 1], around[:, 0])
+    order = np.argsort(angle)
+    angle, radius, height = angle[order], np.linalg.norm(around, axis=1)[order], ring[order, 1]
+    wrapped = np.concatenate([angle - 2.0 * np.pi, angle, angle + 2.0 * np.pi])
+    offset = vertices[:, [0, 2]] - centre
+    at = np.arctan2(offset[:, 1], offset[:, 0])
+    r = np.linalg.norm(offset, axis=1)
+    ring_r = np.interp(at, wrapped, np.tile(radius, 3))
+    ring_y = np.interp(at, wrapped, np.tile(height, 3))
+    below = ring_y - vertices[:, 1]  # > 0 below the ring
+    w = np.where(below < 0.0, _smooth(1.0 + below / band), _smooth((depth - below) / 0.04))
+    limit = ring_r.copy()
+    under = np.flatnonzero((below > 0.0) & (w > 0.0) & (r > 1e-6))
+    if cover is not None and len(under):
+        import trimesh
+        from trimesh.ray.ray_pyembree import RayMeshIntersector
+
+        from lgnprep.geometry.rays import segment_hits
+
+        mesh = trimesh.Trimesh(np.asarray(cover[0], np.float64), np.asarray(cover[1], np.int64), process=False)
+        origins = np.c_[np.full(len(under), centre[0]), vertices[under, 1], np.full(len(under), centre[1])]
+        directions = np.c_[offset[under, 0], np.zeros(len(under)), offset[under, 1]] / r[under, None]
+        lengths = 2.0 * ring_r[under] + 0.5
+        _, ray, location = segment_hits(RayMeshIntersector(mesh), origins, directions, lengths, multiple_hits=False)
+        hit = np.full(len(under), np.inf)
+        np.minimum.at(hit, ray, np.linalg.norm(location - origins[ray], axis=1))
+        missed = ~np.isfinite(hit) | (hit < 0.5 * ring_r[under])
+        w[under[missed]] = 0.0
+        limit[under[~missed]] = hit[~missed]
+    elif len(under):
+        w[under] = 0.0
+    inward = w * np.minimum(np.maximum(0.0, r - np.maximum(limit - gap, 0.0)), most)
+    moved = inward > 1e-9
+    out = vertices.copy()
+    scale = (r[moved] - inward[moved]) / r[moved]
+    out[np.ix_(moved, [0, 2])] = centre + offset[moved] * scale[:, None]
+    return out, int(moved.sum())
 
 
 def _correct_held(surface, inners, held, correction, timings):

@@ -314,3 +314,51 @@ def test_a_spec_in_the_making_pose_keeps_its_outfit_name():
 
     made = making_spec(Spec("o0004_knee_bent", "knee_bent"))
     assert (made.id, made.pose) == ("o0004_t_pose", "t_pose")
+
+
+def test_a_tucked_garment_is_gathered_under_the_held_waist_that_covers_it():
+    """:func:`lgnprep.outfits.combine.cinch` on closed forms: a waist ring of radius 15 cm at
+    y = 0 and its skirt, an open tube of the same radius hanging 40 cm below it; a shirt tube of
+    16.5 cm from 10 cm above to 50 cm below. The shirt is drawn in to the ring's radius less the
+    gap from the ring's height down to 21 cm below it (to the skirt's, which is the ring's), not
+    at all 4 cm above it or 25 cm below it, monotonically between; cloth inside already stays.
+    Where the ray from the axis meets the cover near the centre first (a pant's inner leg: a
+    5 cm tube inside), nothing below the ring moves; without a cover, only what is at or above
+    the ring. A shirt of 20 cm is drawn in by at most ``CINCH_MOST`` (3 cm)."""
+    from lgnprep.outfits.combine import CINCH_BAND, CINCH_DEPTH, CINCH_MOST, cinch
+    from tests.garments.test_fit import _tube
+
+    radius, gap = 0.15, 0.011
+    angle = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
+    ring = np.c_[radius * np.cos(angle), np.zeros(24), radius * np.sin(angle)]
+    skirt_v, skirt_f = _tube(radius=radius, height=0.4, around=240, up=8)
+    skirt_v[:, 1] -= 0.4
+    shirt, _ = _tube(radius=0.165, height=0.6, around=60, up=120)
+    shirt[:, 1] -= 0.5
+    shirt = np.vstack([shirt, [[0.1, -0.1, 0.0]]])  # inside already
+    out, moved = cinch(shirt, ring, gap, (skirt_v, skirt_f))
+    r = np.hypot(out[:, 0], out[:, 2])
+    y = shirt[:, 1]
+    full = (y <= 1e-9) & (y >= -(CINCH_DEPTH - 0.04))
+    full[-1] = False
+    assert np.allclose(r[full], radius - gap, atol=1e-4)
+    still = (y > CINCH_BAND - 1e-9) | (y < -CINCH_DEPTH + 1e-9)
+    assert np.allclose(out[still], shirt[still]) and out[-1] == pytest.approx(shirt[-1])
+    assert moved == int((np.linalg.norm(out - shirt, axis=1) > 1e-9).sum()) > full.sum()
+    assert np.allclose(out[:, 1], shirt[:, 1])  # drawn in, not up or down
+    columns = r[:-1].reshape(-1, 60)[:, 0]  # one column of the tube, bottom to top
+    ys = shirt[:-1:60, 1]
+    above, below = ys > 0, (ys < 0) & (ys > -CINCH_DEPTH)
+    assert np.all(np.diff(columns[above]) >= -1e-12) and np.all(np.diff(columns[below]) <= 1e-12)
+
+    leg_v, leg_f = _tube(radius=0.05, height=0.4, around=60, up=8)
+    leg_v[:, 1] -= 0.4
+    pant = (np.vstack([skirt_v, leg_v]), np.vstack([skirt_f, leg_f + len(skirt_v)]))
+    out, _ = cinch(shirt, ring, gap, pant)
+    assert np.allclose(out[y < -1e-6], shirt[y < -1e-6])
+    assert np.allclose(np.hypot(out[np.abs(y) < 1e-9, 0], out[np.abs(y) < 1e-9, 2]), radius - gap)
+    out, _ = cinch(shirt, ring, gap)
+    assert np.allclose(out[y < -1e-6], shirt[y < -1e-6]) and not np.allclose(out[y >= 0], shirt[y >= 0])
+    wide = shirt[:-1] * [0.2 / 0.165, 1.0, 0.2 / 0.165]
+    out, _ = cinch(wide, ring, gap, (skirt_v, skirt_f))
+    assert CINCH_MOST == 0.03 and np.allclose(np.hypot(out[full[:-1], 0], out[full[:-1], 2]), 0.2 - CINCH_MOST)
