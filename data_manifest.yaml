@@ -36,7 +36,7 @@ inputs:
     sha256: 291ac28405579d1df2b24cf8744e9a1920404e7068f6a3f5f489c1020290f247
     licence: same as lgnprep
   - path: pipelines/demo.yaml
-    sha256: 4fd7019268bcf941005dfa9dd47c9cdb3f7094339c80327306bb5094b15b6297
+    sha256: 09690d2f6704c26c9b0664a3b5f86fa9d7f06bdad036003b9d047d6313d8f8a4
     licence: same as lgnprep
   - path: lgnprep/presets/tiny.yaml
     sha256: ddaedefc10d524a3ef04a48d6dbbecd1f295be57e214297ae1ec954c83e69156

@@ -1,4 +1,9 @@
 # The README demo: the whole chain on 2 CPU cores in minutes (lgnprep run pipelines/demo.yaml).
+# From a fresh clone (2026-12-21 22:31, c356818: garments from pattern programs, outfits draped
+# as cloth; 2-core machine, 24.1 s for the first 100 masks steps): install 60 s, garments 229 s
+# (0 draws rejected), combine 349 s (18 of 24 written, the guard at most 1.2 cm), fields 23 s,
+# views 30 s, training 170 s, infer, eval and report 23 s: 14.8 min. Held-out (body, shirt, pant),
+# seed 0: Chamfer 4.48 / 4.34 / 7.88 cm. The runs below are the shell's garments, skinned.
 # From a fresh clone (2026-12-21 03:47, 2-core machine, 0.30 s per masks step): install 94 s,
 # garments 277 s (the body model's first build 58 s beside the cloth kernels' compile; 2 draws
 # rejected), combine 50 s (19 of 24 written), fields 33 s, views 36 s, training 262 s (910 steps),

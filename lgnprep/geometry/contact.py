@@ -403,3 +403,21 @@ def penetration(outer, inner):
         penetration_m=max(outer_inside, inner_outside), outer_inside_m=outer_inside,
         inner_outside_m=inner_outside, crossings=crossings, min_gap_m=min_gap,
     )
+
+
+def first_hit_distances(vertices, faces, origins, directions, lengths):
+    """``(N,)``: how far along each segment ``origin + t unit(direction)``, ``0 <= t <= length``,
+    it first meets the mesh ``(vertices, faces)`` (embree, :func:`~lgnprep.geometry.rays.segment_hits`); ``inf`` where
+    it does not."""
+    import trimesh
+    from trimesh.ray.ray_pyembree import RayMeshIntersector
+
+    origins = np.asarray(origins, np.float64)
+    hit = np.full(len(origins), np.inf)
+    if not len(origins):
+        return hit
+    mesh = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int64), process=False)
+    _, ray, location = segment_hits(RayMeshIntersector(mesh), origins, directions, lengths, multiple_hits=False)
+    distance = np.linalg.norm(location - origins[ray], axis=1)
+    np.minimum.at(hit, ray, np.where(distance <= np.asarray(lengths, np.float64)[ray] + 1e-9, distance, np.inf))
+    return hit

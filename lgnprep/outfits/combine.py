@@ -26,7 +26,7 @@ from lgnprep.errors import LgnprepError
 from lgnprep.garments import warm
 from lgnprep.garments.cloth import BODY_CLEARANCE, held_vertices, stretch_problems
 from lgnprep.garments.drape import DrapeSettings
-from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, penetration, shared_work
+from lgnprep.geometry.contact import PENETRATION_TOLERANCE, Surface, first_hit_distances, penetration, shared_work
 from lgnprep.geometry.untangle import untangle
 from lgnprep.geometry.winding import inside_out
 from lgnprep.io.atomic import atomic_folder, check_replaceable, write_text
@@ -200,7 +200,7 @@ def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
                 # loose shirt that push stretched the skirt's waist ring to 1.04-2.0 times its length;
                 # the tucked garment is gathered under it instead, and kept off the body
                 surfaces[j] = surfaces[j].with_vertices(np.asarray(layers[j]["vertices"], np.float64))
-                _cinch_under(surfaces, [i for (outer, i) in pairs if outer == j and i > 0], j, held,
+                _cinch_under(surfaces, [i for (outer, i) in pairs if outer == j and i > 0], held,
                              (surfaces[j].vertices, layers[j]["faces"]),
                              2.0 * settings.particle_radius + correction[0], correction, timings, cinched)
             inners = [surfaces[i] for (outer, i) in pairs if outer == j]
@@ -222,9 +222,9 @@ def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
     return record, problems + checked
 
 
-def _cinch_under(surfaces, inner, j, held, cover, gap, correction, timings, cinched):
-    """The layers ``inner`` (indices into ``surfaces``) gathered under layer ``j``'s held waist
-    (its vertices ``held``; ``cover``: its vertices and faces, :func:`cinch`), then pushed back
+def _cinch_under(surfaces, inner, held, cover, gap, correction, timings, cinched):
+    """The layers ``inner`` (indices into ``surfaces``) gathered under a held waist (``cover``:
+    the garment's vertices and faces, ``held``: its waist's vertices; :func:`cinch`), then pushed back
     outside the body (``surfaces[0]``) where that drew them in; ``cinched`` counts the vertices
     moved per layer."""
     for i in inner:
@@ -339,18 +339,9 @@ def cinch(vertices, ring, gap, cover=None, band=CINCH_BAND, depth=CINCH_DEPTH, m
     limit = ring_r.copy()
     under = np.flatnonzero((below > 0.0) & (w > 0.0) & (r > 1e-6))
     if cover is not None and len(under):
-        import trimesh
-        from trimesh.ray.ray_pyembree import RayMeshIntersector
-
-        from lgnprep.geometry.rays import segment_hits
-
-        mesh = trimesh.Trimesh(np.asarray(cover[0], np.float64), np.asarray(cover[1], np.int64), process=False)
         origins = np.c_[np.full(len(under), centre[0]), vertices[under, 1], np.full(len(under), centre[1])]
         directions = np.c_[offset[under, 0], np.zeros(len(under)), offset[under, 1]] / r[under, None]
-        lengths = 2.0 * ring_r[under] + 0.5
-        _, ray, location = segment_hits(RayMeshIntersector(mesh), origins, directions, lengths, multiple_hits=False)
-        hit = np.full(len(under), np.inf)
-        np.minimum.at(hit, ray, np.linalg.norm(location - origins[ray], axis=1))
+        hit = first_hit_distances(cover[0], cover[1], origins, directions, 2.0 * ring_r[under] + 0.5)
         missed = ~np.isfinite(hit) | (hit < 0.5 * ring_r[under])
         w[under[missed]] = 0.0
         limit[under[~missed]] = hit[~missed]

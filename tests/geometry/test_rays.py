@@ -29,3 +29,20 @@ def test_segment_hits_are_trimeshs_hits_within_the_segment(mesh, multiple_hits):
     assert len(expected[0]) > 300  # segments that do reach the cloth
     for a, b in zip(got, expected):
         assert np.array_equal(a, b)
+
+
+def test_first_hit_distances_on_a_tube_within_each_segment():
+    """:func:`lgnprep.geometry.contact.first_hit_distances`: from the axis of an open tube of
+    radius 15 cm (240 sides), horizontal rays meet it at its radius (within the polygon's sag);
+    a segment that stops short of it, or a ray above the tube, meets nothing (inf)."""
+    from lgnprep.geometry.contact import first_hit_distances
+    from tests.garments.test_fit import _tube
+
+    vertices, faces = _tube(radius=0.15, height=0.5, around=240, up=4)
+    angle = np.linspace(0.0, 2.0 * np.pi, 17)[:-1]
+    directions = np.c_[np.cos(angle), np.zeros(16), np.sin(angle)]
+    origins = np.tile([0.0, 0.2, 0.0], (16, 1))
+    hit = first_hit_distances(vertices, faces, origins, directions, np.full(16, 0.5))
+    assert np.allclose(hit, 0.15, atol=0.15 * (1 - np.cos(np.pi / 240)) + 1e-9)
+    assert np.isinf(first_hit_distances(vertices, faces, origins, directions, np.full(16, 0.1))).all()
+    assert np.isinf(first_hit_distances(vertices, faces, origins + [0.0, 0.4, 0.0], directions, np.full(16, 0.5))).all()
