@@ -29,7 +29,7 @@ def register(commands):
                        help="garments drawn by pattern programs from the body's measurements, sewn and draped "
                             "(designed), or cut from the offset shell and laid flat (default: the config's, designed)")
     synth.add_argument("--no-drape", action="store_true",
-                       help="write the cut's offset shells, not cloth cut from patterns and draped")
+                       help="write the cut's offset shells, not cloth sewn or cut from patterns and draped")
     synth.add_argument("--workers", type=int,
                        help="garments draped at a time, one process each (default: the config's, else the machine's cores)")
     add_threads_flag(synth)
@@ -83,7 +83,8 @@ def _synth(args):
     section = override(config.garments, count=args.count, spacing=args.spacing, edge=args.edge,
                        drape=False if args.no_drape else None, patterns=args.patterns)
     log(f"synthesizing {section.count} garment(s) of each of {len(VARIANTS)} variants into {args.out}"
-        + (f", cut from patterns and draped ({workers} at a time)" if section.drape else " (offset shells)"))
+        + ((", drawn by pattern programs, sewn" if section.patterns == "designed" else ", cut from the shell's patterns")
+           + f" and draped ({workers} at a time)" if section.drape else " (offset shells)"))
     with out_lock(args.out, "lgnprep garments synth", log):
         folders = synth_library(args.out, seed, section.count, section.spacing, cloth=ClothConfig.of(section),
                                 workers=workers, threads=threads(args, config), log=log)
