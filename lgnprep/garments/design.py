@@ -118,11 +118,23 @@ def _even(dense, spacing):
     """``dense`` ``(M, 2)`` resampled at even arc length into ``round(length / spacing)`` pieces,
     and at least 1 and none longer than 1.3 spacings (a longer boundary edge would be split by the
     panel's remesh, and its new point not sewn); its ends kept."""
+    length = float(np.linalg.norm(np.diff(dense, axis=0), axis=1).sum())
+    return _resampled(dense, max(1, int(round(length / spacing)), int(np.ceil(length / (1.3 * spacing)))))
+
+
+def _resampled(dense, count):
+    """``dense`` ``(M, 2)`` resampled at even arc length into ``count`` pieces, its ends kept."""
     steps = np.linalg.norm(np.diff(dense, axis=0), axis=1)
     along = np.concatenate([[0.0], np.cumsum(steps)])
-    count = max(1, int(round(along[-1] / spacing)), int(np.ceil(along[-1] / (1.3 * spacing))))
     at = np.linspace(0.0, along[-1], count + 1)
     return np.stack([np.interp(at, along, dense[:, k]) for k in range(2)], axis=1)
+
+
+def _bezier_points(controls):
+    """``(_DENSE, 2)`` points along the cubic Bézier of four ``controls``."""
+    p = np.asarray(controls, np.float64)
+    t = np.linspace(0.0, 1.0, _DENSE)[:, None]
+    return (1 - t) ** 3 * p[0] + 3 * (1 - t) ** 2 * t * p[1] + 3 * (1 - t) * t ** 2 * p[2] + t ** 3 * p[3]
 
 
 def line(name, start, end, spacing):
@@ -141,10 +153,8 @@ def arc(name, centre, radius, start_angle, end_angle, spacing):
 
 def bezier(name, controls, spacing):
     """A cubic Bézier through its four ``controls``."""
-    p = np.asarray(controls, np.float64)
-    t = np.linspace(0.0, 1.0, _DENSE)[:, None]
-    dense = (1 - t) ** 3 * p[0] + 3 * (1 - t) ** 2 * t * p[1] + 3 * (1 - t) * t ** 2 * p[2] + t ** 3 * p[3]
-    return Edge(name, "bezier", _even(dense, spacing), {"controls": p.tolist()})
+    return Edge(name, "bezier", _even(_bezier_points(controls), spacing),
+                {"controls": np.asarray(controls, np.float64).tolist()})
 
 
 class Measurements:

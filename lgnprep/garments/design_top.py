@@ -44,8 +44,8 @@ open at the front (the fronts not sewn at the centre, their edges short of it), 
 import numpy as np
 
 from lgnprep.errors import LgnprepError
-from lgnprep.garments.design import (_DENSE, MIN_GAP, Edge, Panel, Pattern, _at_fraction, _joined, _offset_curve,
-                                     _perimeter, _polyline_length, bezier, line)
+from lgnprep.garments.design import (MIN_GAP, Edge, Panel, Pattern, _at_fraction, _joined, _offset_curve,
+                                     _bezier_points, _perimeter, _polyline_length, _resampled, bezier, line)
 from lgnprep.garments.synth import LONG_SLEEVE_FRACTION
 
 #: The arm's root: the plane x = ARM_CUT x the shoulder joint's x (in the T-pose, where the
@@ -287,12 +287,7 @@ def _counted(name, points, count, kind="line"):
     if kind == "line":
         return Edge(name, "line", p[0] + np.linspace(0.0, 1.0, count + 1)[:, None] * (p[1] - p[0]),
                     {"from": p[0].tolist(), "to": p[1].tolist()})
-    t = np.linspace(0.0, 1.0, _DENSE)[:, None]
-    dense = (1 - t) ** 3 * p[0] + 3 * (1 - t) ** 2 * t * p[1] + 3 * (1 - t) * t ** 2 * p[2] + t ** 3 * p[3]
-    along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
-    at = np.linspace(0.0, along[-1], count + 1)
-    return Edge(name, "bezier", np.stack([np.interp(at, along, dense[:, k]) for k in range(2)], axis=1),
-                {"controls": p.tolist()})
+    return Edge(name, "bezier", _resampled(_bezier_points(p), count), {"controls": p.tolist()})
 
 
 def _crown(width, rise):
@@ -558,7 +553,6 @@ def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
     front_cap = front_cap if front_cap[0, 0] < front_cap[-1, 0] else front_cap[::-1]
     back_cap = back_cap if back_cap[0, 0] < back_cap[-1, 0] else back_cap[::-1]
     flat_cap = np.concatenate([front_cap, back_cap[1:]])
-    flat_along = cap_along  # point for point: the cap's k-th point is the armhole's
     width = float(flat_cap[-1, 0] - flat_cap[0, 0])
     loops = {}
 
@@ -582,7 +576,8 @@ def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
         # starts gathered by as much as it needs for an arm that comes down)
         rise = float(np.interp(fraction * width, flat_cap[:, 0], flat_cap[:, 1]))
         s = max(0.0, rise - y) * sleeve_length / (sleeve_length + rise)
-        along_cap = float(np.interp(fraction * width, flat_cap[:, 0], flat_along))
+        # point for point: the cap's k-th point is the armhole's k-th
+        along_cap = float(np.interp(fraction * width, flat_cap[:, 0], cap_along))
         on_cap = np.stack([np.interp(along_cap, cap_along, cap_curve[:, k]) for k in range(3)]) + s * root_along
         w = float(np.clip(s / CAP_BLEND, 0.0, 1.0))
         w = w * w * (3 - 2 * w)
