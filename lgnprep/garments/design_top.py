@@ -66,6 +66,10 @@ CAP_BLEND = 0.04
 #: The rest pose holds the arms about 40 degrees down: a flat cap (0, the T-pose's) pulled the
 #: shoulders' cloth there to 1.09-1.10 times its length.
 CAP_ANGLES_DEG = (15.0, 25.0)
+#: How far in from the arm's root a sleeveless top's strap ends (m), drawn: straps of 4.4-7.3 cm
+#: on the default body. Inset 1-2.5 cm, they were 3 cm, one face wide, and a dress hanging on them
+#: stretched a face at their top to 1.75-1.90 in the library and past 2x on other bodies.
+STRAP_INSET = (0.0, 0.006)
 CAP_RISE_SHARE = 0.2
 #: The neck's: its ease over the neck's girth where the shoulder seams meet it.
 NECK_EASE = 2.0 * np.pi * MIN_GAP
@@ -86,7 +90,7 @@ def sample_top(rng, variant="short", stratum=None):
     return {"variant": variant, "fit": fit, "chest_ease": float(rng.uniform(*TOP_FITS[fit])),
             "hem_above_crotch": float(rng.uniform(-0.08, 0.08)), "neck_drop": float(rng.uniform(0.0, 0.06)),
             "sleeve_fraction": float(rng.uniform(*SLEEVE_LENGTHS[variant])) if variant != "none" else 0.0,
-            "cuff_ease": float(rng.uniform(0.04, 0.12)), "armhole_inset": float(rng.uniform(0.01, 0.025)),
+            "cuff_ease": float(rng.uniform(0.04, 0.12)), "armhole_inset": float(rng.uniform(*STRAP_INSET)),
             "cap_angle_deg": float(rng.uniform(*CAP_ANGLES_DEG))}
 
 
@@ -370,6 +374,12 @@ def top_pattern(measure, params, spacing):
     for side in ("front", "back"):
         rows = np.arange(v_sp, v_pit + 1e-9, 0.01)
         target = np.array([full(v, side) - inset * min(1.0, (v - v_sp) / 0.04) for v in rows])
+        if not sleeved:
+            # a strap's armhole falls from the shoulder point and widens to the underarm (a parabola
+            # at most): following the body's section, just under the shoulder's ridge it ran out 3.5 cm
+            # in 4 mm, a lip that stood up in a point, its faces stretched past 2x by the dress's weight
+            s = (rows - v_sp) / (v_pit - v_sp)
+            target = np.minimum(target, target[0] + (side_top - target[0]) * s ** 2)
         shoulder = (float(target[0]), v_sp)
         controls, misfit = _fit_curve([side_top, -v_pit], [shoulder[0], -v_sp], rows, target)
         half[side] = {"armhole": controls, "shoulder_x": shoulder[0], "misfit": misfit}
@@ -377,6 +387,9 @@ def top_pattern(measure, params, spacing):
     neck_x = {"front": (measure.neck_girth + NECK_EASE) / 4.0}
     neck_x["back"] = half["back"]["shoulder_x"] - (half["front"]["shoulder_x"] - neck_x["front"])
     necks = {"front": 0.02 + params["neck_drop"], "back": 0.015}
+    # a strap (no sleeve) is sewn in two pieces at least, so that it is two faces wide, not one
+    strap = 0 if sleeved else max(2, int(round(float(np.hypot(half["front"]["shoulder_x"] - neck_x["front"], v_sp))
+                                                   / spacing)))
     panels = []
     for name, side, leg in (("front_left", "front", "left"), ("back_left", "back", "left"),
                             ("front_right", "front", "right"), ("back_right", "back", "right")):
@@ -389,7 +402,7 @@ def top_pattern(measure, params, spacing):
                  ("side", [("line", ([x0, -v0], [x1, -v1])) for (x0, v0), (x1, v1) in
                            zip(side_points[::-1][:-1], side_points[::-1][1:])]),
                  ("armhole", [("bezier", h["armhole"])]),
-                 ("shoulder", [("line", ([sx, -v_sp], [nx, 0.0]))]),
+                 ("shoulder", [("line", ([sx, -v_sp], [nx, 0.0]), strap) if strap else ("line", ([sx, -v_sp], [nx, 0.0]))]),
                  ("neckline", [("bezier", ([nx, 0.0], [nx, -0.55 * nv], [max(0.45 * nx, c), -nv], [c, -nv]))]),
                  ("centre", [("line", ([c, -nv], [c, -length]))])]
         edges = _edges(specs, spacing, name in _MIRRORED)

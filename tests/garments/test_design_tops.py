@@ -114,6 +114,27 @@ def _by_y(points):
     return points[order, 1], points[order, 0]
 
 
+def test_a_straps_armhole_falls_from_the_shoulder_without_a_lip(measure):
+    """A sleeveless top's strap: at least two faces and 4 cm wide at the library's edge, its
+    armhole going down from the shoulder point, not out along the shoulder's slope (which ran
+    3.5 cm out in the first 4 mm and stood up in a point, its faces stretched past 2x)."""
+    from lgnprep.garments.design_top import STRAP_INSET
+
+    for seed in range(4):
+        for inset in STRAP_INSET:
+            pattern = _pattern(measure, "none", seed, 0.03, armhole_inset=inset)
+            for name in ("front_left", "back_left"):
+                panel = pattern.panel(name)
+                strap = panel.edge("shoulder")
+                assert len(strap.points) - 1 >= 2 and strap.length >= 0.04, (seed, inset, name, strap.length)
+                hole = np.abs(panel.edge("armhole").points)  # x away from the centre line (a back is mirrored)
+                hole[:, 1] *= -1.0  # y: up
+                top, low = hole[np.argmax(hole[:, 1])], hole[np.argmin(hole[:, 1])]  # the shoulder point, the underarm
+                near = hole[hole[:, 1] >= top[1] - 0.03]  # its top 3 cm
+                assert near[:, 0].max() - top[0] <= 0.01, (seed, inset, name, near[:, 0].max() - top[0])
+                assert low[0] > top[0] + 0.01  # the underarm lies out at the side seam: the armhole widens below
+
+
 def test_a_top_is_sewn_round_the_body(measure, making_body):
     """Sewn: one piece with the hem, the neck and two cuffs (or armholes) open, every stitch welded
     where it was placed (to a micrometre), nothing inside the body, each cuff round its own arm;
