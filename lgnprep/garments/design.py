@@ -48,6 +48,10 @@ from lgnprep.garments.synth import WAIST_ABOVE
 SKIRT_SHAPES = ("straight", "a_line", "circle")
 #: The waist's ease over the body's hull (m of girth): it sits this far out all round, 2 pi x 8 mm.
 WAIST_EASE = 2.0 * np.pi * 0.008
+#: A skirt's waistband (a straight band sewn to its waist, its top at the skirt's waist height):
+#: the share of skirts drawn with one, and its height (m), drawn.
+BAND_SHARE = 0.5
+BAND_HEIGHTS = (0.03, 0.05)
 #: The placement's smallest offset from the body's hull (m): the cloth's contact radius and more.
 MIN_GAP = 0.008
 #: Dense polylines of a curve before it is sampled evenly.
@@ -284,19 +288,25 @@ SETTLE_SECONDS = {"circle": 5.0}
 def sample_skirt(rng, shape=None, stratum=None):
     """Seeded style parameters of a skirt: ``shape`` (:data:`SKIRT_SHAPES`), hem height between
     the ankle and above the knee (``hem``: 0 at the ankle, 1 a fifth of the leg above the knee),
-    ease at the hip (m of girth), the A-line's flare (hem girth over hip girth), where the waist sits.
+    ease at the hip (m of girth), the A-line's flare (hem girth over hip girth), where the waist sits,
+    the waistband's height (``band_height``, 0: none; :data:`BAND_SHARE` of skirts have one).
     ``stratum`` ``(k, n)`` with ``n > 1``: the k-th of a library's n skirts takes the shapes in
     turn (``k`` mod 3), so that 3 or more show all three silhouettes; otherwise the shape is drawn."""
     if shape is None and stratum is not None and stratum[1] > 1:
         shape = SKIRT_SHAPES[int(stratum[0]) % len(SKIRT_SHAPES)]
     return {"shape": shape or str(rng.choice(SKIRT_SHAPES)), "hem": float(rng.uniform(0.05, 1.0)),
             "hip_ease": float(rng.uniform(0.03, 0.10)), "flare": float(rng.uniform(1.25, 1.8)),
-            "waist_above": float(rng.uniform(*WAIST_ABOVE)), "taper": float(rng.uniform(0.0, 0.02))}
+            "waist_above": float(rng.uniform(*WAIST_ABOVE)), "taper": float(rng.uniform(0.0, 0.02)),
+            # drawn last, so that a skirt's other draws are as they were
+            "band_height": float(rng.uniform(*BAND_HEIGHTS)) if rng.uniform() < BAND_SHARE else 0.0}
 
 
 def skirt_pattern(measure, params, spacing):
     """The two panels of a skirt drawn from ``measure`` (:class:`Measurements`) and ``params``
-    (:func:`sample_skirt`): a :class:`Pattern` whose front and back are alike, sewn at the sides."""
+    (:func:`sample_skirt`): a :class:`Pattern` whose front and back are alike, sewn at the sides;
+    with a waistband (``band_height`` > 0), two more: :func:`_banded`."""
+    if params.get("band_height", 0.0) > 0.0 and not params.get("split_waist"):
+        return _banded(measure, params, spacing)
     shape = params["shape"]
     if shape not in SKIRT_SHAPES:
         raise LgnprepError(f"skirt shape {shape!r}: expected one of {', '.join(SKIRT_SHAPES)}")
@@ -359,6 +369,32 @@ def skirt_pattern(measure, params, spacing):
     panels = (Panel("front", edges, rows, "front"), Panel("back", edges, rows, "back"))
     stitches = ((("front", "right"), ("back", "left")), (("front", "left"), ("back", "right")))
     return Pattern("skirt", panels, stitches, design)
+
+
+def _banded(measure, params, spacing):
+    """A skirt with a waistband: the skirt's panels (:func:`skirt_pattern`) start ``band_height``
+    lower, and a straight band's front and back, their tops as long as the body's girth at the
+    waist and its ease, their bottoms as the skirt's waist, are sewn to them and at the sides.
+    The band's rows come first in the placement (:func:`place_rows`): the design's ``waist_y`` is
+    the band's top, ``band_height`` where the skirt's rows start."""
+    h = float(params["band_height"])
+    skirt = skirt_pattern(measure, {**params, "band_height": 0.0, "waist_above": params["waist_above"] - h}, spacing)
+    waist_y = skirt.design["waist_y"] + h
+    top = (measure.girth(waist_y) + WAIST_EASE) / 4.0  # the band's half width at its top
+    waist = skirt.panel("front").edge("waist")
+    bottom = waist.length / 2.0
+    hem = Edge("hem", "line", np.c_[np.linspace(-bottom, bottom, len(waist.points)), np.full(len(waist.points), -h)],
+               {"from": [-bottom, -h], "to": [bottom, -h]})  # sampled as the skirt's waist, point for point
+    edges = (hem, line("right", [bottom, -h], [top, 0.0], spacing),
+             line("waist", [top, 0.0], [-top, 0.0], spacing), line("left", [-top, 0.0], [-bottom, -h], spacing))
+    rows = {"kind": "straight"}
+    band = (Panel("band_front", edges, rows, "front"), Panel("band_back", edges, rows, "back"))
+    stitches = skirt.stitches + ((("band_front", "right"), ("band_back", "left")),
+                                 (("band_front", "left"), ("band_back", "right")),
+                                 (("band_front", "hem"), ("front", "waist")), (("band_back", "hem"), ("back", "waist")))
+    design = {**skirt.design, "waist_y": waist_y, "waist_above": params["waist_above"], "band_height": h,
+              "skirt_waist_y": skirt.design["waist_y"], "band_waist": 2.0 * top}
+    return Pattern("skirt", skirt.panels + band, stitches, design)
 
 
 def design_parameters(category, rng, stratum=None, variant=None):
@@ -505,9 +541,10 @@ def place_rows(pattern, measure, length, step=0.005):
     ``length`` down the panels (module docstring: each row laid along the body's hull, offset by
     as much as it is longer, the height falling by what the offset does not take)."""
     front = pattern.panel("front")
+    band = pattern.design.get("band_height", 0.0) if "band_front" in {p.name for p in pattern.panels} else 0.0
 
-    def offset_at(v, height):
-        whole = 2.0 * row_width(front, v)  # front and back alike
+    def offset_at(v, height):  # front and back alike; a waistband's rows first
+        whole = 2.0 * (row_width(pattern.panel("band_front"), v) if v < band else row_width(front, v - band))
         return max(MIN_GAP, (whole - measure.girth(height)) / (2.0 * np.pi))
 
     y = pattern.design["waist_y"]
@@ -923,10 +960,13 @@ def _half_ring(ring):
 def _place_skirt(pattern, measure, points_of, spacing):
     """A skirt panel's flat points on the rows of :func:`place_rows`: the front's right (+1) and
     the back's left (-1) meet at +X, a quarter of the way round."""
-    vs, curves = place_rows(pattern, measure, pattern.design["length"] + spacing)
+    band = pattern.design.get("band_height", 0.0)
+    vs, curves = place_rows(pattern, measure, band + pattern.design["length"] + spacing)
     placed = {}
     for panel in pattern.panels:
         v, t = rows_of(panel, points_of[panel.name])
+        if band and not panel.name.startswith("band_"):  # the skirt's rows start under the band
+            v = v + band
         sigma = 0.25 * t if panel.side == "front" else 0.5 + 0.25 * t
         placed[panel.name] = _on_rows(vs, curves, v, sigma)
     return placed

@@ -630,7 +630,7 @@ def dress_pattern(measure, params, spacing):
     to them (``measure``: :class:`lgnprep.garments.design.Measurements`)."""
     from lgnprep.garments.design import Panel, Pattern, skirt_pattern
 
-    skirt_params = dict(params["skirt"])
+    skirt_params = {**params["skirt"], "band_height": 0.0}  # the bodice is its waistband
     waist_y = measure.waist_y + skirt_params["waist_above"]
     bodice_params = {k: v for k, v in params.items() if k != "skirt"}
     bodice = top_pattern(measure.top, {**bodice_params, "hem_y": waist_y}, spacing)

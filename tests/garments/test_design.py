@@ -57,9 +57,12 @@ def test_outlines_are_sampled_evenly_and_stitched_edges_match(measure):
             outline = panel.outline
             area = 0.5 * np.sum(outline[:, 0] * np.roll(outline[:, 1], -1) - np.roll(outline[:, 0], -1) * outline[:, 1])
             assert area > 0, "counter-clockwise"
-        waists = sum(panel.edge("waist").length for panel in pattern.panels)
+        # the top's waists (a waistband's, where there is one)
+        top = [p for p in pattern.panels if p.name.startswith("band_")] or pattern.panels
+        waists = sum(panel.edge("waist").length for panel in top)
         girth = measure.girth(pattern.design["waist_y"]) + WAIST_EASE
         assert waists == pytest.approx(girth, rel=2e-3), (shape, seed)
+        assert len(pattern.panels) == (4 if pattern.design.get("band_height") else 2)
 
 
 def test_a_stitch_of_unequal_edges_is_refused(measure):
@@ -92,7 +95,7 @@ def test_panel_shapes_are_what_the_programs_say(measure):
             area = 0.5 * np.sum(outline[:, 0] * np.roll(outline[:, 1], -1) - np.roll(outline[:, 0], -1) * outline[:, 1])
             assert area == pytest.approx(theta / 2 * (r2 ** 2 - r1 ** 2), rel=2e-3)
             assert front.edge("hem").length == pytest.approx(theta * r2, rel=1e-3)
-        hip_v = design["waist_y"] - measure.hip_y
+        hip_v = design.get("skirt_waist_y", design["waist_y"]) - measure.hip_y  # from the skirt's own waist
         from lgnprep.garments.design import row_width
 
         assert 2 * row_width(front, hip_v) >= measure.girth(measure.hip_y) + design["hip_ease"] - 1e-6, (shape, seed)
@@ -134,11 +137,13 @@ def test_a_skirt_is_sewn_round_the_body_into_one_tube(measure, making_body):
         topology = mesh_topology(sewn.faces, len(sewn.vertices))
         assert (topology.components, topology.boundary_loops, topology.non_manifold_edges) == (1, 2, 0), shape
         side = sum(len(pattern.panel(a).edge(e).points) for (a, e), _ in pattern.stitches)
-        assert sewn.stitched == side
+        # a waistband's side seams meet the skirt's at two points of four panels each, welded by
+        # four stitches into one vertex: three removed
+        assert sewn.stitched == side - (2 if pattern.design.get("band_height") else 0)
         assert signed_distance(making_body.vertices, making_body.faces, sewn.vertices).min() > MIN_GAP - 0.003
         waist = waist_loop(sewn.vertices, sewn.faces)
         assert np.allclose(sewn.vertices[waist, 1], pattern.design["waist_y"], atol=1e-9)
-        assert sewn.pattern.shape == (len(sewn.faces), 3, 2) and sewn.panels.max() == 1
+        assert sewn.pattern.shape == (len(sewn.faces), 3, 2) and sewn.panels.max() == len(pattern.panels) - 1
         if shape == "a_line":
             assert stretch_summary(sewn.vertices, sewn.faces, sewn.pattern)["p95"] < 1.15
 
@@ -160,31 +165,38 @@ def test_garments_synth_draws_designed_skirts_and_drapes_them(tmp_path):
     lines = []
     folders = synth_library(tmp_path / "lib", 0, count=3, cloth=cloth, variants=[("skirt", None)], log=lines.append)
     assert len(folders) == 3
+    bands = []
     assert {load_garment(folder).meta["parameters"]["shape"] for folder in folders} == {"straight", "a_line", "circle"}
     for folder in folders:
         garment = load_garment(folder)
         params, cloth_report = garment.meta["parameters"], garment.meta["cloth"]
         assert params["pattern"] == "designed" and params["shape"] in ("straight", "a_line", "circle")
         sewing = json.loads((folder / "pattern.json").read_text())
-        assert set(sewing["panels"]) == {"front", "back"} and len(sewing["stitches"]) == 2
+        banded = params["band_height"] > 0.0  # a waistband: two more panels, four more stitches
+        bands.append(banded)
+        assert set(sewing["panels"]) == {"front", "back"} | ({"band_front", "band_back"} if banded else set())
+        assert len(sewing["stitches"]) == (6 if banded else 2)
         assert sewing["stitches"][0] == [{"panel": "front", "edge": "right"}, {"panel": "back", "edge": "left"}]
-        assert [edge["name"] for edge in sewing["panels"]["front"]["edges"]] == ["hem", "right", "waist", "left"]
+        for panel in sewing["panels"].values():
+            assert [edge["name"] for edge in panel["edges"]] == ["hem", "right", "waist", "left"]
         stretch = stretch_summary(garment.vertices, garment.faces, garment.pattern)
-        assert stretch["p95"] <= 1.10 and stretch["max"] <= 2.0 and cloth_report["panels"] == 2
+        assert stretch["p95"] <= 1.10 and stretch["max"] <= 2.0 and cloth_report["panels"] == len(sewing["panels"])
         assert cloth_report["penetration_before_set_off_m"] <= 0.004
         hem = garment.vertices[:, 1].min()
         assert abs(hem - sewing["design"]["hem_y"]) < 0.06, (params["shape"], hem, sewing["design"]["hem_y"])
         # the stitches, found again on the written garment: two side seams, each's two flat edges
         # equal in length (within 0.5%), named as the pattern file has them
         runs = stitches(garment.faces, garment.pattern)
-        assert len(runs) == 2
+        assert len(runs) == len(sewing["stitches"])
         for run in runs:
             one, other = (np.linalg.norm(run[:, k, 1] - run[:, k, 0], axis=1).sum() for k in (0, 1))
-            assert abs(one - other) <= 0.005 * one and one > 0.3
-        assert stitch_names(folder) == ["front.right = back.left", "front.left = back.right"]
-        # smooth outlines: on the flat panels, only their 8 corners turn by more than 30 degrees
-        assert (flat_rim_turning_deg(garment.pattern) > 30.0).sum() == 8
+            assert abs(one - other) <= 0.005 * one and one > (0.02 if banded else 0.3)
+        assert stitch_names(folder)[:2] == ["front.right = back.left", "front.left = back.right"]
+        assert len(stitch_names(folder)) == len(sewing["stitches"])
+        # smooth outlines: on the flat panels, only their 4 corners each turn by more than 30 degrees
+        assert (flat_rim_turning_deg(garment.pattern) > 30.0).sum() == 4 * len(sewing["panels"])
     assert library_sheet(tmp_path / "lib", tmp_path / "sheet.png") == 3 and (tmp_path / "sheet.png").stat().st_size > 0
+    assert any(bands) and not all(bands), bands  # skirts with a waistband and without
     again = []
     synth_library(tmp_path / "lib", 0, count=3, cloth=cloth, variants=[("skirt", None)], log=again.append)
     assert sum("done already" in line for line in again) == 3
