@@ -18,6 +18,10 @@ coats (:mod:`lgnprep.garments.design_top`). Skirts:
   of the hem beyond the hip, at least what the hip needs;
 * **circle**: each panel a half annulus, the two a full circle.
 
+Half the skirts (:data:`BAND_SHARE`) have a **waistband**: a straight band 3-5 cm high, front and
+back, its top the waist's girth and ease, its bottom as long as the skirt's waist (which starts
+that much lower), sewn to it and at the sides; its rows are placed first, then the skirt's.
+
 Measurements come from the body (:class:`Measurements`): girth is the perimeter of the convex
 hull of the body's cross-section at a height (a skirt spans both legs), the waist is the
 ``spine03`` joint's height, the hip the height of the largest girth above the crotch.

@@ -5,7 +5,10 @@ the making pose (the T-pose), placed round it and sewn (:mod:`lgnprep.garments.d
 button stand has, and a centre-back seam): hem, side seam, armhole, shoulder seam, neckline and
 centre line; a sleeve is one panel sewn along the underarm, its cap two curves that rise from
 the underarm to a crown at the top of the arm (a set-in sleeve's cap, drawn for an arm 15-25
-degrees below the level: :data:`CAP_ANGLES_DEG`), each as long as its armhole.
+degrees below the level: :data:`CAP_ANGLES_DEG`), each as long as its armhole. Half the long
+sleeves end in a cuff (:data:`CUFF_SHARE`): a band 4-7 cm high, as long round as the sleeve's end,
+sewn to it and along its own underarm, the sleeve that much shorter. A sleeveless top's straps
+end 0-6 mm in from the arm's root (:data:`STRAP_INSET`), their armholes falling from the shoulder.
 
 **Measurements** (:class:`TopMeasurements`): the arm's root is the plane ``x = ARM_CUT`` times
 the shoulder joint's; the body's horizontal sections are clipped there (the arms left out), and
@@ -28,7 +31,8 @@ arm's girth and ease.
 the clipped section's hull offset out by as much as the rows are longer; its flat length from
 the centre line maps by its share onto the half hull (a neckline's row starts partway). The
 sleeve's rows lie round the arm, in planes across its bones (the upper arm's, then the
-forearm's, turned smoothly at the elbow), from the underarm by the front; its cap row is the
+forearm's, turned smoothly at the elbow), from the underarm by the front (a cuff's on the loops
+past the sleeve's end); its cap row is the
 armholes' placed points themselves, so that every stitch's two edges meet where they are placed.
 The crown's rise is taken up evenly between the cap and the cuff (the level arm needs less at
 the top than an arm that comes down): the top of the sleeve starts gathered, and the drape
@@ -70,10 +74,14 @@ CAP_ANGLES_DEG = (15.0, 25.0)
 #: on the default body. Inset 1-2.5 cm, they were 3 cm, one face wide, and a dress hanging on them
 #: stretched a face at their top to 1.75-1.90 in the library and past 2x on other bodies.
 STRAP_INSET = (0.0, 0.006)
+#: A long sleeve's cuff (a band sewn to its end, as long round as the sleeve's end, the sleeve that
+#: much shorter): the share of long sleeves drawn with one, and its height (m), drawn.
+CUFF_SHARE = 0.5
+CUFF_HEIGHTS = (0.04, 0.07)
 CAP_RISE_SHARE = 0.2
 #: The neck's: its ease over the neck's girth where the shoulder seams meet it.
 NECK_EASE = 2.0 * np.pi * MIN_GAP
-_MIRRORED = {"back_left", "front_right", "sleeve_right"}
+_MIRRORED = {"back_left", "front_right", "sleeve_right", "cuff_right"}
 
 
 def sample_top(rng, variant="short", stratum=None):
@@ -91,7 +99,9 @@ def sample_top(rng, variant="short", stratum=None):
             "hem_above_crotch": float(rng.uniform(-0.08, 0.08)), "neck_drop": float(rng.uniform(0.0, 0.06)),
             "sleeve_fraction": float(rng.uniform(*SLEEVE_LENGTHS[variant])) if variant != "none" else 0.0,
             "cuff_ease": float(rng.uniform(0.04, 0.12)), "armhole_inset": float(rng.uniform(*STRAP_INSET)),
-            "cap_angle_deg": float(rng.uniform(*CAP_ANGLES_DEG))}
+            "cap_angle_deg": float(rng.uniform(*CAP_ANGLES_DEG)),
+            # drawn last, so that a top's other draws are as they were (a long sleeve's only)
+            "cuff_height": float(rng.uniform(*CUFF_HEIGHTS)) if rng.uniform() < CUFF_SHARE else 0.0}
 
 
 def _clipped_hull(mesh, y, x_cut):
@@ -427,13 +437,16 @@ def top_pattern(measure, params, spacing):
                  (("front_right", "shoulder"), ("back_right", "shoulder"))]
     design = {**params, "neck_y": top, "hem_y": hem_y, "length": length, "pit_y": pit_y, "shoulder_y": top - v_sp,
               "x_cut": measure.x_cut, "side": [[x, -v] for x, v in side_points],
-              "armhole_misfit_m": max(half[s]["misfit"] for s in half)}
+              "armhole_misfit_m": max(half[s]["misfit"] for s in half),
+              "cuff_height": float(params.get("cuff_height", 0.0)) if variant == "long" else 0.0}  # a long sleeve's only
     if sleeved:
         bodice = {panel.name: panel for panel in panels}
         front_hole, back_hole = bodice["front_left"].edge("armhole"), bodice["back_left"].edge("armhole")
         a_f, a_b = front_hole.length, back_hole.length
         upper, lower = measure.arm_length()
-        sleeve = upper * params["sleeve_fraction"] if variant == "short" else upper + lower * params["sleeve_fraction"]
+        reach = upper * params["sleeve_fraction"] if variant == "short" else upper + lower * params["sleeve_fraction"]
+        cuff_height = float(params.get("cuff_height", 0.0)) if variant == "long" else 0.0
+        sleeve = reach - cuff_height  # the sleeve's panel; a cuff goes on to the reach
         cap = a_f + a_b
         count_f, count_b = len(front_hole.points) - 1, len(back_hole.points) - 1
         # the cap's crown, at the top of the arm, rises for an arm that comes down by cap_angle_deg
@@ -449,7 +462,8 @@ def top_pattern(measure, params, spacing):
         need = np.array([measure.arm_girth(s) + ARM_EASE for s in steps])
         # the sleeve narrows linearly from the cap to the cuff, no row below the arm's need
         taper = min((width - cuff) / 2.0, float(np.min((width - need) / (2.0 * steps / sleeve))))
-        design.update({"sleeve_length": sleeve, "cap": cap, "cap_rise": float(rise), "sleeve_width": float(width),
+        design.update({"sleeve_length": reach, "sleeve_panel_length": sleeve, "cuff_height": cuff_height,
+                       "cap": cap, "cap_rise": float(rise), "sleeve_width": float(width),
                        "cuff": width - 2.0 * taper, "armhole_front": a_f, "armhole_back": a_b})
         back_half = [[width - x, y] for x, y in _crown(w_b, rise)][::-1]  # from the back's underarm up to the crown
         specs = [("cuff", [("line", ([taper, -sleeve], [width - taper, -sleeve]))]),
@@ -463,6 +477,16 @@ def top_pattern(measure, params, spacing):
                                 {"kind": "sleeve", "leg": leg, "mirror": name in _MIRRORED}, "sleeve"))
             stitches += [((f"front_{leg}", "armhole"), (name, "cap_front")), ((f"back_{leg}", "armhole"), (name, "cap_back")),
                          ((name, "underarm_front"), (name, "underarm_back"))]
+        if cuff_height > 0.0:  # a band as long round as the sleeve's end, sampled as it is, point for point
+            around, count = width - 2.0 * taper, len(panels[-1].edge("cuff").points) - 1
+            band = [("hem", [("line", ([0.0, -cuff_height], [around, -cuff_height]))]),
+                    ("underarm_back", [("line", ([around, -cuff_height], [around, 0.0]))]),
+                    ("sleeve", [("line", ([around, 0.0], [0.0, 0.0]), count)]),
+                    ("underarm_front", [("line", ([0.0, 0.0], [0.0, -cuff_height]))])]
+            for name, cuff, leg in (("sleeve_left", "cuff_left", "left"), ("sleeve_right", "cuff_right", "right")):
+                panels.append(Panel(cuff, _edges(band, spacing, cuff in _MIRRORED),
+                                    {"kind": "cuff", "leg": leg, "mirror": cuff in _MIRRORED}, "cuff"))
+                stitches += [((name, "cuff"), (cuff, "sleeve")), ((cuff, "underarm_front"), (cuff, "underarm_back"))]
     return Pattern("shirt", tuple(panels), tuple(stitches), design)
 
 
@@ -520,18 +544,22 @@ def place_top(pattern, measure, points_of, step=0.005):
                         else:
                             out[n] += weight * _at_fraction(curve_b, 1.0 - share)
             placed[panel.name] = out
-        sleeve = panels.get(f"sleeve_{leg}")
+        sleeve, cuff = panels.get(f"sleeve_{leg}"), panels.get(f"cuff_{leg}")
         if sleeve is not None:
-            placed[sleeve.name] = _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of)
+            placed[sleeve.name], on_cuff = _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of, cuff)
+            if cuff is not None:
+                placed[cuff.name] = on_cuff
         if leg == "right":
-            for name in (front.name, back.name) + ((sleeve.name,) if sleeve is not None else ()):
+            for name in (front.name, back.name) + tuple(p.name for p in (sleeve, cuff) if p is not None):
                 placed[name] = placed[name] * [-1.0, 1.0, 1.0]
     return placed
 
 
-def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
+def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of, cuff=None):
     """A sleeve's flat points round the arm: its cap row on the armholes' placed points (by
-    their share of the armholes' flat length), its rows further on round the arm's loops."""
+    their share of the armholes' flat length), its rows further on round the arm's loops; and
+    its ``cuff``'s (None: none), on the loops past the sleeve's end, by their share round it.
+    Returns ``(sleeve's points, cuff's or None)``."""
     from scipy.spatial import cKDTree
 
     design = pattern.design
@@ -555,7 +583,7 @@ def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
         lengths.append(np.full(count, length / count))
     cap_curve = np.concatenate(loop)
     cap_along = np.concatenate([[0.0], np.cumsum(np.concatenate(lengths))])
-    sleeve_length = design["sleeve_length"]
+    sleeve_length, reach = design.get("sleeve_panel_length", design["sleeve_length"]), design["sleeve_length"]
     _, root_along = measure.arm_frame(0.0)
     flat = points_of[sleeve.name] * [sign, 1.0]
     left_edge, right_edge = sleeve.edge("underarm_front").points * [sign, 1.0], sleeve.edge("underarm_back").points * [sign, 1.0]
@@ -571,13 +599,19 @@ def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
 
     def arm_row(key):
         if key not in loops:
-            s = min(key * 0.005, sleeve_length)
+            s = min(key * 0.005, reach)
             width = np.interp(-s, *right_by_y) - np.interp(-s, *left_by_y)
             ring, girth = measure.arm_loop(s, 0.0)
             offset = max(MIN_GAP, (width - girth) / (2.0 * np.pi))
             ring, _ = measure.arm_loop(s, offset)
             loops[key] = np.vstack([ring, ring[:1]])
         return loops[key]
+
+    def on_arm(s, fraction):  # on the arm's loops s along it, fraction round
+        k = int(np.floor(s / 0.005 + 1e-9))
+        t = s / 0.005 - k
+        return sum(weight * _at_fraction(arm_row(key), fraction) for key, weight in ((k, 1.0 - t), (k + 1, t))
+                   if weight > 1e-9)
 
     out = np.zeros((len(flat), 3))
     for n, (x, y) in enumerate(flat):
@@ -597,12 +631,13 @@ def _place_sleeve(pattern, measure, panels, placed, sleeve, leg, points_of):
         if w <= 0.0:
             out[n] = on_cap
             continue
-        k = int(np.floor(s / 0.005 + 1e-9))
-        t = s / 0.005 - k
-        on_arm = sum(weight * _at_fraction(arm_row(key), fraction) for key, weight in ((k, 1.0 - t), (k + 1, t))
-                     if weight > 1e-9)
-        out[n] = (1.0 - w) * on_cap + w * on_arm
-    return out
+        out[n] = (1.0 - w) * on_cap + w * on_arm(s, fraction)
+    if cuff is None:
+        return out, None
+    # the cuff's rows go on from the sleeve's end, its flat length round mapped by its share
+    band = points_of[cuff.name] * [-1.0 if cuff.rows["mirror"] else 1.0, 1.0]
+    around = float(cuff.edge("hem").length)
+    return out, np.array([on_arm(sleeve_length - y, float(np.clip(x / around, 0.0, 1.0))) for x, y in band])
 
 
 def _by_y(edge):

@@ -77,7 +77,10 @@ def test_a_tops_panels_fit_the_body_and_its_stitches_match(measure):
         check_stitches(pattern)
         names = [panel.name for panel in pattern.panels]
         assert names[:4] == ["front_left", "back_left", "front_right", "back_right"]
-        assert len(names) == (4 if variant == "none" else 6) and len(pattern.stitches) == (6 if variant == "none" else 12)
+        cuffs = 2 if design.get("cuff_height") else 0  # a long sleeve's cuff: a panel and two stitches more
+        assert cuffs == 0 or variant == "long"
+        assert len(names) == (4 if variant == "none" else 6) + cuffs
+        assert len(pattern.stitches) == (6 if variant == "none" else 12) + 2 * cuffs
         for panel in pattern.panels:
             outline = panel.outline
             area = 0.5 * np.sum(outline[:, 0] * np.roll(outline[:, 1], -1) - np.roll(outline[:, 0], -1) * outline[:, 1])
@@ -103,7 +106,13 @@ def test_a_tops_panels_fit_the_body_and_its_stitches_match(measure):
             if variant == "long":
                 upper, lower = top.arm_length()
                 assert upper + lower - 0.03 <= design["sleeve_length"] <= upper + lower
+                if cuffs:  # the sleeve ends a cuff's height short, its end as long as the cuff round
+                    assert design["sleeve_panel_length"] == pytest.approx(design["sleeve_length"] - design["cuff_height"])
+                    band = pattern.panel("cuff_left")
+                    assert band.edge("sleeve").length == pytest.approx(sleeve.edge("cuff").length, abs=1e-9)
+                    assert band.edge("underarm_front").length == pytest.approx(design["cuff_height"])
     assert fits == {"fitted", "loose"} or len(VARIANTS) < 2
+    assert _pattern(measure, "long", 2).design["cuff_height"] > 0.0  # VARIANTS holds a cuff
     assert {sample_top(np.random.default_rng(0), "short", stratum=(k, 2))["fit"] for k in range(2)} == {"fitted", "loose"}
     with pytest.raises(LgnprepError, match="shirt variant 'cropped'"):
         sample_top(np.random.default_rng(0), "cropped")
@@ -149,14 +158,15 @@ def test_a_top_is_sewn_round_the_body(measure, making_body):
     for variant, seed in VARIANTS[:3]:
         pattern = _pattern(measure, variant, seed)
         sewn = sew(pattern, measure, SPACING, "shirt")
-        assert_one_piece(sewn, openings=4, panels=4 if variant == "none" else 6, gap=1e-6)
+        cuffs = 2 if pattern.design.get("cuff_height") else 0
+        assert_one_piece(sewn, openings=4, panels=(4 if variant == "none" else 6) + cuffs, gap=1e-6)
         assert signed_distance(making_body.vertices, making_body.faces, sewn.vertices).min() > 0.0
         loops = [np.unique(half) for half, _ in boundary_loops(sewn.vertices, sewn.faces)]
         hem = min(loops, key=lambda loop: sewn.vertices[loop, 1].mean())
         assert np.allclose(sewn.vertices[hem, 1], pattern.design["hem_y"], atol=1e-6)
         arms = sorted(loops, key=lambda loop: -np.abs(sewn.vertices[loop, 0]).mean())[:2]
         assert sorted(np.sign(sewn.vertices[loop, 0]).mean() for loop in arms) == [-1.0, 1.0]
-        corners = 4 * 7 + (0 if variant == "none" else 2 * 4)
+        corners = 4 * 7 + (0 if variant == "none" else 2 * 4) + 4 * cuffs
         turning = flat_rim_turning_deg(sewn.pattern)
         assert (turning > 30.0).sum() <= corners and np.median(turning) < 10.0
 
@@ -177,8 +187,9 @@ def test_long_sleeves_reach_the_wrist_on_other_bodies(phenotype):
     body = make_body(phenotype, pose=MAKING_POSE)
     measure = Measurements(body)
     wrists = Landmarks.from_body(body).wrist
-    for fraction in SLEEVE_LENGTHS["long"]:
-        sewn = sew(_pattern(measure, "long", 7, 0.03, sleeve_fraction=fraction), measure, 0.03, "shirt")
+    for fraction, cuff in zip(SLEEVE_LENGTHS["long"], (0.0, 0.07)):  # the longer one with a cuff
+        sewn = sew(_pattern(measure, "long", 7, 0.03, sleeve_fraction=fraction, cuff_height=cuff), measure, 0.03,
+                   "shirt")
         loops = [np.unique(half) for half, _ in boundary_loops(sewn.vertices, sewn.faces)]
         cuffs = sorted(loops, key=lambda loop: -np.abs(sewn.vertices[loop, 0]).mean())[:2]
         for cuff in cuffs:
@@ -212,12 +223,13 @@ def test_garments_synth_draws_designed_tops_and_drapes_them(tmp_path, making_bod
         report = garment.meta["cloth"]
         sewing = json.loads((folder / "pattern.json").read_text())
         sleeved = garment.meta["parameters"]["variant"] != "none"
-        assert len(sewing["panels"]) == (6 if sleeved else 4) and report["panels"] == len(sewing["panels"])
+        cuffs = 2 if sewing["design"].get("cuff_height") else 0
+        assert len(sewing["panels"]) == (6 if sleeved else 4) + cuffs and report["panels"] == len(sewing["panels"])
         stretch = stretch_summary(garment.vertices, garment.faces, garment.pattern)
         assert 0.97 <= stretch["median"] <= 1.04 and stretch["p95"] <= 1.10 and stretch["max"] <= 2.0
         assert report["penetration_before_set_off_m"] <= 0.004
         runs = stitches(garment.faces, garment.pattern)
-        assert len(runs) == len(sewing["stitches"]) == (12 if sleeved else 6)
+        assert len(runs) == len(sewing["stitches"]) == (12 if sleeved else 6) + 2 * cuffs
         for run in runs:
             one, other = (np.linalg.norm(run[:, k, 1] - run[:, k, 0], axis=1).sum() for k in (0, 1))
             assert abs(one - other) <= 0.005 * one
@@ -242,8 +254,9 @@ def test_a_dress_is_a_bodice_sewn_to_a_skirt(measure, making_body):
         pattern = PROGRAMS["dress"][1](measure, params, 0.03)
         check_stitches(pattern)
         shapes.add(pattern.design["skirt"]["shape"])
-        bodice = 4 if variant == "none" else 6
-        assert len(pattern.panels) == bodice + 2 and len(pattern.stitches) == (6 if variant == "none" else 12) + 6
+        bodice = (4 if variant == "none" else 6) + (2 if pattern.design.get("cuff_height") else 0)
+        assert len(pattern.panels) == bodice + 2
+        assert len(pattern.stitches) == (6 if variant == "none" else 12) + 6 + (2 if pattern.design.get("cuff_height") else 0) * 2
         for half, waist in (("front_left", "waist_right"), ("front_right", "waist_left"), ("back_left", "waist_left"),
                             ("back_right", "waist_right")):
             side = "skirt_front" if half.startswith("front") else "skirt_back"
@@ -303,7 +316,8 @@ def test_a_coat_is_a_top_open_at_the_front(measure, making_body):
         assert (("front_left", "centre"), ("front_right", "centre")) not in pattern.stitches
         assert pattern.design["hem_y"] == pytest.approx(measure.knee_y + params["hem_above_knee"])
         sewn = sew(pattern, measure, 0.03, "coat")
-        assert_one_piece(sewn, openings=3, panels=4 if variant == "none" else 6, gap=1e-6)
+        assert_one_piece(sewn, openings=3, panels=(4 if variant == "none" else 6) + (2 if pattern.design.get("cuff_height")
+                                                                                     else 0), gap=1e-6)
         assert signed_distance(making_body.vertices, making_body.faces, sewn.vertices).min() > 0.0
         front = pattern.panel("front_left").edge("centre").points
         assert np.allclose(front[:, 0], params["front_slit"])
@@ -312,7 +326,7 @@ def test_a_coat_is_a_top_open_at_the_front(measure, making_body):
 def test_garments_synth_draws_designed_coats_and_drapes_them(tmp_path):
     """``garments synth --patterns designed``: a library's two long-sleeved coats, fitted and
     loose, drawn, sewn, draped and checked with the cloth limits, open at the front (no stitch
-    there: 11 found again on the written garment, each's two flat edges equal)."""
+    there: 11, or 15 with cuffs, found again on the written garment, each's two flat edges equal)."""
     from lgnprep.garments.build import synth_library
     from lgnprep.garments.cloth import ClothConfig
     from lgnprep.garments.drape import DrapeSettings
@@ -329,7 +343,8 @@ def test_garments_synth_draws_designed_coats_and_drapes_them(tmp_path):
         assert 0.97 <= stretch["median"] <= 1.04 and stretch["p95"] <= 1.10 and stretch["max"] <= 2.0
         assert garment.meta["cloth"]["penetration_before_set_off_m"] <= 0.004
         runs = stitches(garment.faces, garment.pattern)
-        assert len(runs) == len(json.loads((folder / "pattern.json").read_text())["stitches"]) == 11
+        sewing = json.loads((folder / "pattern.json").read_text())
+        assert len(runs) == len(sewing["stitches"]) == 11 + (4 if sewing["design"]["cuff_height"] else 0)  # cuffs: 4 more
         for run in runs:
             one, other = (np.linalg.norm(run[:, k, 1] - run[:, k, 0], axis=1).sum() for k in (0, 1))
             assert abs(one - other) <= 0.005 * one
