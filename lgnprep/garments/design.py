@@ -52,8 +52,8 @@ from lgnprep.garments.synth import WAIST_ABOVE
 SKIRT_SHAPES = ("straight", "a_line", "circle")
 #: The waist's ease over the body's hull (m of girth): it sits this far out all round, 2 pi x 8 mm.
 WAIST_EASE = 2.0 * np.pi * 0.008
-#: A skirt's waistband (a straight band sewn to its waist, its top at the skirt's waist height):
-#: the share of skirts drawn with one, and its height (m), drawn.
+#: A skirt's or a pant's waistband (a band sewn to its waist, its top at the waist's height): the
+#: share of skirts and of pants drawn with one, and its height (m), drawn.
 BAND_SHARE = 0.5
 BAND_HEIGHTS = (0.03, 0.05)
 #: The placement's smallest offset from the body's hull (m): the cloth's contact radius and more.
@@ -686,7 +686,7 @@ def sample_pant(rng, variant="long", stratum=None):
     the inseam, :data:`PANT_LENGTHS`), ``fit`` slim, straight or wide (the hem's ease,
     :data:`PANT_FITS`; a library's pants take the fits in turn by ``stratum``), ease at the hip
     and the thigh (m of girth), how far the crotch seam hangs below the body's crotch, where the
-    waist sits."""
+    waist sits, the waistband's height (``band_height``, 0: none; :data:`BAND_SHARE` of pants)."""
     variant = variant or "long"
     if variant not in PANT_LENGTHS:
         raise LgnprepError(f"pant variant {variant!r}: expected one of {', '.join(PANT_LENGTHS)}")
@@ -696,7 +696,45 @@ def sample_pant(rng, variant="long", stratum=None):
     return {"variant": variant, "fit": fit, "leg_fraction": float(rng.uniform(*PANT_LENGTHS[variant])),
             "hem_ease": float(rng.uniform(*PANT_FITS[fit])), "hip_ease": float(rng.uniform(0.04, 0.09)),
             "thigh_ease": float(rng.uniform(0.05, 0.10)), "crotch_drop": float(rng.uniform(0.015, 0.035)),
-            "waist_above": float(rng.uniform(*WAIST_ABOVE))}
+            "waist_above": float(rng.uniform(*WAIST_ABOVE)),
+            # drawn last, so that a pant's other draws are as they were
+            "band_height": float(rng.uniform(*BAND_HEIGHTS)) if rng.uniform() < BAND_SHARE else 0.0}
+
+
+def _banded_pant(measure, params, spacing):
+    """A pant with a waistband: the pant's panels (:func:`pant_pattern`) start ``band_height``
+    lower, and each has a band above it (``band_`` and its name), its bottom the panel's waist
+    point for point, its top a quarter of the girth at the waist and its ease, sewn to it, at the
+    sides and at the centres. The design's ``waist_y`` is the band's top, ``pant_waist_y`` the
+    pant's; the band's rows go on above the pant's (:func:`place_pant`)."""
+    h = float(params["band_height"])
+    pant = pant_pattern(measure, {**params, "band_height": 0.0, "waist_above": params["waist_above"] - h}, spacing)
+    waist_y = pant.design["waist_y"] + h
+    top = (measure.girth(waist_y) + WAIST_EASE) / 4.0
+    bands, stitches = [], list(pant.stitches)
+    for panel in pant.panels:
+        waist = panel.edge("waist")
+        w = waist.length
+        mirrored = panel.rows["mirror"]
+        hem = np.c_[np.linspace(0.0, w, len(waist.points)), np.zeros(len(waist.points))]
+        specs = [("hem", hem), ("side", line("side", [w, 0.0], [top, h], spacing).points),
+                 ("waist", line("waist", [top, h], [0.0, h], spacing).points),
+                 ("centre", line("centre", [0.0, h], [0.0, 0.0], spacing).points)]
+        if mirrored:  # as the panel is: mirrored in x, still counter-clockwise, from the hem
+            specs = [(name, points[::-1] * [-1.0, 1.0]) for name, points in specs[::-1]]
+            specs = specs[-1:] + specs[:-1]
+        edges = tuple(Edge(name, "line", points, {"from": points[0].tolist(), "to": points[-1].tolist()})
+                      for name, points in specs)
+        bands.append(Panel(f"band_{panel.name}", edges, {"kind": "waistband", "leg": panel.rows["leg"],
+                                                          "mirror": mirrored, "height": h}, panel.side))
+        stitches.append(((f"band_{panel.name}", "hem"), (panel.name, "waist")))
+    stitches += [(("band_front_left", "side"), ("band_back_left", "side")),
+                 (("band_front_right", "side"), ("band_back_right", "side")),
+                 (("band_front_left", "centre"), ("band_front_right", "centre")),
+                 (("band_back_left", "centre"), ("band_back_right", "centre"))]
+    design = {**pant.design, "waist_y": waist_y, "waist_above": params["waist_above"], "band_height": h,
+              "pant_waist_y": pant.design["waist_y"], "band_waist": 4.0 * top}
+    return Pattern("pant", pant.panels + tuple(bands), tuple(stitches), design)
 
 
 def _curve(name, spec, spacing):
@@ -736,7 +774,10 @@ def pant_pattern(measure, params, spacing):
     waist's girth and ease, its hip a quarter of the seat's; the crotch's extensions (front and
     back) give the thigh its girth and ease where the leg starts, just below the crotch; the side
     seam and the inseam then run straight to the hem, each taking half its narrowing, no row
-    holding less than the leg's girth and :data:`LEG_EASE`."""
+    holding less than the leg's girth and :data:`LEG_EASE`. With a waistband (``band_height`` > 0):
+    :func:`_banded_pant`."""
+    if params.get("band_height", 0.0) > 0.0:
+        return _banded_pant(measure, params, spacing)
     variant = params.get("variant") or "long"
     waist_y = measure.waist_y + params["waist_above"]
     seam_y = measure.crotch_point[1] - params["crotch_drop"]  # where the crotch seam hangs
@@ -891,9 +932,9 @@ def place_pant(pattern, measure, points_of, step=0.005):
     the front to the side seam and on by the back. Each row is split between front and back by
     their lengths. The right leg is the left's mirror image."""
     design = pattern.design
-    waist_y, rise = design["waist_y"], design["rise"]
+    waist_y, rise = design.get("pant_waist_y", design["waist_y"]), design["rise"]
     panels = {panel.name: panel for panel in pattern.panels}
-    sides = {name: _band_sides(panel) for name, panel in panels.items()}
+    sides = {name: _band_sides(panel) for name, panel in panels.items() if not name.startswith("band_")}
     front_path, back_path = measure.rise_paths(waist_y, MIN_GAP)
     step = rise / max(1, round(rise / step))  # rows at the waist and at the crotch seam
     placed = {}
@@ -912,7 +953,12 @@ def place_pant(pattern, measure, points_of, step=0.005):
             y = waist_y - v
             width_f = _across(fs, v) - _across(fc, v)
             width_b = _across(bs, v) - _across(bc, v)
-            if v <= rise + 1e-9:
+            if v < -1e-9:  # a waistband's row, above the pant's waist: round the hull, middle to middle
+                width_f, width_b = (_band_width(panels[f"band_{p.name}"], v) for p in (front, back))
+                offset = max(MIN_GAP, (width_f + width_b - measure.girth(y) / 2.0) / np.pi)
+                half = _half_ring(_offset_curve(measure.hull(y), offset))
+                curve, heights = half, np.full(len(half), y)
+            elif v <= rise + 1e-9:
                 ext_f, ext_b = max(0.0, -_across(fc, v)), max(0.0, -_across(bc, v))
                 offset = max(MIN_GAP, (width_f + width_b - ext_f - ext_b - measure.girth(y) / 2.0) / np.pi)
                 half = _half_ring(_offset_curve(measure.hull(y), offset))
@@ -929,13 +975,16 @@ def place_pant(pattern, measure, points_of, step=0.005):
             rows[k] = (np.c_[curve[:, 0], heights, curve[:, 1]], width_f / (width_f + width_b))
             return rows[k]
 
-        for panel, (crotch_side, side, _) in ((front, sides[front.name]), (back, sides[back.name])):
+        for panel in [front, back] + [panels[f"band_{p.name}"] for p in (front, back) if f"band_{p.name}" in panels]:
             sign = -1.0 if panel.rows["mirror"] else 1.0
             flat = points_of[panel.name] * [sign, 1.0]
             out = np.zeros((len(flat), 3))
             for n, (x, y) in enumerate(flat):
                 v = -y
-                inner, outer = _across(crotch_side, v), _across(side, v)
+                if panel.rows["kind"] == "waistband":  # from its centre (x = 0) to its side
+                    inner, outer = 0.0, _band_width(panel, v)
+                else:
+                    inner, outer = _across(sides[panel.name][0], v), _across(sides[panel.name][1], v)
                 u = np.clip((x - inner) / (outer - inner), 0.0, 1.0)
                 place = (v - rise) / step
                 k = int(np.floor(place + 1e-9))
@@ -949,6 +998,15 @@ def place_pant(pattern, measure, points_of, step=0.005):
                 out[:, 0] *= -1.0
             placed[panel.name] = out
     return placed
+
+
+def _band_width(band, v):
+    """A pant's waistband's width at ``v`` below the pant's waist (negative: above it), in the left
+    front's layout: from its bottom's (the panel's waist) to its top's."""
+    sign = -1.0 if band.rows["mirror"] else 1.0
+    side = band.edge("side").points * [sign, 1.0]
+    order = np.argsort(side[:, 1])
+    return float(np.interp(-v, side[order, 1], side[order, 0]))
 
 
 def _half_ring(ring):

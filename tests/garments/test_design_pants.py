@@ -61,8 +61,10 @@ def test_a_pants_panels_hold_the_body_and_its_stitches_match(measure):
         pattern = _pattern(measure, variant, seed)
         design = pattern.design
         check_stitches(pattern)
-        assert [panel.name for panel in pattern.panels] == ["front_left", "back_left", "front_right", "back_right"]
-        assert len(pattern.stitches) == 6
+        names = ["front_left", "back_left", "front_right", "back_right"]
+        banded = design.get("band_height", 0.0) > 0.0  # a waistband: a band over each panel, 8 stitches more
+        assert [panel.name for panel in pattern.panels] == names + ([f"band_{n}" for n in names] if banded else [])
+        assert len(pattern.stitches) == 6 + (8 if banded else 0)
         for panel in pattern.panels:
             outline = panel.outline
             area = 0.5 * np.sum(outline[:, 0] * np.roll(outline[:, 1], -1) - np.roll(outline[:, 0], -1) * outline[:, 1])
@@ -71,18 +73,25 @@ def test_a_pants_panels_hold_the_body_and_its_stitches_match(measure):
             for edge in panel.edges:
                 steps = np.linalg.norm(np.diff(edge.points, axis=0), axis=1)
                 assert 0.6 * SPACING < steps.mean() < 1.5 * SPACING or len(steps) == 1
-        waists = sum(panel.edge("waist").length for panel in pattern.panels)
+        top = [panel for panel in pattern.panels if panel.name.startswith("band_")] or pattern.panels
+        waists = sum(panel.edge("waist").length for panel in top)  # the top's (a waistband's, where there is one)
         assert waists == pytest.approx(measure.girth(design["waist_y"]) + WAIST_EASE, rel=2e-3)
+        if banded:  # its bottom the pant's waist, its height the band's
+            for name in names:
+                assert pattern.panel(f"band_{name}").edge("hem").length == pytest.approx(
+                    pattern.panel(name).edge("waist").length, abs=1e-12)
+            assert design["waist_y"] - design["pant_waist_y"] == pytest.approx(design["band_height"])
+        waist_y = design.get("pant_waist_y", design["waist_y"])  # the pant's own waist
         front, back = pattern.panel("front_left"), pattern.panel("back_left")
-        for v in np.linspace(0.2, 0.9, 5) * (design["waist_y"] - design["seat_y"]):
-            ease = WAIST_EASE + (design["hip_ease"] - WAIST_EASE) * v / (design["waist_y"] - design["seat_y"])
+        for v in np.linspace(0.2, 0.9, 5) * (waist_y - design["seat_y"]):
+            ease = WAIST_EASE + (design["hip_ease"] - WAIST_EASE) * v / (waist_y - design["seat_y"])
             side = _crossings(front, v)[1]  # the side seam, from the centre line
-            assert 4 * side == pytest.approx(measure.girth(design["waist_y"] - v) + ease, abs=0.01)
+            assert 4 * side == pytest.approx(measure.girth(waist_y - v) + ease, abs=0.01)
         for v in np.linspace(design["rise"] + 0.01, design["length"] - 0.01, 12):
-            y = design["waist_y"] - v
+            y = waist_y - v
             assert _width(front, v) + _width(back, v) >= measure.leg_girth(y) + LEG_EASE - 1e-6, (variant, v)
         crotch = front.edge("crotch").length + back.edge("crotch").length
-        paths = measure.rise_paths(design["waist_y"], 0.008)
+        paths = measure.rise_paths(waist_y, 0.008)
         assert crotch >= sum(_polyline_length(path) for path in paths) - 1e-6
         # the back's crotch reaches further than the front's (round the seat)
         assert back.rows["extension"] > front.rows["extension"] > 0
@@ -113,7 +122,8 @@ def test_a_pant_is_sewn_round_the_body_into_trousers(measure, making_body):
     for variant, seed in VARIANTS[:2]:
         pattern = _pattern(measure, variant, seed)
         sewn = sew(pattern, measure, SPACING, "pant")
-        assert_one_piece(sewn, openings=3, panels=4, gap=1e-9)
+        bands = 4 if pattern.design.get("band_height") else 0
+        assert_one_piece(sewn, openings=3, panels=4 + bands, gap=1e-9)
         waist = waist_loop(sewn.vertices, sewn.faces)
         assert np.allclose(sewn.vertices[waist, 1], pattern.design["waist_y"], atol=1e-6)
         hems = sorted((np.unique(half) for half, _ in boundary_loops(sewn.vertices, sewn.faces)),
@@ -123,7 +133,8 @@ def test_a_pant_is_sewn_round_the_body_into_trousers(measure, making_body):
         sides = sorted(np.sign(sewn.vertices[loop, 0]).mean() for loop in hems)
         assert sides == [-1.0, 1.0]  # each hem wholly round one leg
         assert signed_distance(making_body.vertices, making_body.faces, sewn.vertices).min() > 0.0
-        assert (flat_rim_turning_deg(sewn.pattern) > 30.0).sum() == 20
+        assert (flat_rim_turning_deg(sewn.pattern) > 30.0).sum() == 20 + 4 * bands  # a band's 4 corners
+    assert any(_pattern(measure, v, s).design["band_height"] for v, s in VARIANTS[:2])  # one with a waistband
 
 
 @pytest.mark.parametrize("phenotype", [{"gender": 0.0, "weight": 0.7, "height": 0.3},
@@ -148,7 +159,7 @@ def test_long_pants_reach_the_ankle_and_sit_at_the_waist_on_other_bodies(phenoty
         sewn = sew(pattern, measure, 0.03, "pant")
         assert abs(sewn.vertices[:, 1].min() - ankle) <= 0.03, (fraction, sewn.vertices[:, 1].min() - ankle)
         waist = sewn.vertices[waist_loop(sewn.vertices, sewn.faces), 1]
-        assert np.abs(waist - marks.waist_y).max() <= 0.03
+        assert np.abs(waist - marks.waist_y).max() <= 0.03 + 1e-9  # WAIST_ABOVE's ends: 3 cm, to rounding
         assert signed_distance(body.vertices, body.faces, sewn.vertices).min() > 0.0
     short = sew(_pattern(measure, "short", 5, 0.03, leg_fraction=PANT_LENGTHS["short"][0]), measure, 0.03, "pant")
     assert short.vertices[:, 1].min() < measure.crotch_point[1] - 0.05
@@ -177,17 +188,19 @@ def test_garments_synth_draws_designed_pants_and_drapes_them(tmp_path, making_bo
         garment = load_garment(folder)
         report = garment.meta["cloth"]
         sewing = json.loads((folder / "pattern.json").read_text())
-        assert set(sewing["panels"]) == {"front_left", "back_left", "front_right", "back_right"}
-        assert len(sewing["stitches"]) == 6 and report["panels"] == 4
+        names = {"front_left", "back_left", "front_right", "back_right"}
+        banded = sewing["design"].get("band_height", 0.0) > 0.0
+        assert set(sewing["panels"]) == names | ({f"band_{n}" for n in names} if banded else set())
+        assert len(sewing["stitches"]) == (14 if banded else 6) and report["panels"] == len(sewing["panels"])
         stretch = stretch_summary(garment.vertices, garment.faces, garment.pattern)
         assert 0.97 <= stretch["median"] <= 1.04 and stretch["p95"] <= 1.10 and stretch["max"] <= 2.0
         assert report["penetration_before_set_off_m"] <= 0.004
         assert abs(garment.vertices[:, 1].min() - ankle) <= 0.03
         runs = stitches(garment.faces, garment.pattern)
-        assert len(runs) == 6
+        assert len(runs) == len(sewing["stitches"])
         for run in runs:
             one, other = (np.linalg.norm(run[:, k, 1] - run[:, k, 0], axis=1).sum() for k in (0, 1))
-            assert abs(one - other) <= 0.005 * one and one > 0.2
+            assert abs(one - other) <= 0.005 * one and one > (0.02 if banded else 0.2)
         assert "side: front_left = back_left" not in stitch_names(folder)  # the file's names, as written
         assert stitch_names(folder)[0] == "front_left.side = back_left.side"
     assert library_sheet(tmp_path / "lib", tmp_path / "sheet.png") == 3
