@@ -348,7 +348,7 @@ def top_pattern(measure, params, spacing):
     inset = 0.0 if sleeved else params["armhole_inset"]
     # the underarm 1.5 cm below the armpit (and a strap's armhole lower still): its rows clear of
     # those clipped at the arm's root
-    pit_y = measure.pit_y - 0.015 - 0.5 * inset
+    pit_y = measure.pit_y - 0.015 - 0.5 * inset - float(params.get("armhole_drop", 0.0))  # a coat's lower
     length, v_pit, v_sp = top - hem_y, top - pit_y, top - measure.root_top_y
     if not sleeved:  # the strap ends on the shoulder's ridge, inset from the arm's root (higher up its slope)
         slope = (top - measure.root_top_y) / max(measure.x_cut - measure.neck_girth / (2.0 * np.pi), 0.02)
@@ -704,6 +704,13 @@ def place_dress(pattern, measure, points_of, spacing):
 #: below the knee (as the shell coat's).
 COAT_SLIT = (0.02, 0.035)
 COAT_EASE = {"fitted": (0.12, 0.18), "loose": (0.20, 0.32)}
+#: A coat's sleeve goes over a shirt's: its armhole lower (m, drawn), so that its cap (as long as
+#: the armhole) and its sleeve are wider, and its cuff's ease larger than any shirt's (12 cm) and
+#: the two cloth contacts (2 pi x 8 mm). With a shirt's (a cuff 25.5 cm round over a shirt's 30.5,
+#: its cap 2.8 cm wider) a long coat crushed the long shirt's sleeve under it: the making drape
+#: of the demo's o0002 ran to 3.4 m/s, its faces 3.9 times their length.
+COAT_ARMHOLE_DROP = (0.03, 0.05)
+COAT_CUFF_EASE = (0.20, 0.25)
 
 
 def sample_coat(rng, variant="long", stratum=None):
@@ -712,6 +719,8 @@ def sample_coat(rng, variant="long", stratum=None):
     params = sample_top(rng, variant or "long", stratum)
     params.update({"chest_ease": float(rng.uniform(*COAT_EASE[params["fit"]])),
                    "hem_above_knee": float(rng.uniform(-0.05, 0.3)), "front_slit": float(rng.uniform(*COAT_SLIT))})
+    # drawn last, so that a coat's other draws are as they were
+    params.update({"armhole_drop": float(rng.uniform(*COAT_ARMHOLE_DROP)), "cuff_ease": float(rng.uniform(*COAT_CUFF_EASE))})
     return params
 
 
