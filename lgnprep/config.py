@@ -188,7 +188,7 @@ class CombineConfig(_Section):
     preview: bool = True  # a PNG per outfit
     reject_self_intersections: bool = True  # reject an outfit whose garment still folds through itself
     posing: str = "skin"  # 'skin': the paper's (skinned, corrected); 'drape': then draped in its pose (docs/outfits.md)
-    drape_seconds: float = 2.5  # simulated seconds at most of each stage of the layered drape
+    drape_seconds: float = 2.5  # simulated seconds at most of each stage of the layered drape (the making pose's: twice)
     covering_check: bool = True  # reject an outfit whose field samples (sample_fields' settings) break the covering
 
     def check(self, where):

@@ -8,6 +8,7 @@ outfit folder, or a rejection record with its reason; then the summary
 (:mod:`lgnprep.outfits.summary`). See ``docs/outfits.md``.
 """
 
+import dataclasses
 import functools
 import json
 import threading
@@ -190,6 +191,9 @@ def _drape_outfit(job, surfaces, pairs, settings, correction, timings):
     patterns = [layers[k]["pattern"][0] for k in range(1, len(layers))]
     names = [f"layer {k} ({layers[k]['name']})" for k in range(1, len(layers))]
     stages, problems, cinched = [], [], {}
+    # every pose of the combination starts from this drape: a stage may settle for longer (the
+    # settle rule stops it as soon as it is at rest, so a settled one costs no more)
+    settings = dataclasses.replace(settings, max_seconds=MAKING_SECONDS_FACTOR * settings.max_seconds)
     for j in range(1, len(layers)):
         start = time.perf_counter()
         if j > 1:  # the layers under it moved: push it outside them as they now lie
@@ -257,6 +261,12 @@ def _check_drape(job, surfaces, settings, timings):
 #: How much farther out than the correction's push a held waist is widened (m): none. Widened
 #: by the cloth's contact thickness too (8 mm), the walk's skirt stretched to a p95 of 1.14.
 RING_MARGIN = 0.0
+
+#: How many times ``drape_seconds`` each stage of the making pose's drape may take to settle:
+#: a combination's poses all start from it. The demo's A-line skirt over a short shirt (o0011)
+#: had 90.1% of its vertices at rest after 2.5 s (its back still sliding over the seat at 3-9
+#: cm/s), and lost both of its outfits; it settles within the 5 s.
+MAKING_SECONDS_FACTOR = 2.0
 
 #: Simulated seconds the body takes to move from the making pose into the outfit's pose.
 MOTION_SECONDS = 1.0

@@ -31,7 +31,14 @@ from lgnprep.geometry.triangles import self_intersecting_faces
 #: And a layer stays on the body: its median vertex within ``off_body_median_m`` of it (a
 #: sleeveless coat of the [shirt, pant, coat] rules fell 5 m in the joint drape; only the settle
 #: check had seen it, as "58.3% settled").
-OUTFIT_LIMITS = dict(LIMITS, off_body_median_m=0.25)
+#: The outfit's limits: the library's, the cloth's median distance from the body, and how far the
+#: farthest vertex may move when the result is started again at rest (``rest_drift_m``, in the
+#: check's 0.1 s) for a result that misses the rest fraction to be at rest all the same. Started
+#: again, a settled skirt over a tucked shirt kept 8-10% of its vertices at 2-3 cm/s (the contacts'
+#: springs taking up the weight again) while none moved more than 1 mm, and a sheet lying on a slab
+#: moves 2 mm taking up its contact; a start that is not a drape (skinned to another pose, the
+#: sewn panels, a sheet 5 cm up) falls or springs back by centimetres.
+OUTFIT_LIMITS = dict(LIMITS, off_body_median_m=0.25, rest_drift_m=0.003)
 
 
 def _metrics(points, pattern):
@@ -146,11 +153,11 @@ def check_layers(scene, draped, settings, names, limits=OUTFIT_LIMITS):
     resting = at_rest(Scene(tuple(Cloth(v, c.faces, c.pattern, c.pinned) for v, c in zip(draped, scene.cloths)),
                             scene.body_vertices, scene.body_faces), settings)
     reports[0]["rest_check"] = resting
-    if resting["rest_fraction"] < limits["rest_fraction"]:
+    if resting["rest_fraction"] < limits["rest_fraction"] and resting["rest_drift_max_m"] > limits.get("rest_drift_m", 0.0):
         problems.append(f"not at rest: started again from the result, {resting['rest_fraction']:.1%} of the "
                         f"vertices stayed slower than {settings.settle_speed * 100:.0f} cm/s "
                         f"(limit {limits['rest_fraction']:.0%}; moved up to "
-                        f"{resting['rest_drift_max_m'] * 100:.1f} cm)")
+                        f"{resting['rest_drift_max_m'] * 100:.1f} cm, limit {limits.get('rest_drift_m', 0.0) * 100:.1f} cm)")
     return result, reports, problems
 
 
