@@ -451,7 +451,8 @@ def mesh_panel(panel, spacing, name="garment"):
     triangles = np.asarray(manifold3d.triangulate([outline]), np.int64)
     meshes = pymeshlab.MeshSet()
     meshes.add_mesh(pymeshlab.Mesh(np.c_[outline, np.zeros(len(outline))], triangles.astype(np.int32)))
-    meshes.meshing_isotropic_explicit_remeshing(targetlen=pymeshlab.PureValue(spacing), iterations=10, featuredeg=30)
+    meshes.meshing_isotropic_explicit_remeshing(targetlen=pymeshlab.PureValue(spacing), iterations=10, featuredeg=30,
+                                                collapseflag=True)  # every flag: pymeshlab keeps the last call's
     mesh = meshes.current_mesh()
     vertices = np.asarray(mesh.vertex_matrix(), np.float64)[:, :2]
     faces = np.asarray(mesh.face_matrix(), np.int64)

@@ -314,3 +314,26 @@ def test_a_librarys_skirts_take_the_shapes_in_turn():
     drawn = {sample_skirt(np.random.default_rng(seed), stratum=(0, 1))["shape"] for seed in range(20)}
     assert drawn == set(SKIRT_SHAPES)
     assert sample_skirt(np.random.default_rng(7), "circle", stratum=(0, 4))["shape"] == "circle"
+
+
+def test_a_remesh_is_the_same_whatever_meshlab_ran_before(measure):
+    """pymeshlab keeps a filter's parameters from its last call in the process: after an isotropic
+    remesh with ``collapseflag=False`` (``mesh_panel``'s second try at a sharp corner), a remesh that
+    did not pass the flag ran without collapses (an imported shirt's fit: 8,892 faces instead of
+    2,220). Both remeshes pass every flag, so they give the same triangles before and after."""
+    import pymeshlab
+    import trimesh
+
+    from lgnprep.garments.cloth import remesh
+    from lgnprep.garments.design import mesh_panel, sample_skirt, skirt_pattern
+
+    sphere = trimesh.creation.icosphere(3, radius=0.2)
+    panel = skirt_pattern(measure, sample_skirt(np.random.default_rng(0), "a_line"), SPACING).panel("front")
+    first = remesh(sphere.vertices, sphere.faces, 0.03), mesh_panel(panel, SPACING)
+    meshes = pymeshlab.MeshSet()
+    meshes.add_mesh(pymeshlab.Mesh(sphere.vertices, sphere.faces.astype(np.int32)))
+    meshes.meshing_isotropic_explicit_remeshing(targetlen=pymeshlab.PureValue(0.03), iterations=1, featuredeg=30,
+                                                collapseflag=False)
+    again = remesh(sphere.vertices, sphere.faces, 0.03), mesh_panel(panel, SPACING)
+    for one, other in zip(first, again):
+        assert all(np.array_equal(a, b) for a, b in zip(one, other))
