@@ -546,7 +546,7 @@ def place_rows(pattern, measure, length, step=0.005):
     ``length`` down the panels (module docstring: each row laid along the body's hull, offset by
     as much as it is longer, the height falling by what the offset does not take)."""
     front = pattern.panel("front")
-    band = pattern.design.get("band_height", 0.0) if "band_front" in {p.name for p in pattern.panels} else 0.0
+    band = pattern.design.get("band_height", 0.0)  # a waistband's (a dress's skirt has none)
 
     def offset_at(v, height):  # front and back alike; a waistband's rows first
         whole = 2.0 * (row_width(pattern.panel("band_front"), v) if v < band else row_width(front, v - band))

@@ -346,6 +346,7 @@ def top_pattern(measure, params, spacing):
     top = measure.neck_y  # v = 0: the neck's side point's height
     hem_y = params["hem_y"] if "hem_y" in params else measure.crotch_y + params["hem_above_crotch"]
     inset = 0.0 if sleeved else params["armhole_inset"]
+    cuff_height = float(params.get("cuff_height", 0.0)) if variant == "long" else 0.0  # a long sleeve's only
     # the underarm 1.5 cm below the armpit (and a strap's armhole lower still): its rows clear of
     # those clipped at the arm's root
     pit_y = measure.pit_y - 0.015 - 0.5 * inset - float(params.get("armhole_drop", 0.0))  # a coat's lower
@@ -438,14 +439,13 @@ def top_pattern(measure, params, spacing):
     design = {**params, "neck_y": top, "hem_y": hem_y, "length": length, "pit_y": pit_y, "shoulder_y": top - v_sp,
               "x_cut": measure.x_cut, "side": [[x, -v] for x, v in side_points],
               "armhole_misfit_m": max(half[s]["misfit"] for s in half),
-              "cuff_height": float(params.get("cuff_height", 0.0)) if variant == "long" else 0.0}  # a long sleeve's only
+              "cuff_height": cuff_height}
     if sleeved:
         bodice = {panel.name: panel for panel in panels}
         front_hole, back_hole = bodice["front_left"].edge("armhole"), bodice["back_left"].edge("armhole")
         a_f, a_b = front_hole.length, back_hole.length
         upper, lower = measure.arm_length()
         reach = upper * params["sleeve_fraction"] if variant == "short" else upper + lower * params["sleeve_fraction"]
-        cuff_height = float(params.get("cuff_height", 0.0)) if variant == "long" else 0.0
         sleeve = reach - cuff_height  # the sleeve's panel; a cuff goes on to the reach
         cap = a_f + a_b
         count_f, count_b = len(front_hole.points) - 1, len(back_hole.points) - 1
@@ -462,8 +462,8 @@ def top_pattern(measure, params, spacing):
         need = np.array([measure.arm_girth(s) + ARM_EASE for s in steps])
         # the sleeve narrows linearly from the cap to the cuff, no row below the arm's need
         taper = min((width - cuff) / 2.0, float(np.min((width - need) / (2.0 * steps / sleeve))))
-        design.update({"sleeve_length": reach, "sleeve_panel_length": sleeve, "cuff_height": cuff_height,
-                       "cap": cap, "cap_rise": float(rise), "sleeve_width": float(width),
+        design.update({"sleeve_length": reach, "sleeve_panel_length": sleeve, "cap": cap, "cap_rise": float(rise),
+                       "sleeve_width": float(width),
                        "cuff": width - 2.0 * taper, "armhole_front": a_f, "armhole_back": a_b})
         back_half = [[width - x, y] for x, y in _crown(w_b, rise)][::-1]  # from the back's underarm up to the crown
         specs = [("cuff", [("line", ([taper, -sleeve], [width - taper, -sleeve]))]),
